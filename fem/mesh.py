@@ -1,0 +1,145 @@
+"""Beam geometry: segments, elements, nodes, degrees of freedom, boundary conditions.
+
+Global numbering before boundary conditions: node ``k`` (``x_k`` from the nose) holds
+``w`` at ``2k`` and ``w_x`` at ``2k + 1``; the interior modes of element ``e`` follow
+all nodal dofs, at ``2 (n_elem + 1) + e (p - 3) + j``. Constrained dofs are removed
+from the assembled matrices; :attr:`Mesh.free` lists the ones kept, in order.
+"""
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from fem.elements import P_MAX, P_MIN, n_local
+from fem.errors import field_error
+from fem.quadrature import gauss_legendre, points_for_degree
+
+END_CONDITIONS = ("free", "pinned", "clamped")
+_CONSTRAINED = {"free": (), "pinned": (0,), "clamped": (0, 1)}
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A uniform stretch of the beam, from the nose side; SI units throughout."""
+
+    length: float
+    elements: int
+    EI: float
+    rhoA: float
+    rhoI: float = 0.0
+    radius: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("length", "EI", "rhoA"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise field_error(f"segment.{name}", "a finite number > 0", value)
+        for name in ("rhoI", "radius"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise field_error(f"segment.{name}", "a finite number >= 0", value)
+        if not (isinstance(self.elements, int | np.integer) and self.elements >= 1):
+            raise field_error("segment.elements", "an integer >= 1", self.elements)
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """Elements of a beam built from :class:`Segment` s, and its degrees of freedom."""
+
+    segments: tuple[Segment, ...]
+    p: int = 3
+    nose: str = "free"
+    tail: str = "free"
+
+    def __post_init__(self) -> None:
+        if not self.segments:
+            raise field_error("segments", "at least one segment", [])
+        if not (isinstance(self.p, int | np.integer) and P_MIN <= self.p <= P_MAX):
+            raise field_error("p", f"an integer in {P_MIN}..{P_MAX}", self.p)
+        for end in ("nose", "tail"):
+            if getattr(self, end) not in END_CONDITIONS:
+                raise field_error(f"ends.{end}", " | ".join(END_CONDITIONS), getattr(self, end))
+
+    # -- elements ---------------------------------------------------------------------
+    @cached_property
+    def segment_of(self) -> np.ndarray:
+        """Segment index of each element: `n_elem` int."""
+        return np.repeat(np.arange(len(self.segments)), [s.elements for s in self.segments])
+
+    @property
+    def n_elem(self) -> int:
+        return int(self.segment_of.size)
+
+    @cached_property
+    def lengths(self) -> np.ndarray:
+        """Element lengths: `n_elem` float64."""
+        return np.array([s.length / s.elements for s in self.segments])[self.segment_of]
+
+    @cached_property
+    def x_nodes(self) -> np.ndarray:
+        """Node positions from the nose: `n_elem + 1` float64."""
+        return np.concatenate([[0.0], np.cumsum(self.lengths)])
+
+    @property
+    def length(self) -> float:
+        return float(self.x_nodes[-1])
+
+    def element_values(self, name: str) -> np.ndarray:
+        """A segment property spread over the elements: `n_elem` float64."""
+        return np.array([getattr(s, name) for s in self.segments], dtype=float)[self.segment_of]
+
+    # -- quadrature -------------------------------------------------------------------
+    @property
+    def n_quad(self) -> int:
+        return points_for_degree(self.p)
+
+    @cached_property
+    def x_quad(self) -> np.ndarray:
+        """Quadrature point positions from the nose: `n_elem x n_quad` float64."""
+        xi, _ = gauss_legendre(self.n_quad)
+        return self.x_nodes[:-1, None] + self.lengths[:, None] * xi[None, :]
+
+    # -- degrees of freedom -----------------------------------------------------------
+    @property
+    def n_local(self) -> int:
+        return n_local(self.p)
+
+    @property
+    def n_dof_full(self) -> int:
+        return 2 * (self.n_elem + 1) + self.n_elem * (self.p - 3)
+
+    @cached_property
+    def element_dofs(self) -> np.ndarray:
+        """Global (full) dof index of each local dof: `n_elem x n_local` int."""
+        e = np.arange(self.n_elem)
+        nodal = np.stack([2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3], axis=1)
+        first = 2 * (self.n_elem + 1)
+        interior = first + e[:, None] * (self.p - 3) + np.arange(self.p - 3)[None, :]
+        return np.concatenate([nodal, interior], axis=1)
+
+    @cached_property
+    def free(self) -> np.ndarray:
+        """Full dof indices kept after the boundary conditions: `ndof` int."""
+        last = 2 * self.n_elem
+        fixed = [d for d in _CONSTRAINED[self.nose]] + [last + d for d in _CONSTRAINED[self.tail]]
+        return np.setdiff1d(np.arange(self.n_dof_full), fixed)
+
+    @property
+    def ndof(self) -> int:
+        return int(self.free.size)
+
+    def end_dof(self, end: str, which: str) -> int | None:
+        """Reduced index of ``w`` or ``w_x`` (``which``) at ``end``; ``None`` if constrained."""
+        node = 0 if end == "nose" else self.n_elem
+        full = 2 * node + (0 if which == "w" else 1)
+        position = np.searchsorted(self.free, full)
+        if position < self.free.size and self.free[position] == full:
+            return int(position)
+        return None
+
+    @property
+    def n_rigid(self) -> int:
+        """Rigid-body modes the end conditions leave: 2 free-free, 1 pinned-free, else 0."""
+        constraints = len(_CONSTRAINED[self.nose]) + len(_CONSTRAINED[self.tail])
+        return max(0, 2 - constraints)

@@ -1,0 +1,26 @@
+"""Gauss-Legendre rules on the reference element ``xi in [0, 1]``."""
+
+from functools import lru_cache
+
+import numpy as np
+
+
+@lru_cache(maxsize=None)
+def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points and weights of the ``n``-point rule on ``[0, 1]``, exact to degree ``2n - 1``.
+
+    Returns ``(xi, w)``, both `n_quad` float64; the weights sum to 1.
+    """
+    x, w = np.polynomial.legendre.leggauss(n)
+    return (x + 1.0) / 2.0, w / 2.0
+
+
+def points_for_degree(p: int) -> int:
+    """Points that integrate every element integrand exactly for shape degree ``p``.
+
+    The richest integrand is ``coefficient x N^T N`` with ``N`` of degree ``p`` and a
+    coefficient that is at most linear within an element (axial force, normal force
+    slope), degree ``2p + 1``: ``p + 1`` points are exact to ``2p + 1``; one more
+    point covers quadratic coefficients too.
+    """
+    return p + 2
