@@ -9,7 +9,7 @@ float64, boundary conditions applied (constrained dofs removed).
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import torch
@@ -103,7 +103,7 @@ class Matrices:
     K: torch.Tensor
 
 
-@lru_cache(maxsize=None)
+@cache
 def _weighted_products(p: int, n_quad: int, a: int, b: int) -> torch.Tensor:
     """``w_q H_a[q, i] H_b[q, j]`` on the reference element: `n_quad x n_local x n_local`."""
     xi, w = gauss_legendre(n_quad)

@@ -56,11 +56,13 @@ def state_matrix(m: Matrices) -> torch.Tensor:
 
 
 def sort_by_modulus(values: torch.Tensor, vectors: torch.Tensor | None = None):
-    """Sort eigenvalues (`batch x n` complex) by modulus, ties by imaginary part."""
-    key = torch.abs(values) + 1e-12 * torch.abs(values).amax(-1, keepdim=True) * torch.sign(
-        values.imag)
-    order = torch.argsort(key, dim=-1)
-    values = torch.gather(values, -1, order)
+    """Sort eigenvalues (`batch x n` complex) by modulus; equal moduli (conjugates) by
+    imaginary part, negative first."""
+    by_imag = torch.argsort(values.imag, dim=-1, stable=True)
+    values = torch.gather(values, -1, by_imag)
+    by_modulus = torch.argsort(values.abs(), dim=-1, stable=True)
+    order = torch.gather(by_imag, -1, by_modulus)
+    values = torch.gather(values, -1, by_modulus)
     if vectors is None:
         return values
     index = order[:, None, :].expand(-1, vectors.shape[1], -1)
@@ -86,47 +88,72 @@ def eigenvalues(m: Matrices, *, vectors: bool = False):
 class ReducedBasis:
     """Projection onto the first ``k`` undamped stationary modes (rigid-body included).
 
-    ``Phi``: `batch x ndof x k` float64, M-orthonormal for the stationary mass matrix.
-    The basis is built once per beam and reused for every flight state of that beam.
+    ``Phi``: `batch x ndof x k` float64, M-orthonormal for the stationary mass matrix;
+    ``complement``: the remaining stationary modes, `batch x ndof x (ndof - k)`, used only
+    by the error estimate. The basis is built once per beam and reused for every flight
+    state of that beam (a batch of size 1 broadcasts over the flight states).
     """
 
     Phi: torch.Tensor
+    complement: torch.Tensor
 
     @classmethod
     def stationary(cls, M: torch.Tensor, K_E: torch.Tensor, k: int) -> "ReducedBasis":
-        _, Phi = stationary_modes(M, K_E)
-        if not 1 <= k <= Phi.shape[-1]:
-            raise ValueError(f"k: expected 1..{Phi.shape[-1]}, got {k}")
-        return cls(Phi[:, :, :k])
+        _, modes = stationary_modes(M, K_E)
+        if not 1 <= k < modes.shape[-1]:
+            raise ValueError(f"k: expected 1..{modes.shape[-1] - 1}, got {k}")
+        return cls(modes[:, :, :k], modes[:, :, k:])
+
+    @property
+    def k(self) -> int:
+        return int(self.Phi.shape[-1])
 
     def project(self, m: Matrices) -> Matrices:
         """``Phi^T X Phi`` for ``X = M, C, K``: each `batch x k x k`."""
         P = self.Phi.expand(m.M.shape[0], -1, -1)
+
         def proj(X: torch.Tensor) -> torch.Tensor:
             return P.transpose(-1, -2) @ X @ P
+
         return Matrices(proj(m.M), proj(m.C), proj(m.K))
 
-    def eigenvalues(self, m: Matrices) -> tuple[torch.Tensor, torch.Tensor]:
-        """Reduced eigenvalues and their relative error estimates against the full model.
+    def eigenvalues(self, m: Matrices, *, estimate: bool = True
+                    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Reduced eigenvalues (`batch x 2k` complex128, by modulus) and error estimates.
 
-        Returns ``values`` (`batch x 2k` complex128, by modulus) and ``rel_error``
-        (`batch x 2k` float64). The estimate is the first-order eigenvalue correction
-        ``|r| / |(2 lambda M + C) psi|`` of the full-model residual
-        ``r = (lambda^2 M + lambda C + K) psi`` of the lifted eigenvector
-        ``psi = Phi y``, both measured in the ``M^-1`` norm, divided by ``|lambda|``.
+        The estimate (`batch x 2k` float64, relative to ``|lambda|``) is the leading
+        Schur-complement correction from the truncated stationary modes ``Psi``:
+        ``delta lambda ~ (s^H Psi) D^-1 (Psi^T r) / (yl^H P'(lambda) y)``, with
+        ``P(lambda) = lambda^2 M + lambda C + K``, right and left residuals
+        ``r = P Phi y`` and ``s = P^H Phi yl`` of the lifted reduced eigenvectors, and
+        ``D = diag(Psi^T P(lambda) Psi)``.
         """
         reduced = self.project(m)
-        values, vecs = eigenvalues(reduced, vectors=True)
-        k = self.Phi.shape[-1]
-        P = self.Phi.expand(m.M.shape[0], -1, -1).to(torch.complex128)
-        psi = P @ vecs[:, :k, :]
+        A = state_matrix(reduced)
+        values, right = torch.linalg.eig(A)
+        values, right = sort_by_modulus(values, right)
+        if not estimate:
+            return values, None
+        k, batch = self.k, m.M.shape[0]
+        left = torch.linalg.inv(right).conj().transpose(-1, -2)  # columns: left state vectors
+        cplx = torch.complex128
+        Mr = reduced.M.to(cplx)
+        y = right[:, :k, :]
+        yl = torch.linalg.solve(Mr, left[:, k:, :])  # quadratic left vectors (see docs)
+        Phi = self.Phi.expand(batch, -1, -1).to(cplx)
+        Psi = self.complement.expand(batch, -1, -1).to(cplx)
         lam = values[:, None, :]
-        Mc, Cc, Kc = (X.to(torch.complex128) for X in (m.M, m.C, m.K))
-        Mpsi, Cpsi = Mc @ psi, Cc @ psi
-        residual = lam**2 * Mpsi + lam * Cpsi + Kc @ psi
-        slope = 2 * lam * Mpsi + Cpsi
-        L = _cholesky(m.M).to(torch.complex128)
-        r = torch.linalg.solve_triangular(L, residual, upper=False).norm(dim=1)
-        s = torch.linalg.solve_triangular(L, slope, upper=False).norm(dim=1)
-        rel = r / (s * values.abs()).clamp_min(torch.finfo(DTYPE).tiny)
+        Mc, Cc, Kc = (X.to(cplx) for X in (m.M, m.C, m.K))
+        u, ul = Phi @ y, Phi @ yl
+        r = lam**2 * (Mc @ u) + lam * (Cc @ u) + Kc @ u
+        s = lam.conj()**2 * (Mc @ ul) + lam.conj() * (Cc.transpose(-1, -2) @ ul) \
+            + Kc.transpose(-1, -2) @ ul
+        def diag(X: torch.Tensor) -> torch.Tensor:
+            return torch.einsum("bnj,bnm,bmj->bj", Psi, X, Psi)[:, :, None]
+        D = lam**2 * diag(Mc) + lam * diag(Cc) + diag(Kc)
+        coupling = ((Psi.transpose(-1, -2) @ s).conj() * (Psi.transpose(-1, -2) @ r) / D).sum(1)
+        slope = (2 * values * (yl.conj() * (Mr @ y)).sum(1)
+                 + (yl.conj() * (reduced.C.to(cplx) @ y)).sum(1))
+        tiny = torch.finfo(DTYPE).tiny
+        rel = (coupling / slope).abs() / values.abs().clamp_min(tiny)
         return values, rel

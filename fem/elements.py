@@ -16,7 +16,7 @@ On the reference element ``xi = x / L in [0, 1]`` the slope functions carry a fa
 ``d^a N / dx^a = H_a(xi) * scale / L^a``.
 """
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from numpy.polynomial import Polynomial
@@ -30,7 +30,7 @@ def n_local(p: int) -> int:
     return 4 + (p - 3)
 
 
-@lru_cache(maxsize=None)
+@cache
 def shape_polynomials(p: int) -> tuple[Polynomial, ...]:
     """The ``n_local(p)`` shape functions as polynomials in ``xi``, slope factor ``L`` left out."""
     if not P_MIN <= p <= P_MAX:

@@ -1,11 +1,11 @@
 """Gauss-Legendre rules on the reference element ``xi in [0, 1]``."""
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
 
-@lru_cache(maxsize=None)
+@cache
 def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Points and weights of the ``n``-point rule on ``[0, 1]``, exact to degree ``2n - 1``.
 

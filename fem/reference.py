@@ -8,7 +8,7 @@ and one quadrature point at a time. Slow by design; do not use it for production
 
 import numpy as np
 import scipy.linalg
-from scipy.special import eval_legendre, roots_legendre
+from scipy.special import roots_legendre
 
 from fem.mesh import Mesh
 

@@ -1,0 +1,131 @@
+import numpy as np
+import pytest
+import torch
+
+from fem.assembly import Loads, Properties, assemble
+from fem.errors import InputError
+from fem.mesh import Mesh, Segment
+from fem.reference import loop_assemble
+from fem.terms import ALL_TERMS, TERMS
+
+from .beams import random_mesh, random_state
+
+
+def rel_diff(a: torch.Tensor, b: np.ndarray) -> float:
+    return float(np.abs(a.numpy() - b).max() / max(np.abs(b).max(), 1e-300))
+
+
+@pytest.mark.parametrize(("p", "nose", "tail"), [(3, "free", "free"), (5, "clamped", "free"),
+                                                 (8, "pinned", "pinned"), (4, "free", "clamped")])
+def test_batched_equals_loop_with_every_term(rng, p, nose, tail):
+    mesh = random_mesh(rng, p, nose, tail)
+    props, loads, members = random_state(rng, mesh, batch=3)
+    zeta = 0.02
+    m = assemble(mesh, props, loads, zeta=zeta)
+    for b, (pr, ld) in enumerate(members):
+        M, C, K = loop_assemble(mesh, pr, ld, set(ALL_TERMS), zeta=zeta)
+        assert rel_diff(m.M[b], M) < 1e-10
+        assert rel_diff(m.C[b], C) < 1e-10
+        assert rel_diff(m.K[b], K) < 1e-10
+
+
+@pytest.mark.parametrize("name", ALL_TERMS)
+def test_each_term_alone_matches_loop(rng, name):
+    mesh = random_mesh(rng, 4)
+    props, loads, members = random_state(rng, mesh, batch=1)
+    on = {name, "M_T"}  # a mass matrix is always needed
+    m = assemble(mesh, props, loads, terms=on, zeta=0.05, omega1=3.0)
+    M, C, K = loop_assemble(mesh, *members[0], on, zeta=0.05, omega1=3.0)
+    for got, want in ((m.M, M), (m.C, C), (m.K, K)):
+        assert np.abs(got[0].numpy() - want).max() <= 1e-10 * max(np.abs(want).max(), 1.0)
+    target = "C" if name == "C_s" else TERMS[name].matrix if name in TERMS else "K"
+    assert np.abs({"M": M, "C": C, "K": K}[target]).max() > 0, "term has no effect"
+
+
+def test_batch_members_are_independent(rng):
+    mesh = random_mesh(rng, 3)
+    props, loads, _ = random_state(rng, mesh, batch=4)
+    together = assemble(mesh, props, loads)
+    for b in range(4):
+        def pick(t, b=b):
+            return t[b : b + 1]
+
+        alone = assemble(mesh, Properties(*(pick(getattr(props, n)) for n in
+                                             ("EI", "rhoA", "rhoI", "rhoA_dot", "rhoI_dot"))),
+                         Loads(*(pick(getattr(loads, n)) for n in
+                                 ("speed", "acceleration", "dynamic_pressure", "thrust",
+                                  "nose_force", "axial_force", "normal_force_slope"))))
+        torch.testing.assert_close(together.K[b : b + 1], alone.K, rtol=1e-13, atol=0)
+        torch.testing.assert_close(together.C[b : b + 1], alone.C, rtol=1e-13, atol=0)
+
+
+def test_elastic_stiffness_is_symmetric_psd_with_two_free_free_zero_modes(rng):
+    mesh = random_mesh(rng, 5)
+    props, _, _ = random_state(rng, mesh, batch=2)
+    K = assemble(mesh, props, terms={"M_T", "K_E"}).K
+    torch.testing.assert_close(K, K.transpose(-1, -2), rtol=0, atol=1e-12 * float(K.abs().max()))
+    eig = torch.linalg.eigvalsh(K)
+    scale = float(eig.abs().max())
+    assert bool((eig > -1e-10 * scale).all())
+    assert (eig.abs() < 1e-10 * scale).sum(dim=1).tolist() == [2, 2]
+
+
+@pytest.mark.parametrize(("nose", "tail", "zeros"), [("pinned", "free", 1), ("clamped", "free", 0),
+                                                     ("pinned", "pinned", 0)])
+def test_zero_modes_follow_the_boundary_conditions(rng, nose, tail, zeros):
+    mesh = random_mesh(rng, 3, nose, tail)
+    K = assemble(mesh, Properties.of_mesh(mesh), terms={"M_T", "K_E"}).K
+    eig = torch.linalg.eigvalsh(K)
+    assert int((eig.abs() < 1e-10 * float(eig.abs().max())).sum()) == zeros == mesh.n_rigid
+
+
+def test_gyroscopic_terms_are_skew(rng):
+    mesh = random_mesh(rng, 6)
+    props, loads, _ = random_state(rng, mesh, batch=2)
+    for name in ("C_1", "C_2"):
+        C = assemble(mesh, props, loads, terms={"M_T", name}).C
+        assert float(C.abs().max()) > 0
+        torch.testing.assert_close(C, -C.transpose(-1, -2), rtol=0, atol=1e-14)
+
+
+def test_scaling_laws(rng):
+    """K_A, K_I scale with c^2, C_1, C_2 with c, K_w with P, M with rhoA, K_E with EI."""
+    mesh = random_mesh(rng, 4)
+    props, loads, _ = random_state(rng, mesh, batch=1)
+    def part(name, **change):
+        ld = Loads(**{**{n: getattr(loads, n) for n in ("speed", "acceleration", "dynamic_pressure",
+                                                        "thrust", "nose_force", "axial_force",
+                                                        "normal_force_slope")}, **change})
+        m = assemble(mesh, props, ld, terms={"M_T", name})
+        return {"C": m.C, "K": m.K}[TERMS[name].matrix]
+    for name, power in (("K_A", 2), ("K_I", 2), ("C_1", 1), ("C_2", 1)):
+        torch.testing.assert_close(part(name, speed=loads.speed * 3), 3**power * part(name))
+    torch.testing.assert_close(part("K_w", axial_force=loads.axial_force * 2.5),
+                               2.5 * part("K_w"))
+    doubled = Properties(props.EI * 2, props.rhoA * 2, props.rhoI)
+    base = assemble(mesh, props, terms={"M_T", "K_E"})
+    twice = assemble(mesh, doubled, terms={"M_T", "K_E"})
+    torch.testing.assert_close(twice.M, 2 * base.M)
+    torch.testing.assert_close(twice.K, 2 * base.K)
+
+
+def test_follower_forces_are_point_entries():
+    mesh = Mesh((Segment(1.0, 4, 1.0, 1.0),), p=3)
+    K = assemble(mesh, Properties.of_mesh(mesh), Loads(thrust=2.0, nose_force=0.5),
+                 terms={"M_T", "K_nc1", "K_nc2"}).K[0]
+    expected = torch.zeros_like(K)
+    last = 2 * mesh.n_elem
+    expected[last, last + 1] = 2.0
+    expected[0, 1] = -0.5
+    torch.testing.assert_close(K, expected)
+
+
+def test_shape_errors_name_the_field(rng):
+    mesh = random_mesh(rng, 3)
+    bad = Properties(torch.ones(2, mesh.n_elem + 1), 1.0, 0.0)
+    with pytest.raises(InputError, match=r"EI: expected `batch x n_elem`"):
+        assemble(mesh, bad)
+    with pytest.raises(InputError, match="speed: expected shape"):
+        assemble(mesh, Properties.of_mesh(mesh, 2), Loads(speed=torch.ones(3)))
+    with pytest.raises(InputError, match="terms: expected names among"):
+        assemble(mesh, Properties.of_mesh(mesh), terms={"K_X"})

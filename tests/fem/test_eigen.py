@@ -1,0 +1,110 @@
+import numpy as np
+import pytest
+import torch
+
+from fem.assembly import Loads, Properties, assemble
+from fem.eigen import ReducedBasis, eigenvalues, state_matrix, stationary_modes
+from fem.mesh import Mesh, Segment
+from fem.reference import loop_assemble, loop_eigenvalues
+from fem.stability import rigid_mask
+from fem.terms import ALL_TERMS
+from fem.validation import references
+
+from .beams import random_mesh, random_state
+
+
+def test_batched_eigenvalues_match_scipy_loop(rng):
+    mesh = random_mesh(rng, 4)
+    props, loads, members = random_state(rng, mesh, batch=3)
+    values = eigenvalues(assemble(mesh, props, loads, zeta=0.01)).numpy()
+    for b, (pr, ld) in enumerate(members):
+        ref = loop_eigenvalues(*loop_assemble(mesh, pr, ld, set(ALL_TERMS), zeta=0.01))
+        # compare as sets: sort both by (real, imag) after rounding ties away
+        got = np.sort_complex(values[b])
+        want = np.sort_complex(ref)
+        np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-8 * np.abs(want).max())
+
+
+def test_eigenvectors_solve_the_state_problem(rng):
+    mesh = random_mesh(rng, 3)
+    props, loads, _ = random_state(rng, mesh, batch=2)
+    m = assemble(mesh, props, loads)
+    values, vectors = eigenvalues(m, vectors=True)
+    A = state_matrix(m).to(torch.complex128)
+    residual = A @ vectors - vectors * values[:, None, :]
+    assert float(residual.abs().max()) < 1e-9 * float(A.abs().max())
+
+
+def test_free_free_frequencies():
+    exact = np.array(references()["free_free"]["values"])
+    mesh = Mesh((Segment(1.0, 30, 1.0, 1.0),), p=5)
+    omega2, Phi = stationary_modes(*(lambda m: (m.M, m.K))(
+        assemble(mesh, Properties.of_mesh(mesh), terms={"M_T", "K_E"})))
+    np.testing.assert_allclose(np.sqrt(omega2[0, 2:6].numpy()), exact, rtol=1e-7)
+    M = assemble(mesh, Properties.of_mesh(mesh), terms={"M_T"}).M
+    torch.testing.assert_close(Phi.transpose(-1, -2) @ M @ Phi,
+                               torch.eye(mesh.ndof, dtype=torch.float64).expand_as(M),
+                               rtol=0, atol=1e-10)
+
+
+def test_rigid_modes_under_thrust_scatter_but_stay_near_zero():
+    """Spec section 4: four near-defective eigenvalues at zero, O(1e-2..1e-1) in lambda*."""
+    mesh = Mesh((Segment(1.0, 40, 1.0, 1.0),), p=3)
+    Q = 5 * np.pi**2
+    P = torch.as_tensor(Q * mesh.x_quad)[None]
+    values = eigenvalues(assemble(mesh, Properties.of_mesh(mesh),
+                                  Loads(thrust=Q, axial_force=P))).numpy()[0]
+    rigid = rigid_mask(values, mesh.n_rigid)
+    assert np.abs(values[rigid]).max() < 0.2
+    assert np.abs(values[~rigid]).min() > 10
+
+
+def vehicle_like(batch: int, rng: np.random.Generator):
+    """Paper-like free-free beam: 56 elements, thrust, speed, nose drag, damping."""
+    mesh = Mesh((Segment(0.4, 1, 5e8, 100.0, 10.0), Segment(1.6, 2, 8e9, 500.0, 500.0),
+                 Segment(36.0, 50, 1.36e10, 546.0, 532.0), Segment(2.0, 3, 1.36e10, 546.0, 532.0)),
+                p=3)
+    c = torch.as_tensor(rng.uniform(50, 900, batch))
+    ft = torch.as_tensor(rng.uniform(4e6, 6e6, batch))
+    x = torch.as_tensor(mesh.x_quad)[None]
+    loads = Loads(speed=c, acceleration=ft / 2.15e4, dynamic_pressure=0.5 * 0.5 * c**2,
+                  thrust=ft, nose_force=ft * 0.02,
+                  axial_force=ft[:, None, None] * (0.02 + 0.98 * x / mesh.length),
+                  normal_force_slope=torch.where(x < 2.0, 2 * np.pi * 1.4**2 / 2.0, 0.0)
+                  .expand(batch, -1, -1))
+    return mesh, Properties.of_mesh(mesh, batch), loads
+
+
+def test_reduced_basis_error_estimate_tracks_the_true_error(rng):
+    """The estimate is the leading Schur-complement term; what it leaves out (the
+    off-diagonal coupling among truncated modes, second-order terms) is a small share
+    of it for these loads, so it must land within 25 % of the true error, for the
+    six lowest elastic eigenvalues, and both must fall as k grows."""
+    mesh, props, loads = vehicle_like(6, rng)
+    m = assemble(mesh, props, loads, zeta=0.004)
+    full = eigenvalues(m).numpy()
+    stationary = assemble(mesh, props, terms={"M_T", "M_R", "K_E"})
+    worst = []
+    for k in (12, 24, 36):
+        basis = ReducedBasis.stationary(stationary.M[:1], stationary.K[:1], k)
+        reduced, estimate = basis.eigenvalues(m)
+        reduced, estimate = reduced.numpy(), estimate.numpy()
+        errors = []
+        for b in range(full.shape[0]):
+            rigid = rigid_mask(reduced[b], mesh.n_rigid)
+            elastic = [j for j in np.argsort(np.abs(reduced[b]))
+                       if not rigid[j] and reduced[b, j].imag > 0][:6]
+            for j in elastic:
+                nearest = full[b][np.argmin(np.abs(full[b] - reduced[b, j]))]
+                actual = abs(reduced[b, j] - nearest) / abs(nearest)
+                assert estimate[b, j] == pytest.approx(actual, rel=0.25)
+                errors.append(actual)
+        worst.append(max(errors))
+    assert worst[0] > worst[1] > worst[2]
+
+
+def test_reduced_basis_rejects_bad_k(rng):
+    mesh = random_mesh(rng, 3)
+    m = assemble(mesh, Properties.of_mesh(mesh), terms={"M_T", "K_E"})
+    with pytest.raises(ValueError, match="k: expected"):
+        ReducedBasis.stationary(m.M, m.K, 0)

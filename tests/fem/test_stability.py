@@ -1,0 +1,79 @@
+import numpy as np
+import pytest
+
+from fem.case import Case
+from fem.stability import critical_parameter, instability_type, match, rigid_mask, track
+from fem.validation import THRUST, unit_beam
+
+
+def synthetic(params: np.ndarray) -> np.ndarray:
+    """Columns: two rigid-like eigenvalues at +-1e-3, a flutter pair crossing sigma = 0
+    at x = 0.3 with omega = +-5, and a real (divergence) branch crossing at x = 0.7."""
+    x = np.asarray(params, dtype=float)
+    ones = np.ones_like(x)
+    return np.stack([1e-3 * ones, -1e-3 * ones, (x - 0.3) + 5j, (x - 0.3) - 5j,
+                     2 * (x - 0.7) + 0j], axis=1)
+
+
+def test_critical_on_synthetic_branches_is_the_first_crossing():
+    crit, sweep = critical_parameter(synthetic, 0.0, 1.0, n_rigid=1)
+    assert crit.type == "flutter"
+    assert crit.value == pytest.approx(0.3, abs=2e-6)
+    assert crit.frequency == pytest.approx(5.0)
+    assert not crit.censored
+    assert sweep.rigid.sum() == 2
+
+
+def test_divergence_when_the_flutter_branch_is_absent():
+    def only_real(params):
+        return synthetic(params)[:, [0, 1, 4]]
+    crit, _ = critical_parameter(only_real, 0.0, 1.0, n_rigid=1)
+    assert crit.type == "divergence"
+    assert crit.value == pytest.approx(0.7, abs=2e-6)
+
+
+def test_censored_when_nothing_crosses():
+    crit, _ = critical_parameter(synthetic, 0.0, 0.2, n_rigid=1)
+    assert crit.censored and crit.value == 0.2 and crit.type is None
+
+
+def test_branches_unstable_at_the_start_are_not_reported():
+    """A branch already unstable at the start (here the one crossing at 0.3) is not an onset."""
+    crit, _ = critical_parameter(synthetic, 0.4, 1.0, n_rigid=1)
+    assert crit.value == pytest.approx(0.7, abs=2e-6)
+
+
+def test_match_follows_crossing_branches():
+    previous = np.array([1 + 1j, 2 + 1j])
+    current = np.array([2.1 + 1j, 1.1 + 1j])
+    order, ambiguous = match(previous, current)
+    assert order.tolist() == [1, 0] and not ambiguous
+    _, ambiguous = match(np.array([1.0 + 0j, 1.2 + 0j]), np.array([1.1 + 0j, 1.15 + 0j]))
+    assert ambiguous
+
+
+def test_tracking_refines_ambiguous_steps():
+    """Two branches cross: a coarse step cannot tell them apart, refinement can."""
+    def crossing(params):
+        x = np.asarray(params)[:, None]
+        return np.concatenate([x + 1j, 1 - x + 1.05j], axis=1) + 0j
+    sweep = track(crossing, np.linspace(0, 1, 3), n_rigid=0)
+    assert sweep.params.size > 3
+    np.testing.assert_allclose(sweep.values[:, 0].real, sweep.params)
+
+
+def test_types():
+    assert instability_type(complex(-1, 3), 1.0) == "stable"
+    assert instability_type(complex(1e-7, 3), 1.0) == "stable"  # inside sigma_tol
+    assert instability_type(complex(1e-3, 3), 1.0) == "flutter"
+    assert instability_type(complex(1e-3, 0), 1.0) == "divergence"
+
+
+def test_rigid_scatter_is_never_an_onset():
+    """Free-free beam under thrust below coalescence: rigid branches scatter with
+    sigma ~ 1e-1 (spec section 4) yet no instability is reported."""
+    case = Case.from_dict(unit_beam(30, **THRUST))
+    crit, sweep = critical_parameter(case.evaluator("load"), 10, 100, n_rigid=2)
+    assert crit.censored
+    assert sweep.values[:, sweep.rigid].real.max() > 1e-3  # the scatter is there
+    assert rigid_mask(sweep.values[0], 2).sum() == 4

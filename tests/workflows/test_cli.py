@@ -1,0 +1,98 @@
+"""End-to-end through a subprocess, as a user runs it."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SECTION_9 = """\
+beam:
+  p: 3                                  # element degree, 3..8
+  segments:                             # from the nose; any number
+    - {length: 1.0, elements: 40, EI: 1.0, rhoA: 1.0, rhoI: 0.0}
+  ends: {nose: free, tail: free}        # free | pinned | clamped
+loads:                                  # reference loads
+  axial_force: {nose: 0.0, tail: 1.0}   # compressive, linear between the ends
+  follower: {nose: 0.0, tail: 1.0}      # tangential end forces (tail: thrust)
+  speed: 0.0                            # axial speed c (velocity-induced terms)
+  acceleration: 0.0                     # cdot
+damping: {zeta: 0.0}                    # stiffness-proportional, at omega_1
+output: {nondimensional: true}          # lambda (rhoA l^4 / EI)^(1/2), first segment
+"""
+
+
+def lvstab(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "workflows.cli", *args], capture_output=True,
+                          text=True, cwd=Path(__file__).parents[2], timeout=300)
+
+
+@pytest.fixture
+def case(tmp_path: Path) -> Path:
+    path = tmp_path / "case.yaml"
+    path.write_text(SECTION_9)
+    return path
+
+
+def test_eig_json(case):
+    out = lvstab("eig", str(case), "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["nondimensional"] is True
+    values = [complex(*v) for v in data["eigenvalues"]]
+    assert len(values) == 2 * 82
+    assert [abs(v) for v in values] == sorted(abs(v) for v in values)
+    elastic = sorted(abs(v.imag) for v in values[4:] if v.imag > 0)
+    # Q = 1 (not Q/pi^2): the first frequency is a little below 22.373
+    assert 22.0 < elastic[0] < 22.373
+
+
+def test_critical_is_the_table1_coalescence(case):
+    out = lvstab("critical", str(case), "--vary", "load", "--range", "100:120", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["type"] == "flutter"
+    assert data["critical"] / 9.869604401 == pytest.approx(11.11, rel=5e-4)
+    assert data["frequency"] == pytest.approx(23.078, rel=1e-3)
+
+
+def test_validate_json():
+    out = lvstab("validate", "--json")
+    assert out.returncode == 0, out.stdout + out.stderr
+    cases = json.loads(out.stdout)["cases"]
+    assert {"name", "reference", "computed", "rel_error", "pass"} <= set(cases[0])
+    assert all(c["pass"] for c in cases) and len(cases) >= 18
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (("p: 3 ", "p: 9 "), "beam.p: Input should be less than or equal to 8"),
+    (("EI: 1.0", "EI: -1.0"), "beam.segments.0.EI: Input should be greater than 0"),
+    (("length: 1.0", "length: 0"), "beam.segments.0.length: Input should be greater than 0"),
+    (("EI: 1.0", "EI: .nan"), "beam.segments.0.EI: Input should be a finite number"),
+    (("tail: free", "tail: hinged"), "beam.ends.tail: Input should be 'free', 'pinned' or"),
+    (("rhoI: 0.0}", "rhoI: 0.0, stiff: 2}"), "unknown key 'stiff'; allowed: length, elements"),
+    ((", rhoA: 1.0", ""), "beam.segments.0.rhoA: required field is missing"),
+    (("damping: {zeta: 0.0}", "dampin: {zeta: 0.0}"), "unknown key 'dampin'; allowed: beam"),
+])
+def test_bad_case_files_get_one_line_and_exit_2(tmp_path, edit, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(SECTION_9.replace(*edit))
+    out = lvstab("eig", str(path))
+    assert out.returncode == 2
+    assert out.stdout == ""
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], out.stderr
+
+
+@pytest.mark.parametrize("bad", ["120:100", "1:1", "a:b", "5", "1:nan"])
+def test_bad_range(case, bad):
+    out = lvstab("critical", str(case), "--vary", "load", "--range", bad)
+    assert out.returncode == 2
+    expected = f"lvstab: error: --range: expected A:B with numbers A < B, got {bad!r}"
+    assert out.stderr.strip() == expected
+
+
+def test_missing_file():
+    out = lvstab("eig", "no-such-case.yaml")
+    assert out.returncode == 2 and "no-such-case.yaml: no such file" in out.stderr
