@@ -17,6 +17,7 @@ import torch
 from fem.elements import reference_basis, slope_dofs
 from fem.errors import InputError
 from fem.mesh import Mesh
+from fem.modes import first_elastic_frequency
 from fem.quadrature import gauss_legendre
 from fem.terms import ALL_TERMS, TERMS, Fields, check_terms
 
@@ -24,13 +25,13 @@ DTYPE = torch.float64
 
 
 def _as_batch(value: object, shape: tuple[int, ...], name: str) -> torch.Tensor:
-    """``value`` as a float64 tensor of ``shape``; scalars broadcast, others must match."""
+    """``value`` as a float64 tensor of ``shape``, broadcasting (scalars, shared rows)."""
     tensor = torch.as_tensor(value, dtype=DTYPE)
-    if tensor.ndim == 0:
-        return tensor.expand(shape)
-    if tuple(tensor.shape) != shape:
-        raise InputError(f"{name}: expected shape {shape}, got {tuple(tensor.shape)}")
-    return tensor
+    try:
+        return torch.broadcast_to(tensor, shape)
+    except RuntimeError:
+        raise InputError(f"{name}: expected shape {shape} (or broadcastable to it), "
+                         f"got {tuple(tensor.shape)}") from None
 
 
 @dataclass(frozen=True)
@@ -139,33 +140,36 @@ def _integrate(mesh: Mesh, a: int, b: int, coefficient: torch.Tensor) -> torch.T
 
 
 def _scatter(mesh: Mesh, element_matrices: torch.Tensor) -> torch.Tensor:
-    """Sum element matrices into the global matrix and apply the boundary conditions."""
+    """Sum element matrices into the global matrix, constrained dofs left out."""
     batch = element_matrices.shape[0]
-    n = mesh.n_dof_full
-    dofs = torch.as_tensor(mesh.element_dofs)
-    index = (dofs[:, :, None] * n + dofs[:, None, :]).reshape(-1)
-    full = torch.zeros(batch, n * n, dtype=DTYPE)
-    full.index_add_(1, index, element_matrices.reshape(batch, -1))
-    free = torch.as_tensor(mesh.free)
-    return full.reshape(batch, n, n)[:, free][:, :, free]
+    keep, index = (torch.as_tensor(a) for a in mesh.scatter_index)
+    out = torch.zeros(batch, mesh.ndof * mesh.ndof, dtype=DTYPE)
+    out.index_add_(1, index, element_matrices.reshape(batch, -1)[:, keep])
+    return out.reshape(batch, mesh.ndof, mesh.ndof)
 
 
 def element_matrices(mesh: Mesh, props: Properties, loads: Loads, names: Iterable[str],
-                     ) -> dict[str, torch.Tensor]:
+                     damping: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
     """Signed element matrices of the given distributed terms, summed per target matrix.
 
     Returns ``{"M": ..., "C": ..., "K": ...}`` with the targets that occur, each
     `batch x n_elem x n_local x n_local`. The sign is the one with which the term
-    enters its matrix (``K_I``, ``K_A``, ``K_w`` negative).
+    enters its matrix (``K_I``, ``K_A``, ``K_w`` negative). ``damping`` (`batch`), when
+    given, adds structural damping ``C_s = damping * K_E`` to ``C``.
     """
     f = _fields(props, loads)
     groups: dict[tuple[str, int, int, bool], torch.Tensor] = {}
+
+    def add(key: tuple[str, int, int, bool], value: torch.Tensor) -> None:
+        groups[key] = groups[key] + value if key in groups else value
+
     for name in names:
         term = TERMS[name]
         for integral in term.integrals:
-            key = (term.matrix, integral.a, integral.b, integral.skew)
-            value = term.sign * integral.coefficient(f)
-            groups[key] = groups[key] + value if key in groups else value
+            add((term.matrix, integral.a, integral.b, integral.skew),
+                term.sign * integral.coefficient(f))
+    if damping is not None:
+        add(("C", 2, 2, False), damping[:, None, None] * f.EI)
     out: dict[str, torch.Tensor] = {}
     for (matrix, a, b, skew), coefficient in groups.items():
         E = _integrate(mesh, a, b, coefficient)
@@ -175,9 +179,43 @@ def element_matrices(mesh: Mesh, props: Properties, loads: Loads, names: Iterabl
     return out
 
 
+def stationary_frequency(mesh: Mesh, props: Properties, terms: Iterable[str] = ALL_TERMS
+                         ) -> torch.Tensor:
+    """First elastic frequency (rad/s, `batch`) of the undamped beam at rest.
+
+    Uses the mass terms switched on and ``K_E``; members with the same properties
+    (flight states of one beam) share one eigen-solution.
+    """
+    props = props.checked(mesh)
+    batch = props.EI.shape[0]
+    rows = torch.cat([props.EI, props.rhoA, props.rhoI], dim=1)
+    shared = bool((rows == rows[:1]).all())
+    if shared:
+        props = Properties(props.EI[:1], props.rhoA[:1], props.rhoI[:1]).checked(mesh)
+    masses = [n for n in ("M_T", "M_R") if n in set(terms)]
+    blocks = element_matrices(mesh, props, Loads().checked(mesh, props.EI.shape[0]),
+                              [*masses, "K_E"])
+    omega1 = first_elastic_frequency(_scatter(mesh, blocks["M"]), _scatter(mesh, blocks["K"]),
+                                     mesh.n_rigid)
+    return omega1.expand(batch) if shared else omega1
+
+
+def _project(mesh: Mesh, element_matrices: torch.Tensor, basis: torch.Tensor) -> torch.Tensor:
+    """``sum_e Phi_e^T E_e Phi_e`` without forming the global matrix: `batch x k x k`.
+
+    ``basis``: `ndof x k` or `batch x ndof x k`, rows in the reduced dof order.
+    """
+    full = torch.zeros(*basis.shape[:-2], mesh.n_dof_full, basis.shape[-1], dtype=DTYPE)
+    full[..., torch.as_tensor(mesh.free), :] = basis
+    local = full[..., torch.as_tensor(mesh.element_dofs), :]  # [batch x] n_elem x n_local x k
+    pattern = "beik,beij,bejl->bkl" if basis.ndim == 3 else "eik,beij,ejl->bkl"
+    return torch.einsum(pattern, local, element_matrices, local)
+
+
 def assemble(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
              terms: Iterable[str] = ALL_TERMS, zeta: torch.Tensor | float = 0.0,
-             omega1: torch.Tensor | float | None = None) -> Matrices:
+             omega1: torch.Tensor | float | None = None,
+             basis: torch.Tensor | None = None) -> Matrices:
     """Assemble ``M, C, K`` (`batch x ndof x ndof` float64) for every batch member.
 
     Parameters
@@ -188,31 +226,44 @@ def assemble(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
         ``None`` for a beam at rest.
     terms : names of the switched-on terms (:data:`fem.terms.ALL_TERMS`).
     zeta : structural damping ratio (`batch` or scalar) of ``C_s = (2 zeta/omega_1) K_E``.
-    omega1 : first elastic frequency (rad/s, `batch` or scalar) for ``C_s``; computed
-        from the undamped stationary beam when ``None``.
+    omega1 : first elastic frequency (rad/s, `batch` or scalar) for ``C_s``; by default
+        that of the undamped beam at rest (:func:`stationary_frequency`).
+    basis : optional modal basis ``Phi`` (`ndof x k` or `batch x ndof x k`); then the
+        matrices ``Phi^T X Phi`` (`batch x k x k`) are assembled element by element,
+        never forming the `ndof x ndof` ones.
     """
     props = props.checked(mesh)
     batch = props.EI.shape[0]
     loads = (loads or Loads()).checked(mesh, batch)
     on = check_terms(terms)
-    distributed = [n for n in TERMS if n in on]
-    blocks = element_matrices(mesh, props, loads, distributed)
-    zeros = torch.zeros(batch, mesh.ndof, mesh.ndof, dtype=DTYPE)
-    M, C, K = (_scatter(mesh, blocks[m]) if m in blocks else zeros.clone() for m in "MCK")
-
-    tail_w, tail_s = mesh.end_dof("tail", "w"), mesh.end_dof("tail", "slope")
-    if "K_nc1" in on and tail_w is not None and tail_s is not None:
-        K[:, tail_w, tail_s] += loads.thrust
-    nose_w, nose_s = mesh.end_dof("nose", "w"), mesh.end_dof("nose", "slope")
-    if "K_nc2" in on and nose_w is not None and nose_s is not None:
-        K[:, nose_w, nose_s] -= loads.nose_force
-
     zeta_t = _as_batch(zeta, (batch,), "zeta")
+    damping = None
     if "C_s" in on and bool(torch.any(zeta_t != 0)):
-        K_E = _scatter(mesh, element_matrices(mesh, props, loads, ["K_E"])["K"])
         if omega1 is None:
-            from fem.eigen import first_elastic_frequency
-            omega1 = first_elastic_frequency(mesh, M, K_E)
-        omega1_t = _as_batch(omega1, (batch,), "omega1")
-        C = C + (2 * zeta_t / omega1_t)[:, None, None] * K_E
+            omega1 = stationary_frequency(mesh, props, on)
+        damping = 2 * zeta_t / _as_batch(omega1, (batch,), "omega1")
+    blocks = element_matrices(mesh, props, loads, [n for n in TERMS if n in on], damping)
+    if basis is None:
+        size = mesh.ndof
+        M, C, K = (_scatter(mesh, blocks[m]) if m in blocks
+                   else torch.zeros(batch, size, size, dtype=DTYPE) for m in "MCK")
+    else:
+        basis = torch.as_tensor(basis, dtype=DTYPE)
+        size = basis.shape[-1]
+        M, C, K = (_project(mesh, blocks[m], basis) if m in blocks
+                   else torch.zeros(batch, size, size, dtype=DTYPE) for m in "MCK")
+
+    def add_point(row: int | None, col: int | None, value: torch.Tensor) -> None:
+        if row is None or col is None:
+            return  # the end is constrained: the force does no work
+        if basis is None:
+            K[:, row, col] += value
+        else:
+            outer = basis[..., row, :, None] * basis[..., col, None, :]
+            K.add_(value[:, None, None] * outer)
+
+    if "K_nc1" in on:
+        add_point(mesh.end_dof("tail", "w"), mesh.end_dof("tail", "slope"), loads.thrust)
+    if "K_nc2" in on:
+        add_point(mesh.end_dof("nose", "w"), mesh.end_dof("nose", "slope"), -loads.nose_force)
     return Matrices(M, C, K)

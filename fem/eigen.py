@@ -11,48 +11,17 @@ import torch
 
 from fem.assembly import DTYPE, Matrices
 from fem.errors import NumericalError
-from fem.mesh import Mesh
-
-
-def _cholesky(M: torch.Tensor) -> torch.Tensor:
-    L, info = torch.linalg.cholesky_ex(M)
-    if bool(torch.any(info != 0)):
-        raise NumericalError("mass matrix is not positive definite: check rhoA > 0 and that "
-                             "M_T is switched on")
-    return L
-
-
-def stationary_modes(M: torch.Tensor, K: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Undamped modes of ``K phi = omega^2 M phi``, ascending.
-
-    Returns ``omega2`` (`batch x ndof`) and ``Phi`` (`batch x ndof x ndof`), columns
-    M-orthonormal (``Phi^T M Phi = I``). Rigid-body modes come first with
-    ``omega2 ~ 0`` (of either sign, from round-off).
-    """
-    L = _cholesky(M)
-    Linv_K = torch.linalg.solve_triangular(L, K, upper=False)
-    S = torch.linalg.solve_triangular(L, Linv_K.transpose(-1, -2), upper=False)
-    omega2, V = torch.linalg.eigh((S + S.transpose(-1, -2)) / 2)
-    Phi = torch.linalg.solve_triangular(L.transpose(-1, -2), V, upper=True)
-    return omega2, Phi
-
-
-def first_elastic_frequency(mesh: Mesh, M: torch.Tensor, K_E: torch.Tensor) -> torch.Tensor:
-    """First elastic frequency (rad/s) of the undamped stationary beam: `batch`."""
-    omega2, _ = stationary_modes(M, K_E)
-    return torch.sqrt(omega2[:, mesh.n_rigid])
+from fem.modes import cholesky, stationary_modes
 
 
 def state_matrix(m: Matrices) -> torch.Tensor:
     """``A = [[0, I], [-M^-1 K, -M^-1 C]]``: `batch x 2 ndof x 2 ndof` float64."""
-    L = _cholesky(m.M)
-    n = m.M.shape[-1]
-    batch = m.M.shape[0]
-    MinvK = torch.cholesky_solve(m.K, L)
-    MinvC = torch.cholesky_solve(m.C, L)
-    top = torch.cat([torch.zeros(batch, n, n, dtype=DTYPE),
-                     torch.eye(n, dtype=DTYPE).expand(batch, n, n)], dim=2)
-    return torch.cat([top, torch.cat([-MinvK, -MinvC], dim=2)], dim=1)
+    batch, n = m.M.shape[0], m.M.shape[-1]
+    A = torch.empty(batch, 2 * n, 2 * n, dtype=DTYPE)
+    A[:, :n, :n] = 0.0
+    A[:, :n, n:] = torch.eye(n, dtype=DTYPE)
+    A[:, n:, :] = torch.cholesky_solve(torch.cat([m.K, m.C], dim=2), cholesky(m.M)).neg_()
+    return A
 
 
 def sort_by_modulus(values: torch.Tensor, vectors: torch.Tensor | None = None):
@@ -76,8 +45,9 @@ def eigenvalues(m: Matrices, *, vectors: bool = False):
     complex128, columns, unit 2-norm); the first ``ndof`` rows are the displacements.
     """
     A = state_matrix(m)
-    if not bool(torch.isfinite(A).all()):
-        raise NumericalError("state matrix has non-finite entries")
+    if not bool(torch.isfinite(A.sum())):  # any NaN or inf entry makes the sum non-finite
+        raise NumericalError("state matrix has non-finite entries: check the loads and "
+                             "properties for NaN or overflow")
     if vectors:
         values, vecs = torch.linalg.eig(A)
         return sort_by_modulus(values, vecs)

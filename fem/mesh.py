@@ -125,6 +125,21 @@ class Mesh:
         fixed = [d for d in _CONSTRAINED[self.nose]] + [last + d for d in _CONSTRAINED[self.tail]]
         return np.setdiff1d(np.arange(self.n_dof_full), fixed)
 
+    @cached_property
+    def scatter_index(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where each local matrix entry lands in the reduced global matrix.
+
+        Returns ``(keep, index)``: a mask over the `n_elem x n_local x n_local` entries
+        (both dofs free) and, for the kept ones, the flat index ``row * ndof + col``.
+        """
+        reduced = np.full(self.n_dof_full, -1)
+        reduced[self.free] = np.arange(self.free.size)
+        local = reduced[self.element_dofs]
+        rows, cols = local[:, :, None], local[:, None, :]
+        keep = (rows >= 0) & (cols >= 0)
+        flat = rows * self.free.size + cols
+        return keep.reshape(-1), flat.reshape(-1)[keep.reshape(-1)]
+
     @property
     def ndof(self) -> int:
         return int(self.free.size)

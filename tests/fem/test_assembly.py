@@ -129,3 +129,17 @@ def test_shape_errors_name_the_field(rng):
         assemble(mesh, Properties.of_mesh(mesh, 2), Loads(speed=torch.ones(3)))
     with pytest.raises(InputError, match="terms: expected names among"):
         assemble(mesh, Properties.of_mesh(mesh), terms={"K_X"})
+
+
+@pytest.mark.parametrize(("nose", "tail", "shared"), [("free", "free", True),
+                                                      ("clamped", "pinned", False)])
+def test_direct_modal_assembly_equals_projection(rng, nose, tail, shared):
+    mesh = random_mesh(rng, 4, nose, tail)
+    props, loads, _ = random_state(rng, mesh, batch=3)
+    k = 7
+    basis = torch.as_tensor(rng.normal(size=(mesh.ndof, k) if shared else (3, mesh.ndof, k)))
+    full = assemble(mesh, props, loads, zeta=0.01)
+    reduced = assemble(mesh, props, loads, zeta=0.01, basis=basis)
+    for X, Xr in ((full.M, reduced.M), (full.C, reduced.C), (full.K, reduced.K)):
+        expected = basis.transpose(-1, -2) @ X @ basis
+        torch.testing.assert_close(Xr, expected, rtol=1e-11, atol=1e-11 * float(X.abs().max()))

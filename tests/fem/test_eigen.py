@@ -3,8 +3,9 @@ import pytest
 import torch
 
 from fem.assembly import Loads, Properties, assemble
-from fem.eigen import ReducedBasis, eigenvalues, state_matrix, stationary_modes
+from fem.eigen import ReducedBasis, eigenvalues, state_matrix
 from fem.mesh import Mesh, Segment
+from fem.modes import stationary_modes
 from fem.reference import loop_assemble, loop_eigenvalues
 from fem.stability import rigid_mask
 from fem.terms import ALL_TERMS

@@ -1,0 +1,170 @@
+"""Assembly and eigen-solution benchmark (issue 2 targets), one thread, one run.
+
+256 flight states of a 56-element free-free beam with every term on (the paper's
+two-stage vehicle geometry, spec section 7, under synthetic flight loads):
+
+(a) batched assembly vs the plain loop assembly           target >= 50x faster
+(b) batched assembly + eigenvalues vs eigenvalues alone   target: assembly adds <= 20 %
+(c) reduced basis (k = 24) vs full eigen-solution         target >= 20x faster,
+    six lowest elastic eigenvalues within 1e-4 relative; the reduced path builds the
+    basis and assembles directly in it (no `ndof x ndof` matrices); a sweep over k
+    shows what basis size the accuracy needs at the highest speeds.
+
+Flight states: speeds uniform in 20..950 m/s (Mach 0.06..2.8), thrust 4.5..5.5 MN,
+nose drag, normal force on the nose cone, burning stage 1, structural damping.
+
+Usage: python benchmarks/assembly.py [--json] [--states N]
+"""
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+
+from fem.assembly import DTYPE, Loads, Properties, assemble
+from fem.eigen import ReducedBasis, eigenvalues, state_matrix
+from fem.mesh import Mesh, Segment
+from fem.reference import loop_assemble
+from fem.stability import rigid_mask
+from fem.terms import ALL_TERMS
+
+torch.set_num_threads(1)
+
+# (length/l, elements, E/rho, I2/A) from the nose, l = 40 m (spec section 7)
+TABLE2 = [(0.01, 1, 2.5e7, 0.0625), (0.01, 1, 2.5e7, 0.1875), (0.02, 1, 2.5e7, 0.4202),
+          (0.02, 1, 2.5e7, 0.8008), (0.04, 2, 2.5e7, 1.3039), (0.45, 25, 2.564e7, 0.9744),
+          (0.45, 25, 2.564e7, 0.9744)]
+
+
+def paper_beam() -> Mesh:
+    segments = []
+    for frac, n, e_rho, i_a in TABLE2:
+        rhoA = 546.0 * np.sqrt(i_a / 0.9744)
+        segments.append(Segment(frac * 40.0, n, rhoA * e_rho * i_a, rhoA, rhoA * i_a,
+                                float(np.sqrt(2 * i_a))))
+    return Mesh(tuple(segments), p=3)
+
+
+def flight_states(mesh: Mesh, n: int, rng: np.random.Generator) -> tuple[Properties, Loads]:
+    c = rng.uniform(20.0, 950.0, n)
+    ft = rng.uniform(4.5e6, 5.5e6, n)
+    q = 0.5 * 1.225 * np.exp(-c / 900.0) * c**2
+    fs = 0.3 * q * np.pi * 1.396**2
+    x = mesh.x_quad[None]
+    P = fs[:, None, None] + (ft - fs)[:, None, None] * x / mesh.length
+    dCN = np.where(x < 2.4, 2 * np.pi * 1.615**2 / 2.4 * 2 * x / 2.4, 0.0)
+    t = lambda a: torch.as_tensor(a, dtype=DTYPE)  # noqa: E731
+    props = Properties.of_mesh(mesh, n)
+    burn = torch.as_tensor(mesh.x_nodes[:-1] >= 22.0, dtype=DTYPE).expand(n, -1)
+    props = Properties(props.EI, props.rhoA, props.rhoI, -50.0 * burn, -50.0 * 0.9744 * burn)
+    loads = Loads(speed=t(c), acceleration=t(ft / 2.15e4), dynamic_pressure=t(q), thrust=t(ft),
+                  nose_force=t(fs), axial_force=t(P), normal_force_slope=t(dCN).expand(n, -1, -1))
+    return props, loads
+
+
+def timed(func, repeat: int = 3):
+    best, result = np.inf, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = func()
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--states", type=int, default=256)
+    args = parser.parse_args()
+    rng = np.random.default_rng(2026)
+    mesh = paper_beam()
+    props, loads = flight_states(mesh, args.states, rng)
+    zeta = 0.05 / (4 * np.pi)
+
+    t_batch, m = timed(lambda: assemble(mesh, props, loads, zeta=zeta))
+
+    def loop() -> None:
+        for b in range(args.states):
+            pr = {k: getattr(props, k)[b].numpy() for k in ("EI", "rhoA", "rhoI",
+                                                            "rhoA_dot", "rhoI_dot")}
+            P0, P1 = float(loads.nose_force[b]), float(loads.thrust[b])
+            ld = {"c": float(loads.speed[b]), "cdot": float(loads.acceleration[b]),
+                  "q": float(loads.dynamic_pressure[b]), "f_t": P1, "f_s": P0,
+                  "P": lambda x, a=P0, b=P1: a + (b - a) * x / mesh.length,
+                  "dCN": lambda x: 2 * np.pi * 1.615**2 / 2.4 * 2 * x / 2.4 if x < 2.4 else 0.0}
+            loop_assemble(mesh, pr, ld, set(ALL_TERMS), zeta=zeta)
+    t_loop, _ = timed(loop, repeat=1)
+
+    A = state_matrix(m)
+    t_eig, _ = timed(lambda: torch.linalg.eigvals(A))
+    t_pipeline, full = timed(lambda: eigenvalues(assemble(mesh, props, loads, zeta=zeta)))
+
+    def reduced(k: int):
+        def run():
+            first = Properties(props.EI[:1], props.rhoA[:1], props.rhoI[:1])
+            stationary = assemble(mesh, first, terms={"M_T", "M_R", "K_E"})
+            basis = ReducedBasis.stationary(stationary.M, stationary.K, k)
+            return eigenvalues(assemble(mesh, props, loads, zeta=zeta, basis=basis.Phi[0]))
+        return run
+
+    def errors(red: torch.Tensor) -> np.ndarray:
+        """Relative errors of the six lowest elastic eigenvalues of every state."""
+        full_np, red_np = full.numpy(), red.numpy()
+        out = []
+        for b in range(args.states):
+            rigid = rigid_mask(red_np[b], mesh.n_rigid)
+            elastic = [j for j in np.argsort(np.abs(red_np[b]), kind="stable")
+                       if not rigid[j] and red_np[b, j].imag > 0][:6]
+            for j in elastic:
+                nearest = full_np[b][np.argmin(np.abs(full_np[b] - red_np[b, j]))]
+                out.append(abs(red_np[b, j] - nearest) / abs(nearest))
+        return np.array(out)
+
+    t_reduced, red = timed(reduced(24))
+    err24 = errors(red)
+    worst = float(err24.max())
+    by_k = []
+    for k in (32, 40, 48, 56):
+        t_k, red_k = timed(reduced(k))
+        by_k.append((k, t_pipeline / t_k, float(errors(red_k).max())))
+
+    result = {"assembly_speedup": t_loop / t_batch,
+              "reduced_by_k": [{"k": k, "speedup": sp, "max_rel_error": err}
+                               for k, sp, err in by_k],
+              "assembly_overhead": t_pipeline / t_eig - 1.0,
+              "reduced_speedup": t_pipeline / t_reduced,
+              "reduced_max_rel_error": worst,
+              "reduced_median_rel_error": float(np.median(err24))}
+    rows = [
+        ("(a) loop assembly / batched assembly", f"{t_loop:.3f} s / {t_batch * 1e3:.1f} ms",
+         f"{result['assembly_speedup']:.0f}x", ">= 50x"),
+        ("(b) assembly + eig vs eig alone", f"{t_pipeline:.3f} s / {t_eig:.3f} s",
+         f"+{100 * result['assembly_overhead']:.1f} %", "<= 20 %"),
+        ("(c) full / reduced (k = 24)", f"{t_pipeline:.3f} s / {t_reduced:.3f} s",
+         f"{result['reduced_speedup']:.0f}x", ">= 20x"),
+        ("(c) six lowest elastic, max rel. error", "", f"{worst:.1e}", "<= 1e-4"),
+        ("(c) six lowest elastic, median rel. error", "", f"{np.median(err24):.1e}", ""),
+        *((f"    k = {k}: speedup, max rel. error", "", f"{sp:.0f}x {err:.1e}", "")
+          for k, sp, err in by_k),
+    ]
+    if args.json:
+        print(json.dumps(result))
+        return
+    print(f"{args.states} flight states, {mesh.n_elem} elements, p = {mesh.p}, "
+          f"{mesh.ndof} dofs, one thread")
+    print(f"{'measure':<40} {'times':<24} {'result':>10}  target")
+    for r in rows:
+        print(f"{r[0]:<40} {r[1]:<24} {r[2]:>10}  {r[3]}")
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
