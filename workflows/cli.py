@@ -76,12 +76,17 @@ def cmd_validate(args: argparse.Namespace) -> int:
     if args.json:
         _print_json({"cases": [r.as_dict() for r in results]})
     else:
-        print(format_validation(results))
+        print(format_validation(results, markdown=getattr(args, "markdown", False)))
     return 0 if all(r.passed for r in results) else 1
 
 
-def format_validation(results: Sequence) -> str:
-    """The validation table as fixed-width text."""
+def format_validation(results: Sequence, *, markdown: bool = False) -> str:
+    """The validation table as fixed-width text, or as a Markdown table."""
+    if markdown:
+        lines = ["| case | reference | computed | rel. error | pass |", "|---|---|---|---|---|"]
+        lines += [f"| {r.name} | {r.reference:.10g} | {r.computed:.10g} | {r.rel_error:.2e} | "
+                  f"{'yes' if r.passed else 'NO'} |" for r in results]
+        return "\n".join(lines)
     lines = [f"{'case':<40} {'reference':>14} {'computed':>14} {'rel. error':>11}  pass"]
     for r in results:
         lines.append(f"{r.name:<40} {r.reference:>14.8g} {r.computed:>14.8g} "
@@ -114,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="run the validation suite (docs/validation.md)")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("demo", help="the main job on the built-in defaults")

@@ -1,0 +1,74 @@
+"""Docs that run: every YAML block of the case-format page loads and solves, the
+validation page is the table the code computes, and the README starts with the
+two commands."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from fem.case import Case
+from fem.stability import critical_parameter
+
+ROOT = Path(__file__).parents[1]
+
+
+def yaml_blocks(page: str) -> list[str]:
+    return re.findall(r"```yaml\n(.*?)```", (ROOT / page).read_text(), flags=re.S)
+
+
+@pytest.mark.parametrize("block", yaml_blocks("docs/case-format.md"))
+def test_case_format_examples_solve(block):
+    case = Case.from_dict(yaml.safe_load(block))
+    values = case.eigenvalues()
+    assert values.size == 2 * case.mesh.ndof and np.all(np.isfinite(values))
+
+
+def test_case_format_claims_hold():
+    first, beck, moving, _ = (Case.from_dict(yaml.safe_load(b))
+                              for b in yaml_blocks("docs/case-format.md"))
+    claims = [(first, "load", 100, 120, 109.69), (beck, "load", 15, 25, 20.051),
+              (moving, "speed", 1, 5, np.pi)]
+    for case, vary, lo, hi, stated in claims:
+        crit, _ = critical_parameter(case.evaluator(vary), lo, hi, n_rigid=case.mesh.n_rigid)
+        assert crit.value == pytest.approx(stated, abs=5e-3)
+
+
+def test_validation_page_is_the_computed_table():
+    from fem.validation import run_all
+
+    rows = {}
+    for line in (ROOT / "docs/validation.md").read_text().splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 5 and cells[0] not in ("case", "---"):
+            rows[cells[0]] = cells
+    results = run_all()
+    assert set(rows) == {r.name for r in results}
+    for r in results:
+        _, reference, computed, _, passed = rows[r.name]
+        assert float(reference) == pytest.approx(r.reference, rel=1e-9)
+        assert float(computed) == pytest.approx(r.computed, rel=1e-6)
+        assert passed == ("yes" if r.passed else "NO")
+
+
+def test_readme_starts_with_the_two_commands():
+    head = (ROOT / "README.md").read_text().splitlines()[:12]
+    text = "\n".join(head)
+    assert "make demo" in text and "make test" in text
+
+
+def test_readme_example_prints_what_it_says(tmp_path):
+    import subprocess
+    import sys
+
+    text = (ROOT / "README.md").read_text()
+    case = re.search(r"<<'YAML'\n(.*?)YAML\n", text, flags=re.S).group(1)
+    stated = re.search(r"# (critical load: .*)\n", text).group(1)
+    (tmp_path / "table1.yaml").write_text(case)
+    out = subprocess.run([sys.executable, "-m", "workflows.cli", "critical", "table1.yaml",
+                          "--vary", "load", "--range", "100:120"], cwd=tmp_path,
+                         capture_output=True, text=True, env={"PYTHONPATH": str(ROOT)})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == stated
