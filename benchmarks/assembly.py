@@ -6,9 +6,10 @@ two-stage vehicle geometry, spec section 7, under synthetic flight loads):
 (a) batched assembly vs the plain loop assembly           target >= 50x faster
 (b) batched assembly + eigenvalues vs eigenvalues alone   target: assembly adds <= 20 %
 (c) reduced basis (k = 24) vs full eigen-solution         target >= 20x faster,
-    six lowest elastic eigenvalues within 1e-4 relative; the reduced path builds the
-    basis and assembles directly in it (no `ndof x ndof` matrices); a sweep over k
-    shows what basis size the accuracy needs at the highest speeds.
+    six lowest elastic eigenvalues within 1e-4 relative. The reduced path builds the
+    basis, assembles directly in it (no `ndof x ndof` matrices) and applies the
+    modal-truncation correction to the 16 lowest eigenvalues; the plain Galerkin
+    values are reported beside it, for k = 24, 32, 48.
 
 Flight states: speeds uniform in 20..950 m/s (Mach 0.06..2.8), thrust 4.5..5.5 MN,
 nose drag, normal force on the nose cone, burning stage 1, structural damping.
@@ -29,7 +30,7 @@ import time
 import numpy as np
 import torch
 
-from fem.assembly import DTYPE, Loads, Properties, assemble
+from fem.assembly import DTYPE, Loads, Properties, assemble, element_system
 from fem.eigen import ReducedBasis, eigenvalues, state_matrix
 from fem.mesh import Mesh, Segment
 from fem.reference import loop_assemble
@@ -107,12 +108,15 @@ def main() -> None:
     t_eig, _ = timed(lambda: torch.linalg.eigvals(A))
     t_pipeline, full = timed(lambda: eigenvalues(assemble(mesh, props, loads, zeta=zeta)))
 
-    def reduced(k: int):
+    def reduced(k: int, corrected: bool):
         def run():
             first = Properties(props.EI[:1], props.rhoA[:1], props.rhoI[:1])
             stationary = assemble(mesh, first, terms={"M_T", "M_R", "K_E"})
             basis = ReducedBasis.stationary(stationary.M, stationary.K, k)
-            return eigenvalues(assemble(mesh, props, loads, zeta=zeta, basis=basis.Phi[0]))
+            system = element_system(mesh, props, loads, zeta=zeta)
+            if not corrected:
+                return eigenvalues(system.project(basis.Phi))
+            return basis.solve(system).corrected
         return run
 
     def errors(red: torch.Tensor) -> np.ndarray:
@@ -128,31 +132,40 @@ def main() -> None:
                 out.append(abs(red_np[b, j] - nearest) / abs(nearest))
         return np.array(out)
 
-    t_reduced, red = timed(reduced(24))
+    t_reduced, red = timed(reduced(24, corrected=True))
     err24 = errors(red)
     worst = float(err24.max())
+    t_plain, plain = timed(reduced(24, corrected=False))
+    err_plain = errors(plain)
     by_k = []
-    for k in (32, 40, 48, 56):
-        t_k, red_k = timed(reduced(k))
+    for k in (32, 48):
+        t_k, red_k = timed(reduced(k, corrected=False))
         by_k.append((k, t_pipeline / t_k, float(errors(red_k).max())))
 
     result = {"assembly_speedup": t_loop / t_batch,
-              "reduced_by_k": [{"k": k, "speedup": sp, "max_rel_error": err}
-                               for k, sp, err in by_k],
               "assembly_overhead": t_pipeline / t_eig - 1.0,
               "reduced_speedup": t_pipeline / t_reduced,
               "reduced_max_rel_error": worst,
-              "reduced_median_rel_error": float(np.median(err24))}
+              "reduced_median_rel_error": float(np.median(err24)),
+              "uncorrected": {"speedup": t_pipeline / t_plain,
+                              "max_rel_error": float(err_plain.max()),
+                              "median_rel_error": float(np.median(err_plain))},
+              "uncorrected_by_k": [{"k": k, "speedup": sp, "max_rel_error": err}
+                                   for k, sp, err in by_k]}
     rows = [
         ("(a) loop assembly / batched assembly", f"{t_loop:.3f} s / {t_batch * 1e3:.1f} ms",
          f"{result['assembly_speedup']:.0f}x", ">= 50x"),
         ("(b) assembly + eig vs eig alone", f"{t_pipeline:.3f} s / {t_eig:.3f} s",
          f"+{100 * result['assembly_overhead']:.1f} %", "<= 20 %"),
-        ("(c) full / reduced (k = 24)", f"{t_pipeline:.3f} s / {t_reduced:.3f} s",
+        ("(c) full / reduced (k = 24, corrected)", f"{t_pipeline:.3f} s / {t_reduced:.3f} s",
          f"{result['reduced_speedup']:.0f}x", ">= 20x"),
         ("(c) six lowest elastic, max rel. error", "", f"{worst:.1e}", "<= 1e-4"),
         ("(c) six lowest elastic, median rel. error", "", f"{np.median(err24):.1e}", ""),
-        *((f"    k = {k}: speedup, max rel. error", "", f"{sp:.0f}x {err:.1e}", "")
+        ("    uncorrected k = 24: speedup", f"{t_pipeline:.3f} s / {t_plain:.3f} s",
+         f"{t_pipeline / t_plain:.0f}x", ""),
+        ("    uncorrected k = 24: max, median error", "",
+         f"{err_plain.max():.1e} {np.median(err_plain):.1e}", ""),
+        *((f"    uncorrected k = {k}: speedup, max error", "", f"{sp:.0f}x {err:.1e}", "")
           for k, sp, err in by_k),
     ]
     if args.json:

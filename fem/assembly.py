@@ -9,7 +9,7 @@ float64, boundary conditions applied (constrained dofs removed).
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, cached_property
 
 import numpy as np
 import torch
@@ -139,15 +139,6 @@ def _integrate(mesh: Mesh, a: int, b: int, coefficient: torch.Tensor) -> torch.T
     return E * (jacobian[:, None, None] * scale[:, :, None] * scale[:, None, :])[None]
 
 
-def _scatter(mesh: Mesh, element_matrices: torch.Tensor) -> torch.Tensor:
-    """Sum element matrices into the global matrix, constrained dofs left out."""
-    batch = element_matrices.shape[0]
-    keep, index = (torch.as_tensor(a) for a in mesh.scatter_index)
-    out = torch.zeros(batch, mesh.ndof * mesh.ndof, dtype=DTYPE)
-    out.index_add_(1, index, element_matrices.reshape(batch, -1)[:, keep])
-    return out.reshape(batch, mesh.ndof, mesh.ndof)
-
-
 def element_matrices(mesh: Mesh, props: Properties, loads: Loads, names: Iterable[str],
                      damping: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
     """Signed element matrices of the given distributed terms, summed per target matrix.
@@ -195,21 +186,135 @@ def stationary_frequency(mesh: Mesh, props: Properties, terms: Iterable[str] = A
     masses = [n for n in ("M_T", "M_R") if n in set(terms)]
     blocks = element_matrices(mesh, props, Loads().checked(mesh, props.EI.shape[0]),
                               [*masses, "K_E"])
-    omega1 = first_elastic_frequency(_scatter(mesh, blocks["M"]), _scatter(mesh, blocks["K"]),
-                                     mesh.n_rigid)
+    stationary = ElementSystem(mesh, props.EI.shape[0], blocks).matrices()
+    omega1 = first_elastic_frequency(stationary.M, stationary.K, mesh.n_rigid)
     return omega1.expand(batch) if shared else omega1
 
 
-def _project(mesh: Mesh, element_matrices: torch.Tensor, basis: torch.Tensor) -> torch.Tensor:
-    """``sum_e Phi_e^T E_e Phi_e`` without forming the global matrix: `batch x k x k`.
+@dataclass(frozen=True)
+class ElementSystem:
+    """``M, C, K`` of a batch as element matrices and point entries, before assembly.
 
-    ``basis``: `ndof x k` or `batch x ndof x k`, rows in the reduced dof order.
+    ``blocks``: ``{"M", "C", "K"}`` -> `batch x n_elem x n_local x n_local` (absent:
+    zero); ``points``: entries ``(row, col, value)`` of ``K`` in reduced dof indices,
+    ``value`` `batch` (the follower forces). The same system can be scattered into
+    global matrices, projected onto a basis, or applied to vectors element by element.
     """
-    full = torch.zeros(*basis.shape[:-2], mesh.n_dof_full, basis.shape[-1], dtype=DTYPE)
-    full[..., torch.as_tensor(mesh.free), :] = basis
-    local = full[..., torch.as_tensor(mesh.element_dofs), :]  # [batch x] n_elem x n_local x k
-    pattern = "beik,beij,bejl->bkl" if basis.ndim == 3 else "eik,beij,ejl->bkl"
-    return torch.einsum(pattern, local, element_matrices, local)
+
+    mesh: Mesh
+    batch: int
+    blocks: dict[str, torch.Tensor]
+    points: tuple[tuple[int, int, torch.Tensor], ...] = ()
+
+    @cached_property
+    def stacked(self) -> torch.Tensor:
+        """``M, C, K`` element matrices stacked: `3 x batch x n_elem x n_local x n_local`."""
+        shape = (self.batch, self.mesh.n_elem, self.mesh.n_local, self.mesh.n_local)
+        return torch.stack([self.blocks[n] if n in self.blocks else torch.zeros(shape, dtype=DTYPE)
+                            for n in "MCK"])
+
+    def _with_points(self, out: torch.Tensor, entry) -> Matrices:
+        """Add ``value * entry(row, col)`` of each point to the K slot of ``out`` (`3 x ...`)."""
+        K = out[2]
+        for row, col, value in self.points:
+            term = entry(row, col)
+            K = K + value.reshape(-1, *([1] * (K.ndim - 1))) * term
+        return Matrices(out[0], out[1], K)
+
+    def matrices(self) -> Matrices:
+        """Global matrices, constrained dofs left out: each `batch x ndof x ndof`."""
+        n = self.mesh.ndof
+        keep, index = (torch.as_tensor(a) for a in self.mesh.scatter_index)
+        values = self.stacked.reshape(3 * self.batch, -1)[:, keep]
+        out = torch.zeros(3 * self.batch, n * n, dtype=DTYPE).index_add_(1, index, values)
+        out = out.reshape(3, self.batch, n, n)
+        K = out[2]
+        for row, col, value in self.points:
+            K[:, row, col] += value
+        return Matrices(out[0], out[1], K)
+
+    def _local(self, basis: torch.Tensor) -> torch.Tensor:
+        """A basis (`[batch x] ndof x k`) at each element's local dofs:
+        `[batch x] n_elem x n_local x k`, zero at constrained dofs."""
+        mesh = self.mesh
+        full = torch.zeros(*basis.shape[:-2], mesh.n_dof_full, basis.shape[-1],
+                           dtype=basis.dtype)
+        full[..., torch.as_tensor(mesh.free), :] = basis
+        return full[..., torch.as_tensor(mesh.element_dofs), :]
+
+    def project(self, basis: torch.Tensor) -> Matrices:
+        """``Phi^T X Phi`` element by element: each `batch x k x k`.
+
+        ``basis``: `ndof x k` (shared) or `batch x ndof x k`.
+        """
+        basis = torch.as_tensor(basis, dtype=DTYPE)
+        local = self._local(basis)
+        b = "b" if basis.ndim == 3 else ""
+        right = torch.einsum(f"xbeij,{b}ejl->xbeil", self.stacked, local)
+        out = torch.einsum(f"{b}eik,xbeil->xbkl", local, right)
+        return self._with_points(out, lambda r, c: basis[..., r, :, None]
+                                 * basis[..., c, None, :])
+
+    def diagonal(self, basis: torch.Tensor) -> Matrices:
+        """Diagonals of ``Psi^T X Psi``: each `batch x k` (``basis`` as in :meth:`project`)."""
+        basis = torch.as_tensor(basis, dtype=DTYPE)
+        local = self._local(basis)
+        if basis.ndim == 3:
+            right = torch.einsum("xbeij,bejk->xbeik", self.stacked, local)
+            out = (right * local).sum(dim=(2, 3))
+        else:  # one matrix product: (3 batch) x (n_elem n_local^2) @ (.. x k)
+            pairs = (local[:, :, None, :] * local[:, None, :, :]).reshape(-1, basis.shape[-1])
+            out = (self.stacked.reshape(3 * self.batch, -1) @ pairs).reshape(3, self.batch, -1)
+        return self._with_points(out, lambda r, c: basis[..., r, :] * basis[..., c, :])
+
+    def apply(self, u: torch.Tensor, *, transpose: bool = False) -> Matrices:
+        """``X u`` (or ``X^T u``) for ``X = M, C, K``, element by element.
+
+        ``u``: `batch x ndof x m`, real or complex; returns three tensors of its shape.
+        """
+        mesh = self.mesh
+        batch, _, m = u.shape
+        parts = torch.view_as_real(u).movedim(-1, -2).reshape(batch, -1, 2 * m) \
+            if u.is_complex() else u
+        free, dofs = torch.as_tensor(mesh.free), torch.as_tensor(mesh.element_dofs)
+        full = torch.zeros(batch, mesh.n_dof_full, parts.shape[-1], dtype=DTYPE)
+        full[:, free] = parts
+        E = self.stacked.transpose(-1, -2) if transpose else self.stacked
+        local = torch.einsum("xbeij,bejm->xbeim", E, full[:, dofs])
+        out = torch.zeros(3 * batch, mesh.n_dof_full, parts.shape[-1], dtype=DTYPE)
+        out.index_add_(1, dofs.reshape(-1), local.reshape(3 * batch, -1, parts.shape[-1]))
+        out = out.reshape(3, batch, mesh.n_dof_full, -1)[:, :, free]
+        if u.is_complex():
+            out = torch.view_as_complex(out.reshape(3, batch, -1, 2, m).movedim(-2, -1)
+                                        .contiguous())
+        M, C, K = out
+        for row, col, value in self.points:
+            src, dst = (row, col) if transpose else (col, row)
+            K[:, dst] += value[:, None].to(u.dtype) * u[:, src]
+        return Matrices(M, C, K)
+
+
+def element_system(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
+                   terms: Iterable[str] = ALL_TERMS, zeta: torch.Tensor | float = 0.0,
+                   omega1: torch.Tensor | float | None = None) -> ElementSystem:
+    """Element matrices and point entries of ``M, C, K`` (arguments as :func:`assemble`)."""
+    props = props.checked(mesh)
+    batch = props.EI.shape[0]
+    loads = (loads or Loads()).checked(mesh, batch)
+    on = check_terms(terms)
+    zeta_t = _as_batch(zeta, (batch,), "zeta")
+    damping = None
+    if "C_s" in on and bool(torch.any(zeta_t != 0)):
+        if omega1 is None:
+            omega1 = stationary_frequency(mesh, props, on)
+        damping = 2 * zeta_t / _as_batch(omega1, (batch,), "omega1")
+    blocks = element_matrices(mesh, props, loads, [n for n in TERMS if n in on], damping)
+    points = []
+    for term, end, value in (("K_nc1", "tail", loads.thrust), ("K_nc2", "nose", -loads.nose_force)):
+        row, col = mesh.end_dof(end, "w"), mesh.end_dof(end, "slope")
+        if term in on and row is not None and col is not None:  # a constrained end does no work
+            points.append((row, col, value))
+    return ElementSystem(mesh, batch, blocks, tuple(points))
 
 
 def assemble(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
@@ -232,38 +337,5 @@ def assemble(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
         matrices ``Phi^T X Phi`` (`batch x k x k`) are assembled element by element,
         never forming the `ndof x ndof` ones.
     """
-    props = props.checked(mesh)
-    batch = props.EI.shape[0]
-    loads = (loads or Loads()).checked(mesh, batch)
-    on = check_terms(terms)
-    zeta_t = _as_batch(zeta, (batch,), "zeta")
-    damping = None
-    if "C_s" in on and bool(torch.any(zeta_t != 0)):
-        if omega1 is None:
-            omega1 = stationary_frequency(mesh, props, on)
-        damping = 2 * zeta_t / _as_batch(omega1, (batch,), "omega1")
-    blocks = element_matrices(mesh, props, loads, [n for n in TERMS if n in on], damping)
-    if basis is None:
-        size = mesh.ndof
-        M, C, K = (_scatter(mesh, blocks[m]) if m in blocks
-                   else torch.zeros(batch, size, size, dtype=DTYPE) for m in "MCK")
-    else:
-        basis = torch.as_tensor(basis, dtype=DTYPE)
-        size = basis.shape[-1]
-        M, C, K = (_project(mesh, blocks[m], basis) if m in blocks
-                   else torch.zeros(batch, size, size, dtype=DTYPE) for m in "MCK")
-
-    def add_point(row: int | None, col: int | None, value: torch.Tensor) -> None:
-        if row is None or col is None:
-            return  # the end is constrained: the force does no work
-        if basis is None:
-            K[:, row, col] += value
-        else:
-            outer = basis[..., row, :, None] * basis[..., col, None, :]
-            K.add_(value[:, None, None] * outer)
-
-    if "K_nc1" in on:
-        add_point(mesh.end_dof("tail", "w"), mesh.end_dof("tail", "slope"), loads.thrust)
-    if "K_nc2" in on:
-        add_point(mesh.end_dof("nose", "w"), mesh.end_dof("nose", "slope"), -loads.nose_force)
-    return Matrices(M, C, K)
+    system = element_system(mesh, props, loads, terms=terms, zeta=zeta, omega1=omega1)
+    return system.matrices() if basis is None else system.project(basis)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import torch
 
-from fem.assembly import DTYPE, Matrices
+from fem.assembly import DTYPE, ElementSystem, Matrices
 from fem.errors import NumericalError
 from fem.modes import cholesky, stationary_modes
 
@@ -55,13 +55,28 @@ def eigenvalues(m: Matrices, *, vectors: bool = False):
 
 
 @dataclass(frozen=True)
+class ReducedSolution:
+    """Eigen-solution in a reduced basis.
+
+    ``values``: `batch x 2k` complex128, the plain Galerkin eigenvalues by modulus;
+    ``corrected``: the same with the ``count`` lowest replaced by ``values + delta``,
+    the leading modal-truncation correction; ``error``: `batch x count`, the estimate
+    ``|delta| / |lambda|`` of the plain values' relative error (NaN where the reduced
+    eigenvalue is zero).
+    """
+
+    values: torch.Tensor
+    corrected: torch.Tensor
+    error: torch.Tensor
+
+
+@dataclass(frozen=True)
 class ReducedBasis:
     """Projection onto the first ``k`` undamped stationary modes (rigid-body included).
 
-    ``Phi``: `batch x ndof x k` float64, M-orthonormal for the stationary mass matrix;
-    ``complement``: the remaining stationary modes, `batch x ndof x (ndof - k)`, used only
-    by the error estimate. The basis is built once per beam and reused for every flight
-    state of that beam (a batch of size 1 broadcasts over the flight states).
+    ``Phi``: `ndof x k` float64, M-orthonormal for the stationary mass matrix;
+    ``complement``: the remaining stationary modes, `ndof x (ndof - k)`, used by the
+    correction. Built once per beam, shared by every flight state of that beam.
     """
 
     Phi: torch.Tensor
@@ -69,61 +84,68 @@ class ReducedBasis:
 
     @classmethod
     def stationary(cls, M: torch.Tensor, K_E: torch.Tensor, k: int) -> "ReducedBasis":
+        """From one beam's mass and elastic stiffness (`ndof x ndof` or `1 x ndof x ndof`)."""
+        M, K_E = M.reshape(-1, *M.shape[-2:])[:1], K_E.reshape(-1, *K_E.shape[-2:])[:1]
         _, modes = stationary_modes(M, K_E)
         if not 1 <= k < modes.shape[-1]:
             raise ValueError(f"k: expected 1..{modes.shape[-1] - 1}, got {k}")
-        return cls(modes[:, :, :k], modes[:, :, k:])
+        return cls(modes[0, :, :k], modes[0, :, k:])
 
     @property
     def k(self) -> int:
         return int(self.Phi.shape[-1])
 
-    def project(self, m: Matrices) -> Matrices:
-        """``Phi^T X Phi`` for ``X = M, C, K``: each `batch x k x k`."""
-        P = self.Phi.expand(m.M.shape[0], -1, -1)
+    def solve(self, system: ElementSystem, *, count: int | None = None) -> ReducedSolution:
+        """Eigenvalues of ``system`` in this basis, with the truncation correction.
 
-        def proj(X: torch.Tensor) -> torch.Tensor:
-            return P.transpose(-1, -2) @ X @ P
-
-        return Matrices(proj(m.M), proj(m.C), proj(m.K))
-
-    def eigenvalues(self, m: Matrices, *, estimate: bool = True
-                    ) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Reduced eigenvalues (`batch x 2k` complex128, by modulus) and error estimates.
-
-        The estimate (`batch x 2k` float64, relative to ``|lambda|``) is the leading
-        Schur-complement correction from the truncated stationary modes ``Psi``:
-        ``delta lambda ~ (s^H Psi) D^-1 (Psi^T r) / (yl^H P'(lambda) y)``, with
-        ``P(lambda) = lambda^2 M + lambda C + K``, right and left residuals
-        ``r = P Phi y`` and ``s = P^H Phi yl`` of the lifted reduced eigenvectors, and
-        ``D = diag(Psi^T P(lambda) Psi)``.
+        With ``P(lambda) = lambda^2 M + lambda C + K``, reduced right and left
+        eigenvectors ``y, yl`` of ``lambda``, residuals ``r = P Phi y`` and
+        ``s = P^H Phi yl``, and ``D = diag(Psi^T P(lambda) Psi)`` over the truncated modes
+        ``Psi``, the leading Schur-complement correction is
+        ``delta = (s^H Psi) D^-1 (Psi^T r) / (yl^H (2 lambda M_r + C_r) y)``. It is computed
+        for the ``count`` (default ``k``) lowest eigenvalues by modulus, once per
+        conjugate pair; no `ndof x ndof` matrix is formed.
         """
-        reduced = self.project(m)
-        A = state_matrix(reduced)
-        values, right = torch.linalg.eig(A)
+        count = self.k if count is None else min(count, 2 * self.k)
+        reduced = system.project(self.Phi)
+        values, right = torch.linalg.eig(state_matrix(reduced))
         values, right = sort_by_modulus(values, right)
-        if not estimate:
-            return values, None
-        k, batch = self.k, m.M.shape[0]
-        left = torch.linalg.inv(right).conj().transpose(-1, -2)  # columns: left state vectors
+        # one of each conjugate pair among the lowest `count`: Im >= 0 (ties: the first)
+        low = values[:, :count]
+        partner = torch.argmin((low[:, :, None] - low[:, None, :].conj()).abs(), dim=2)
+        index = torch.arange(count).expand_as(partner)
+        upper = (low.imag > 0) | ((low.imag == 0) & (partner >= index))
+        width = int(upper.sum(1).max())
+        pick = torch.argsort((~upper).to(torch.int8), dim=1, stable=True)[:, :width]
+        lam = torch.gather(low, 1, pick)
+        delta = self._correction(system, reduced, lam, right, pick)
+        delta = torch.where(torch.gather(upper, 1, pick), delta, torch.zeros_like(delta))
+        full_delta = torch.zeros_like(low).scatter_add_(1, pick, delta)
+        full_delta = full_delta + torch.where(
+            partner != index, torch.gather(full_delta, 1, partner).conj(), 0)
+        corrected = values.clone()
+        corrected[:, :count] += full_delta
+        return ReducedSolution(values, corrected, full_delta.abs() / low.abs())
+
+    def _correction(self, system: ElementSystem, reduced: Matrices, lam: torch.Tensor,
+                    right: torch.Tensor, pick: torch.Tensor) -> torch.Tensor:
+        """``delta`` (`batch x m`) for the eigenvalues ``lam`` at columns ``pick``."""
         cplx = torch.complex128
-        Mr = reduced.M.to(cplx)
-        y = right[:, :k, :]
-        yl = torch.linalg.solve(Mr, left[:, k:, :])  # quadratic left vectors (see docs)
-        Phi = self.Phi.expand(batch, -1, -1).to(cplx)
-        Psi = self.complement.expand(batch, -1, -1).to(cplx)
-        lam = values[:, None, :]
-        Mc, Cc, Kc = (X.to(cplx) for X in (m.M, m.C, m.K))
-        u, ul = Phi @ y, Phi @ yl
-        r = lam**2 * (Mc @ u) + lam * (Cc @ u) + Kc @ u
-        s = lam.conj()**2 * (Mc @ ul) + lam.conj() * (Cc.transpose(-1, -2) @ ul) \
-            + Kc.transpose(-1, -2) @ ul
-        def diag(X: torch.Tensor) -> torch.Tensor:
-            return torch.einsum("bnj,bnm,bmj->bj", Psi, X, Psi)[:, :, None]
-        D = lam**2 * diag(Mc) + lam * diag(Cc) + diag(Kc)
-        coupling = ((Psi.transpose(-1, -2) @ s).conj() * (Psi.transpose(-1, -2) @ r) / D).sum(1)
-        slope = (2 * values * (yl.conj() * (Mr @ y)).sum(1)
+        k = self.k
+        cols = pick[:, None, :].expand(-1, right.shape[1], -1)
+        vectors = torch.gather(right, 2, cols)
+        left_all = torch.linalg.inv(right).conj().transpose(-1, -2)
+        left = torch.gather(left_all, 2, cols)
+        y = vectors[:, :k]
+        yl = torch.linalg.solve(reduced.M.to(cplx), left[:, k:])
+        Phi, Psi_T = self.Phi.to(cplx), self.complement.T.to(cplx)
+        z = lam[:, None, :]
+        Xu = system.apply(Phi @ y)
+        Xs = system.apply(Phi @ yl, transpose=True)
+        r = Psi_T @ (z**2 * Xu.M + z * Xu.C + Xu.K)
+        s = Psi_T @ (z.conj()**2 * Xs.M + z.conj() * Xs.C + Xs.K)
+        d = system.diagonal(self.complement)
+        D = z**2 * d.M[:, :, None] + z * d.C[:, :, None] + d.K[:, :, None]
+        slope = (2 * lam * (yl.conj() * (reduced.M.to(cplx) @ y)).sum(1)
                  + (yl.conj() * (reduced.C.to(cplx) @ y)).sum(1))
-        tiny = torch.finfo(DTYPE).tiny
-        rel = (coupling / slope).abs() / values.abs().clamp_min(tiny)
-        return values, rel
+        return (s.conj() * r / D).sum(1) / slope

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from fem.assembly import Loads, Properties, assemble
+from fem.assembly import Loads, Properties, assemble, element_system
 from fem.errors import InputError
 from fem.mesh import Mesh, Segment
 from fem.reference import loop_assemble
@@ -143,3 +143,26 @@ def test_direct_modal_assembly_equals_projection(rng, nose, tail, shared):
     for X, Xr in ((full.M, reduced.M), (full.C, reduced.C), (full.K, reduced.K)):
         expected = basis.transpose(-1, -2) @ X @ basis
         torch.testing.assert_close(Xr, expected, rtol=1e-11, atol=1e-11 * float(X.abs().max()))
+
+
+@pytest.mark.parametrize(("nose", "tail"), [("free", "free"), ("clamped", "pinned")])
+def test_element_system_products_equal_matrix_products(rng, nose, tail):
+    mesh = random_mesh(rng, 5, nose, tail)
+    props, loads, _ = random_state(rng, mesh, batch=2)
+    system = element_system(mesh, props, loads, zeta=0.01)
+    full = system.matrices()
+    shape = (2, mesh.ndof, 3)
+    u = torch.as_tensor(rng.normal(size=shape) + 1j * rng.normal(size=shape))
+    for transpose in (False, True):
+        got = system.apply(u, transpose=transpose)
+        for X, Xu in ((full.M, got.M), (full.C, got.C), (full.K, got.K)):
+            X = X.transpose(-1, -2) if transpose else X
+            torch.testing.assert_close(Xu, X.to(u.dtype) @ u, rtol=1e-12,
+                                       atol=1e-12 * float(X.abs().max()))
+    for basis in (torch.as_tensor(rng.normal(size=(mesh.ndof, 4))),
+                  torch.as_tensor(rng.normal(size=(2, mesh.ndof, 4)))):
+        diag = system.diagonal(basis)
+        for X, d in ((full.M, diag.M), (full.C, diag.C), (full.K, diag.K)):
+            expected = torch.diagonal(basis.transpose(-1, -2) @ X @ basis, dim1=-2, dim2=-1)
+            torch.testing.assert_close(d, expected.expand_as(d), rtol=1e-11,
+                                       atol=1e-11 * float(X.abs().max()))

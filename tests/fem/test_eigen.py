@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from fem.assembly import Loads, Properties, assemble
+from fem.assembly import Loads, Properties, assemble, element_system
 from fem.eigen import ReducedBasis, eigenvalues, state_matrix
 from fem.mesh import Mesh, Segment
 from fem.modes import stationary_modes
@@ -76,31 +76,41 @@ def vehicle_like(batch: int, rng: np.random.Generator):
     return mesh, Properties.of_mesh(mesh, batch), loads
 
 
-def test_reduced_basis_error_estimate_tracks_the_true_error(rng):
+def lowest_elastic_errors(reduced: np.ndarray, full: np.ndarray, n_rigid: int, count: int = 6):
+    """Indices of the ``count`` lowest elastic eigenvalues (upper half plane) of each
+    member and the full-model eigenvalue nearest each: two `batch x count` arrays."""
+    picks, nearest = [], []
+    for b in range(full.shape[0]):
+        rigid = rigid_mask(reduced[b], n_rigid)
+        js = [j for j in np.argsort(np.abs(reduced[b]), kind="stable")
+              if not rigid[j] and reduced[b, j].imag > 0][:count]
+        picks.append(js)
+        nearest.append([full[b][np.argmin(np.abs(full[b] - reduced[b, j]))] for j in js])
+    return np.array(picks), np.array(nearest)
+
+
+def test_reduced_basis_error_estimate_and_correction(rng):
     """The estimate is the leading Schur-complement term; what it leaves out (the
     off-diagonal coupling among truncated modes, second-order terms) is a small share
-    of it for these loads, so it must land within 25 % of the true error, for the
-    six lowest elastic eigenvalues, and both must fall as k grows."""
+    of it for these loads, so it must land within 25 % of the true error of the plain
+    reduced eigenvalues, and applying it must leave at most 25 % of that error, for
+    the six lowest elastic eigenvalues; the plain error must fall as k grows."""
     mesh, props, loads = vehicle_like(6, rng)
-    m = assemble(mesh, props, loads, zeta=0.004)
-    full = eigenvalues(m).numpy()
-    stationary = assemble(mesh, props, terms={"M_T", "M_R", "K_E"})
+    system = element_system(mesh, props, loads, zeta=0.004)
+    full = eigenvalues(system.matrices()).numpy()
+    stationary = assemble(mesh, Properties.of_mesh(mesh), terms={"M_T", "M_R", "K_E"})
     worst = []
     for k in (12, 24, 36):
-        basis = ReducedBasis.stationary(stationary.M[:1], stationary.K[:1], k)
-        reduced, estimate = basis.eigenvalues(m)
-        reduced, estimate = reduced.numpy(), estimate.numpy()
-        errors = []
-        for b in range(full.shape[0]):
-            rigid = rigid_mask(reduced[b], mesh.n_rigid)
-            elastic = [j for j in np.argsort(np.abs(reduced[b]))
-                       if not rigid[j] and reduced[b, j].imag > 0][:6]
-            for j in elastic:
-                nearest = full[b][np.argmin(np.abs(full[b] - reduced[b, j]))]
-                actual = abs(reduced[b, j] - nearest) / abs(nearest)
-                assert estimate[b, j] == pytest.approx(actual, rel=0.25)
-                errors.append(actual)
-        worst.append(max(errors))
+        solution = ReducedBasis.stationary(stationary.M, stationary.K, k).solve(system, count=16)
+        plain, corrected = solution.values.numpy(), solution.corrected.numpy()
+        estimate = solution.error.numpy()
+        picks, nearest = lowest_elastic_errors(plain, full, mesh.n_rigid)
+        rows = np.arange(full.shape[0])[:, None]
+        actual = np.abs(plain[rows, picks] - nearest) / np.abs(nearest)
+        after = np.abs(corrected[rows, picks] - nearest) / np.abs(nearest)
+        np.testing.assert_allclose(estimate[rows, picks], actual, rtol=0.25)
+        assert np.all(after <= 0.25 * actual)
+        worst.append(actual.max())
     assert worst[0] > worst[1] > worst[2]
 
 
