@@ -97,7 +97,9 @@ class Sweep:
         return out
 
 
-def _order_branches(values: np.ndarray, n_rigid: int) -> tuple[np.ndarray, np.ndarray, float]:
+def label_branches(values: np.ndarray, n_rigid: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """Rigid mask, bending mode number (0 for rigid) and ``omega_1`` of the eigenvalues
+    (`n_eig`) at the start of a sweep: elastic pairs numbered by modulus."""
     rigid = rigid_mask(values, n_rigid)
     elastic = np.flatnonzero(~rigid)
     mode = np.zeros(values.size, dtype=int)
@@ -128,7 +130,7 @@ def track(evaluate: Evaluate, grid: np.ndarray, *, n_rigid: int, max_refine: int
         order = np.argsort(params, kind="stable")
         params, values = params[order], values[order]
     ordered, ambiguous = _follow(values, elastic)
-    rigid, mode, omega1 = _order_branches(ordered[0], n_rigid)
+    rigid, mode, omega1 = label_branches(ordered[0], n_rigid)
     return Sweep(params, ordered, rigid, mode, omega1, int(np.sum(ambiguous)))
 
 

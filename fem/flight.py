@@ -1,0 +1,98 @@
+"""Flight states of a vehicle along its trajectory, as batched assembler input.
+
+For samples of the uncertain parameters (:mod:`fem.parameters`) and Mach numbers,
+:func:`flight_system` builds the element properties (propellant burned so far,
+stiffness scaled), the loads (speed, acceleration, dynamic pressure, thrust, nose
+drag, the axial force distribution ``P(x)`` of eq 43 and the slender-body normal
+force slope) and the :class:`fem.assembly.ElementSystem` of every state.
+Batch order: sample-major, `n_samples x n_mach` flattened.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from fem.aerodynamics import normal_force_slope
+from fem.assembly import DTYPE, ElementSystem, Loads, Properties, element_system
+from fem.parameters import Parameters
+from fem.terms import ALL_TERMS
+from fem.trajectory import PressureProfile, State, Trajectories, constant_pressure
+from fem.vehicle import Vehicle
+
+
+def axial_force(vehicle: Vehicle, state: State, x: np.ndarray) -> np.ndarray:
+    """Compressive ``P(x)`` (eq 43 generalised): `n_samples x n_mach x *x.shape`.
+
+    ``P(x) = f_s + p_x x + a ∫_0^x rhoA dx - p_c A_c [x > l_1]`` with ``a`` the sensed
+    acceleration and ``rhoA`` the current mass per length (burned propellant removed
+    uniformly from the motor). At the tail ``P(l^-) = f_t - p_c A_c``.
+    """
+    mesh = vehicle.mesh
+    nodes = mesh.x_nodes
+    burned_per_length = state.burned[..., None] / vehicle.burn_length * vehicle.burning
+    rhoA = vehicle.rhoA0 - burned_per_length  # ... x n_elem
+    cumulative = np.concatenate([np.zeros(rhoA.shape[:-1] + (1,)),
+                                 np.cumsum(rhoA * mesh.lengths, axis=-1)], axis=-1)
+    element = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, mesh.n_elem - 1)
+    mass_ahead = cumulative[..., element] + rhoA[..., element] * (x - nodes[element])
+    motor = (x > vehicle.motor_front).astype(float)
+    extra = (Ellipsis,) + (None,) * x.ndim
+    return (state.nose_drag[extra] + state.friction_per_length[extra] * x
+            + state.sensed_acceleration[extra] * mass_ahead
+            - state.chamber_pressure[extra] * vehicle.port_area * motor)
+
+
+@dataclass(frozen=True)
+class FlightBatch:
+    """Flight states of `n_samples x n_mach` and their element system (batch flattened)."""
+
+    state: State
+    system: ElementSystem
+    props: Properties
+    loads: Loads
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.state.mach.shape
+
+
+def trajectories(vehicle: Vehicle, params: Parameters, *,
+                 profile: PressureProfile = constant_pressure,
+                 max_mach: float | None = None) -> Trajectories:
+    p = params.resolved(vehicle.chamber_pressure)
+    return Trajectories(vehicle, nose_drag_scale=p.nose_drag_scale,
+                        friction_scale=p.friction_scale, chamber_pressure=p.chamber_pressure,
+                        profile=profile, max_mach=max_mach)
+
+
+def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
+                  trajectory: Trajectories, *, rows: np.ndarray | None = None,
+                  terms=ALL_TERMS) -> FlightBatch:
+    """Element system of the samples ``rows`` (default: all) at Mach numbers ``mach``.
+
+    ``mach``: `n_mach` shared, or `n_rows x n_mach` (each sample its own).
+    ``trajectory`` must come from :func:`trajectories` with the same ``params``.
+    """
+    p = params.resolved(vehicle.chamber_pressure)
+    if rows is not None:
+        p = p.take(np.asarray(rows))
+    state = trajectory.at_mach(mach, rows)
+    n, m = state.mach.shape
+    flat = lambda a: np.asarray(a).reshape(-1)  # noqa: E731
+    stiffness = np.repeat(p.stiffness_scale, m)
+    props = vehicle.properties(stiffness, flat(state.burned), flat(state.mass_flow))
+    x = vehicle.mesh.x_quad
+    P = axial_force(vehicle, state, x).reshape(n * m, *x.shape)
+    dCN = normal_force_slope(x, vehicle.element_centres, vehicle.element_radii)
+    dCN = np.repeat(p.normal_force_scale, m)[:, None, None] * dCN[None]
+    t = lambda a: torch.as_tensor(np.asarray(a), dtype=DTYPE)  # noqa: E731
+    loads = Loads(speed=t(flat(state.speed)), acceleration=t(flat(state.acceleration)),
+                  dynamic_pressure=t(flat(state.dynamic_pressure)),
+                  thrust=t(flat(state.thrust)), nose_force=t(flat(state.nose_drag)),
+                  axial_force=t(P), normal_force_slope=t(dCN))
+    # omega_1 of the undamped vehicle at rest scales with sqrt(EI) (K_E linear in EI)
+    omega1 = vehicle.omega1 * np.sqrt(stiffness)
+    system = element_system(vehicle.mesh, props, loads, terms=terms, zeta=vehicle.zeta,
+                            omega1=t(omega1))
+    return FlightBatch(state, system, props, loads)

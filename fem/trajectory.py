@@ -1,0 +1,191 @@
+"""Trajectories from rest (eq 59) of many samples at once.
+
+``cdot = (f_t - f_s - p_x l) / M(t)`` (minus ``g`` in vertical ascent when gravity is
+on), ``h' = c``, burned mass ``m_b' = mdot``. All samples are integrated together by
+``solve_ivp`` with the speed ``c`` as the independent variable (``dt/dc = 1 / cdot``,
+``dh/dc = c / cdot``, ``dm_b/dc = mdot / cdot``): ``c`` rises monotonically while the
+motor burns, so every sample shares one grid of speeds, and a sweep in sea-level
+Mach number needs no inversion. The integration stops at a terminal event, the
+burnout of the last sample; each sample's own burnout is located on the dense
+output. (Past its own burnout a sample's equations run on as if still burning; no
+state past burnout is ever returned.)
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from fem.aerodynamics import nose_axial_coefficient, skin_friction_coefficient
+from fem.atmosphere import SEA_LEVEL_SPEED_OF_SOUND, air
+from fem.errors import InputError, NumericalError
+from fem.vehicle import Vehicle
+
+G0 = 9.80665
+PressureProfile = Callable[[np.ndarray], np.ndarray]
+"""Chamber pressure ratio ``p_c(M) / p_c`` against Mach number."""
+
+
+def constant_pressure(mach: np.ndarray) -> np.ndarray:
+    return np.ones_like(np.asarray(mach, dtype=float))
+
+
+def tabulated_profile(mach: list[float], ratio: list[float]) -> PressureProfile:
+    """A piecewise-linear ``p_c(M) / p_c``, held beyond its ends."""
+    m, r = np.asarray(mach, dtype=float), np.asarray(ratio, dtype=float)
+    if m.size < 1 or m.size != r.size or np.any(np.diff(m) <= 0) or np.any(r <= 0):
+        raise InputError("pc-profile: expected increasing Mach numbers with positive ratios, "
+                         f"got mach={m.tolist()}, ratio={r.tolist()}")
+    return lambda mach: np.interp(mach, m, r)
+
+
+@dataclass(frozen=True)
+class State:
+    """Flight states: every field `n_samples x n_mach`."""
+
+    mach: np.ndarray
+    time: np.ndarray
+    speed: np.ndarray
+    acceleration: np.ndarray  # cdot, m/s²
+    sensed_acceleration: np.ndarray  # cdot + g in vertical ascent with gravity, else cdot
+    altitude: np.ndarray
+    dynamic_pressure: np.ndarray
+    mass: np.ndarray
+    burned: np.ndarray
+    chamber_pressure: np.ndarray
+    thrust: np.ndarray
+    mass_flow: np.ndarray
+    nose_drag: np.ndarray  # f_s, N
+    friction_per_length: np.ndarray  # p_x, N/m
+
+
+class Trajectories:
+    """Flights of one vehicle for many samples of the aerodynamic and motor scales.
+
+    ``nose_drag_scale``, ``friction_scale``, ``chamber_pressure`` (Pa): `n_samples`.
+    """
+
+    def __init__(self, vehicle: Vehicle, *, nose_drag_scale=1.0, friction_scale=1.0,
+                 chamber_pressure=None, profile: PressureProfile = constant_pressure,
+                 max_mach: float | None = None):
+        p_c = vehicle.chamber_pressure if chamber_pressure is None else chamber_pressure
+        arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float))
+                                       for a in (nose_drag_scale, friction_scale, p_c)))
+        self.nose_drag_scale, self.friction_scale, self.chamber_pressure = arrays
+        self.vehicle, self.profile = vehicle, profile
+        self.n = self.chamber_pressure.size
+        self._solve(max_mach)
+
+    def forces(self, c: np.ndarray, h: np.ndarray, burned: np.ndarray,
+               rows: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Thrust, flow, drag and accelerations of the samples ``rows`` (default: all):
+        arguments and results `n_rows [x m]`."""
+        v = self.vehicle
+        rows = slice(None) if rows is None else np.asarray(rows)
+        col = (rows,) + (None,) * (np.ndim(c) - 1)
+        atm = air(h)
+        mach = self.mach_of(c, atm.speed_of_sound)
+        p_c = self.chamber_pressure[col] * self.profile(mach)
+        perf = v.nozzle.performance(p_c, atm.pressure)
+        q = 0.5 * atm.density * c**2
+        f_s = self.nose_drag_scale[col] * nose_axial_coefficient(mach, v.cone_half_angle_deg) \
+            * q * v.reference_area
+        reynolds = atm.density * c * v.mesh.length / atm.viscosity
+        p_x = self.friction_scale[col] * skin_friction_coefficient(reynolds) * q \
+            * v.wetted_area / v.mesh.length
+        mass = v.mass - burned
+        sensed = (perf.thrust - f_s - p_x * v.mesh.length) / mass
+        gravity = G0 if v.spec.flight.gravity else 0.0
+        return {"mach": mach, "p_c": p_c, "thrust": perf.thrust, "mdot": perf.mass_flow,
+                "q": q, "f_s": f_s, "p_x": p_x, "mass": mass, "sensed": sensed,
+                "cdot": sensed - gravity}
+
+    def mach_of(self, c: np.ndarray, local_speed_of_sound: np.ndarray) -> np.ndarray:
+        if self.vehicle.spec.flight.mach_reference == "local":
+            return c / local_speed_of_sound
+        return c / SEA_LEVEL_SPEED_OF_SOUND
+
+    def _solve(self, max_mach: float | None) -> None:
+        v, n = self.vehicle, self.n
+        f0 = self.forces(np.zeros(n), np.zeros(n), np.zeros(n))
+        if not np.all(f0["cdot"] > 0):
+            raise InputError("motor: thrust at lift-off does not exceed the weight and drag; "
+                             "raise chamber_pressure or target_thrust")
+
+        def rhs(c: float, y: np.ndarray) -> np.ndarray:
+            t, h, burned = y.reshape(3, n)
+            f = self.forces(np.full(n, c), h, burned)
+            cdot = f["cdot"]
+            if np.any(cdot <= 0):
+                raise NumericalError("trajectory: the vehicle stops accelerating before "
+                                     "burnout; a Mach sweep needs a monotonic speed")
+            return np.concatenate([1 / cdot, c / cdot, f["mdot"] / cdot])
+
+        def last_burnout(c: float, y: np.ndarray) -> float:
+            return float(np.min(y[2 * n :] - v.propellant_mass))
+        last_burnout.terminal = True
+        last_burnout.direction = 1
+
+        # enough speed for any burnout: the ideal rocket's delta-v with the largest V_e
+        ve = float(np.max(v.nozzle.performance(self.chamber_pressure * 2).exit_velocity))
+        c_end = 1.5 * ve * np.log(v.mass / (v.mass - v.propellant_mass)) + 10.0
+        if max_mach is not None:
+            c_end = min(c_end, max_mach * SEA_LEVEL_SPEED_OF_SOUND * 1.5 + 10.0)
+        sol = solve_ivp(rhs, (0.0, c_end), np.zeros(3 * n), events=last_burnout,
+                        dense_output=True, rtol=1e-10, atol=1e-8)
+        if sol.status < 0:
+            raise NumericalError(f"trajectory: integration failed ({sol.message})")
+        self._sol, self.c_end = sol, float(sol.t[-1])
+        self._locate_burnout()
+
+    def _state_at_speed(self, c: np.ndarray, rows: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``t, h, m_b`` at speeds ``c`` (`n_rows x m`, each row its own speeds) of the
+        samples ``rows`` (default: all)."""
+        rows = np.arange(self.n) if rows is None else np.asarray(rows)
+        flat = np.clip(c.reshape(-1), 0.0, self.c_end)
+        out = self._sol.sol(flat).reshape(3, self.n, flat.size)
+        index = np.arange(flat.size).reshape(c.shape)
+        sample = rows[:, None]
+        return out[0][sample, index], out[1][sample, index], out[2][sample, index]
+
+    def _locate_burnout(self) -> None:
+        grid = np.linspace(0.0, self.c_end, 4001)
+        burned = self._sol.sol(grid)[2 * self.n :]  # n x grid
+        reached = burned >= self.vehicle.propellant_mass
+        if not np.all(reached[:, -1]):
+            raise NumericalError("trajectory: a sample did not burn out within the "
+                                 f"integration range (speed {self.c_end:.0f} m/s)")
+        first = np.argmax(reached, axis=1)
+        c = grid[first].astype(float)
+        for _ in range(6):  # Newton on m_b(c) = m_prop, dm_b/dc = mdot / cdot
+            t, h, m_b = self._state_at_speed(c[:, None])
+            f = self.forces(c[:, None], h, m_b)
+            c = np.clip(c - (m_b[:, 0] - self.vehicle.propellant_mass)
+                        / (f["mdot"][:, 0] / f["cdot"][:, 0]), 0.0, self.c_end)
+        t, h, _ = self._state_at_speed(c[:, None])
+        self.burnout_speed = c
+        self.burnout_time = t[:, 0]
+        self.burnout_mach = self.mach_of(c, air(h[:, 0]).speed_of_sound)
+
+    def at_mach(self, mach: np.ndarray, rows: np.ndarray | None = None) -> State:
+        """States at Mach numbers ``mach`` (`n_mach`, or `n_rows x n_mach`) of the samples
+        ``rows`` (default: all)."""
+        rows = np.arange(self.n) if rows is None else np.asarray(rows)
+        mach = np.asarray(mach, dtype=float)
+        mach = np.broadcast_to(mach if mach.ndim == 2 else mach[None], (rows.size, mach.shape[-1]))
+        if np.any(mach < 0) or np.any(mach > self.burnout_mach[rows, None] + 1e-9):
+            raise InputError(f"mach: expected 0..burnout (Mach {self.burnout_mach[rows].min():.4f}"
+                             f" for the earliest sample), got {mach.min():g}..{mach.max():g}")
+        c = mach * SEA_LEVEL_SPEED_OF_SOUND
+        if self.vehicle.spec.flight.mach_reference == "local":  # invert M = c / a(h(c))
+            for _ in range(20):
+                _, h, _ = self._state_at_speed(c, rows)
+                c = mach * air(h).speed_of_sound
+        t, h, m_b = self._state_at_speed(c, rows)
+        f = self.forces(c, h, m_b, rows)
+        return State(mach=f["mach"], time=t, speed=c, acceleration=f["cdot"],
+                     sensed_acceleration=f["sensed"], altitude=h, dynamic_pressure=f["q"],
+                     mass=f["mass"], burned=m_b, chamber_pressure=f["p_c"], thrust=f["thrust"],
+                     mass_flow=f["mdot"], nose_drag=f["f_s"], friction_per_length=f["p_x"])
