@@ -18,7 +18,7 @@ from fem.elements import reference_basis, slope_dofs
 from fem.errors import InputError
 from fem.mesh import Mesh
 from fem.modes import first_elastic_frequency
-from fem.quadrature import gauss_legendre
+from fem.quadrature import element_rule
 from fem.terms import ALL_TERMS, TERMS, Fields, check_terms
 
 DTYPE = torch.float64
@@ -105,9 +105,9 @@ class Matrices:
 
 
 @cache
-def _weighted_products(p: int, n_quad: int, a: int, b: int) -> torch.Tensor:
+def _weighted_products(p: int, split: bool, a: int, b: int) -> torch.Tensor:
     """``w_q H_a[q, i] H_b[q, j]`` on the reference element: `n_quad x n_local x n_local`."""
-    xi, w = gauss_legendre(n_quad)
+    xi, w = element_rule(p, split)
     Ha, Hb = reference_basis(p, xi, a), reference_basis(p, xi, b)
     return torch.as_tensor(np.einsum("q,qi,qj->qij", w, Ha, Hb), dtype=DTYPE)
 
@@ -132,7 +132,7 @@ def _integrate(mesh: Mesh, a: int, b: int, coefficient: torch.Tensor) -> torch.T
     lengths = torch.as_tensor(mesh.lengths, dtype=DTYPE)
     scale = torch.where(torch.as_tensor(slope_dofs(mesh.p)), lengths[:, None],
                         torch.ones(mesh.n_elem, mesh.n_local, dtype=DTYPE))
-    W = _weighted_products(mesh.p, mesh.n_quad, a, b)
+    W = _weighted_products(mesh.p, mesh.split_quadrature, a, b)
     coefficient = coefficient.expand(-1, mesh.n_elem, mesh.n_quad)
     E = torch.einsum("beq,qij->beij", coefficient, W)
     jacobian = lengths ** (1 - a - b)

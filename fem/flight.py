@@ -32,7 +32,7 @@ def axial_force(vehicle: Vehicle, state: State, x: np.ndarray) -> np.ndarray:
     nodes = mesh.x_nodes
     burned_per_length = state.burned[..., None] / vehicle.burn_length * vehicle.burning
     rhoA = vehicle.rhoA0 - burned_per_length  # ... x n_elem
-    cumulative = np.concatenate([np.zeros(rhoA.shape[:-1] + (1,)),
+    cumulative = np.concatenate([np.zeros((*rhoA.shape[:-1], 1)),
                                  np.cumsum(rhoA * mesh.lengths, axis=-1)], axis=-1)
     element = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, mesh.n_elem - 1)
     mass_ahead = cumulative[..., element] + rhoA[..., element] * (x - nodes[element])

@@ -13,7 +13,7 @@ import numpy as np
 
 from fem.elements import P_MAX, P_MIN, n_local
 from fem.errors import field_error
-from fem.quadrature import gauss_legendre, points_for_degree
+from fem.quadrature import element_rule
 
 END_CONDITIONS = ("free", "pinned", "clamped")
 _CONSTRAINED = {"free": (), "pinned": (0,), "clamped": (0, 1)}
@@ -51,6 +51,7 @@ class Mesh:
     p: int = 3
     nose: str = "free"
     tail: str = "free"
+    split_quadrature: bool = False  # one Gauss rule per element half (fem.quadrature)
 
     def __post_init__(self) -> None:
         if not self.segments:
@@ -91,13 +92,18 @@ class Mesh:
 
     # -- quadrature -------------------------------------------------------------------
     @property
+    def rule(self) -> tuple[np.ndarray, np.ndarray]:
+        """Reference points and weights of the element rule: `n_quad` each."""
+        return element_rule(self.p, self.split_quadrature)
+
+    @property
     def n_quad(self) -> int:
-        return points_for_degree(self.p)
+        return int(self.rule[0].size)
 
     @cached_property
     def x_quad(self) -> np.ndarray:
         """Quadrature point positions from the nose: `n_elem x n_quad` float64."""
-        xi, _ = gauss_legendre(self.n_quad)
+        xi, _ = self.rule
         return self.x_nodes[:-1, None] + self.lengths[:, None] * xi[None, :]
 
     # -- degrees of freedom -----------------------------------------------------------

@@ -24,3 +24,14 @@ def points_for_degree(p: int) -> int:
     point covers quadratic coefficients too.
     """
     return p + 2
+
+
+@cache
+def element_rule(p: int, split: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The element rule for degree ``p``: Gauss on ``[0, 1]``, or with ``split`` one Gauss
+    rule on each half, exact for coefficients that are polynomial on each half (a kink
+    or jump at the element centre, as the spec's aerodynamic radius profile has)."""
+    xi, w = gauss_legendre(points_for_degree(p))
+    if not split:
+        return xi, w
+    return np.concatenate([xi / 2, 0.5 + xi / 2]), np.concatenate([w / 2, w / 2])

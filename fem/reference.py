@@ -51,6 +51,8 @@ def loop_assemble(mesh: Mesh, props: dict, loads: dict, terms: set[str], zeta: f
     M, C, K, KE = (np.zeros((n, n)) for _ in range(4))
     xg, wg = roots_legendre(mesh.p + 2)
     xg, wg = (xg + 1) / 2, wg / 2
+    if mesh.split_quadrature:  # one rule per element half
+        xg, wg = np.concatenate([xg / 2, 0.5 + xg / 2]), np.concatenate([wg / 2, wg / 2])
     c, cdot, q = loads["c"], loads["cdot"], loads["q"]
     for e in range(mesh.n_elem):
         L, x0 = mesh.lengths[e], mesh.x_nodes[e]

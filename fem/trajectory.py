@@ -114,7 +114,7 @@ class Trajectories:
                              "raise chamber_pressure or target_thrust")
 
         def rhs(c: float, y: np.ndarray) -> np.ndarray:
-            t, h, burned = y.reshape(3, n)
+            _, h, burned = y.reshape(3, n)
             f = self.forces(np.full(n, c), h, burned)
             cdot = f["cdot"]
             if np.any(cdot <= 0):

@@ -124,7 +124,9 @@ class Vehicle:
             EI = s.mass_per_length * s.E_over_rho * s.I2_over_A
             segments.append(Segment(s.length, s.elements, EI, s.mass_per_length,
                                     s.mass_per_length * s.I2_over_A, self._radius(s)))
-        return Mesh(tuple(segments), p=self.spec.p, nose="free", tail="free")
+        # the aerodynamic radius profile kinks at element centres: split the rule there
+        return Mesh(tuple(segments), p=self.spec.p, nose="free", tail="free",
+                    split_quadrature=True)
 
     @staticmethod
     def _radius(s: SegmentSpec) -> float:

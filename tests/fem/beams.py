@@ -7,11 +7,12 @@ from fem.assembly import DTYPE, Loads, Properties
 from fem.mesh import Mesh, Segment
 
 
-def random_mesh(rng: np.random.Generator, p: int, nose: str = "free", tail: str = "free") -> Mesh:
+def random_mesh(rng: np.random.Generator, p: int, nose: str = "free", tail: str = "free",
+                split: bool = False) -> Mesh:
     segments = tuple(Segment(float(rng.uniform(0.3, 2.0)), int(rng.integers(1, 4)),
                              float(rng.uniform(0.5, 3.0)), float(rng.uniform(0.5, 2.0)),
                              float(rng.uniform(0.0, 0.1))) for _ in range(3))
-    return Mesh(segments, p=p, nose=nose, tail=tail)
+    return Mesh(segments, p=p, nose=nose, tail=tail, split_quadrature=split)
 
 
 def random_state(rng: np.random.Generator, mesh: Mesh, batch: int):

@@ -15,10 +15,12 @@ def rel_diff(a: torch.Tensor, b: np.ndarray) -> float:
     return float(np.abs(a.numpy() - b).max() / max(np.abs(b).max(), 1e-300))
 
 
-@pytest.mark.parametrize(("p", "nose", "tail"), [(3, "free", "free"), (5, "clamped", "free"),
-                                                 (8, "pinned", "pinned"), (4, "free", "clamped")])
-def test_batched_equals_loop_with_every_term(rng, p, nose, tail):
-    mesh = random_mesh(rng, p, nose, tail)
+@pytest.mark.parametrize(("p", "nose", "tail", "split"),
+                         [(3, "free", "free", False), (5, "clamped", "free", False),
+                          (8, "pinned", "pinned", False), (4, "free", "clamped", False),
+                          (3, "free", "free", True), (6, "pinned", "free", True)])
+def test_batched_equals_loop_with_every_term(rng, p, nose, tail, split):
+    mesh = random_mesh(rng, p, nose, tail, split)
     props, loads, members = random_state(rng, mesh, batch=3)
     zeta = 0.02
     m = assemble(mesh, props, loads, zeta=zeta)
@@ -166,3 +168,23 @@ def test_element_system_products_equal_matrix_products(rng, nose, tail):
             expected = torch.diagonal(basis.transpose(-1, -2) @ X @ basis, dim1=-2, dim2=-1)
             torch.testing.assert_close(d, expected.expand_as(d), rtol=1e-11,
                                        atol=1e-11 * float(X.abs().max()))
+
+
+def test_split_rule_integrates_a_coefficient_kinked_at_element_centres():
+    """K_AR of one element with dCN = |x - L/2|: the split rule matches a brute-force
+    midpoint integral (error O(h^2) ~ 1e-9 with 20000 cells, the kink on a cell
+    boundary); a single Gauss rule across the kink does not."""
+    from fem.elements import reference_basis
+
+    L = 0.5
+    xi = (np.arange(20000) + 0.5) / 20000
+    scale = np.array([1, L, 1, L])
+    N, dN = reference_basis(3, xi, 0) * scale, reference_basis(3, xi, 1) * scale / L
+    brute = np.einsum("q,qi,qj->ij", np.abs(xi - 0.5) * L * L / xi.size, N, dN)
+    for split, agrees in ((True, True), (False, False)):
+        mesh = Mesh((Segment(L, 1, 1.0, 1.0),), p=3, split_quadrature=split)
+        dCN = torch.as_tensor(np.abs(mesh.x_quad - L / 2))[None]
+        K = assemble(mesh, Properties.of_mesh(mesh), Loads(dynamic_pressure=1.0,
+                     normal_force_slope=dCN), terms={"M_T", "K_AR"}).K[0].numpy()
+        error = np.abs(K - brute).max() / np.abs(brute).max()
+        assert (error < 1e-7) == agrees, error
