@@ -48,8 +48,12 @@ class Parameters:
         return int(np.atleast_1d(np.asarray(self.stiffness_scale)).size)
 
     def take(self, index) -> "Parameters":
-        return Parameters(**{f.name: np.atleast_1d(getattr(self, f.name))[index]
-                             for f in fields(self)})
+        """The samples at ``index``; single values (shared by all samples) stay as they are."""
+        def pick(value):
+            if value is None or np.size(value) == 1:
+                return value
+            return np.asarray(value)[index]
+        return Parameters(**{f.name: pick(getattr(self, f.name)) for f in fields(self)})
 
     def as_dict(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in fields(self)}

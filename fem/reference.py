@@ -120,3 +120,57 @@ def loop_eigenvalues(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> np.ndarray:
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
     values = scipy.linalg.eigvals(A)
     return values[np.argsort(np.abs(values), kind="stable")]
+
+
+def loop_onset(vehicle, params, mach: np.ndarray) -> dict:
+    """Plain onset baseline for one sample: a uniform Mach grid, the loop assembly, the
+    full model and SciPy eigenvalues at every point; branches followed by nearest
+    neighbour; the crossing located by linear interpolation of ``sigma``.
+
+    ``params``: :class:`fem.parameters.Parameters` of one sample. Returns ``{"mach",
+    "type", "censored"}``.
+    """
+    from fem.aerodynamics import normal_force_slope
+    from fem.flight import axial_force, trajectories
+    from fem.stability import OMEGA_TOL, SIGMA_TOL, label_branches
+
+    p = params.resolved(vehicle.chamber_pressure)
+    traj = trajectories(vehicle, p)
+    state = traj.at_mach(np.asarray(mach))
+    mesh = vehicle.mesh
+    scale = float(p.stiffness_scale[0])
+    omega1 = vehicle.omega1 * np.sqrt(scale)
+    previous = None
+    for j, m in enumerate(mach):
+        burned, mdot = state.burned[0, j], state.mass_flow[0, j]
+        rhoA = vehicle.rhoA0 - burned / vehicle.burn_length * vehicle.burning
+        rhoA_dot = -mdot / vehicle.burn_length * vehicle.burning
+        props = {"EI": mesh.element_values("EI") * scale, "rhoA": rhoA,
+                 "rhoI": rhoA * vehicle.I2_over_A, "rhoA_dot": rhoA_dot,
+                 "rhoI_dot": rhoA_dot * vehicle.I2_over_A}
+        one = type(state)(**{k: v[:, j : j + 1] for k, v in vars(state).items()})
+        loads = {"c": state.speed[0, j], "cdot": state.acceleration[0, j],
+                 "q": state.dynamic_pressure[0, j], "f_t": state.thrust[0, j],
+                 "f_s": state.nose_drag[0, j],
+                 "P": lambda x, one=one: float(axial_force(vehicle, one, np.array([x]))[0, 0, 0]),
+                 "dCN": lambda x: float(p.normal_force_scale[0] * normal_force_slope(
+                     np.array([x]), vehicle.element_centres, vehicle.element_radii)[0])}
+        from fem.terms import ALL_TERMS
+        values = loop_eigenvalues(*loop_assemble(mesh, props, loads, set(ALL_TERMS),
+                                                 zeta=vehicle.zeta, omega1=omega1))
+        if previous is None:
+            rigid, _, _ = label_branches(values, mesh.n_rigid)
+            watched = ~rigid & (values.real <= SIGMA_TOL * omega1)
+            current = values
+        else:  # nearest neighbour continuation of every branch
+            current = np.array([values[np.argmin(np.abs(values - v))] for v in previous])
+            unstable = watched & (current.real > SIGMA_TOL * omega1)
+            if unstable.any():
+                col = np.flatnonzero(unstable)[np.argmax(current.real[unstable])]
+                s0 = previous[col].real - SIGMA_TOL * omega1
+                s1 = current[col].real - SIGMA_TOL * omega1
+                onset = mach[j - 1] + (m - mach[j - 1]) * (-s0 / (s1 - s0))
+                kind = "flutter" if abs(current[col].imag) > OMEGA_TOL * omega1 else "divergence"
+                return {"mach": float(onset), "type": kind, "censored": False}
+        previous = current
+    return {"mach": float(mach[-1]), "type": "", "censored": True}

@@ -8,7 +8,13 @@ motor burns, so every sample shares one grid of speeds, and a sweep in sea-level
 Mach number needs no inversion. The integration stops at a terminal event, the
 burnout of the last sample; each sample's own burnout is located on the dense
 output. (Past its own burnout a sample's equations run on as if still burning; no
-state past burnout is ever returned.)
+state past burnout is ever returned.) With ``max_mach`` the integration may stop
+before late samples burn out; their ``burnout_mach`` is then the integration's end,
+beyond ``max_mach``.
+
+The adaptive step sequence depends on every sample integrated together, so a sample
+integrated in another batch differs at the integrator's tolerance (``rtol = 1e-10``);
+the same batch always gives the same numbers.
 """
 
 from collections.abc import Callable
@@ -73,7 +79,7 @@ class Trajectories:
         arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float))
                                        for a in (nose_drag_scale, friction_scale, p_c)))
         self.nose_drag_scale, self.friction_scale, self.chamber_pressure = arrays
-        self.vehicle, self.profile = vehicle, profile
+        self.vehicle, self.profile, self.max_mach = vehicle, profile, max_mach
         self.n = self.chamber_pressure.size
         self._solve(max_mach)
 
@@ -154,16 +160,17 @@ class Trajectories:
         grid = np.linspace(0.0, self.c_end, 4001)
         burned = self._sol.sol(grid)[2 * self.n :]  # n x grid
         reached = burned >= self.vehicle.propellant_mass
-        if not np.all(reached[:, -1]):
+        if not np.all(reached[:, -1]) and self.max_mach is None:
             raise NumericalError("trajectory: a sample did not burn out within the "
                                  f"integration range (speed {self.c_end:.0f} m/s)")
-        first = np.argmax(reached, axis=1)
+        first = np.where(reached[:, -1], np.argmax(reached, axis=1), grid.size - 1)
         c = grid[first].astype(float)
         for _ in range(6):  # Newton on m_b(c) = m_prop, dm_b/dc = mdot / cdot
             t, h, m_b = self._state_at_speed(c[:, None])
             f = self.forces(c[:, None], h, m_b)
             c = np.clip(c - (m_b[:, 0] - self.vehicle.propellant_mass)
                         / (f["mdot"][:, 0] / f["cdot"][:, 0]), 0.0, self.c_end)
+        c = np.where(reached[:, -1], c, self.c_end)  # beyond the range asked for: its end
         t, h, _ = self._state_at_speed(c[:, None])
         self.burnout_speed = c
         self.burnout_time = t[:, 0]
