@@ -96,3 +96,36 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
     system = element_system(vehicle.mesh, props, loads, terms=terms, zeta=vehicle.zeta,
                             omega1=t(omega1))
     return FlightBatch(state, system, props, loads)
+
+
+def vehicle_summary(vehicle: Vehicle, params: Parameters | None = None) -> dict:
+    """Mass, centre of mass, thrust, first frequencies and assumptions of a vehicle."""
+    from fem.modes import stationary_modes
+
+    p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
+    scale = float(p.stiffness_scale[0])
+    props = Properties.of_mesh(vehicle.mesh)
+    props = Properties(props.EI * scale, props.rhoA, props.rhoI)
+    at_rest = element_system(vehicle.mesh, props, terms=("M_T", "M_R", "K_E")).matrices()
+    omega2, _ = stationary_modes(at_rest.M, at_rest.K)
+    omegas = np.sqrt(np.clip(omega2[0, vehicle.mesh.n_rigid :].numpy(), 0, None))[:4]
+    traj = trajectories(vehicle, p)
+    return {
+        "name": vehicle.spec.name,
+        "length": vehicle.mesh.length,
+        "elements": vehicle.mesh.n_elem,
+        "mass": vehicle.mass,
+        "propellant_mass": vehicle.propellant_mass,
+        "center_of_mass": vehicle.center_of_mass,
+        "thrust": vehicle.liftoff_thrust(float(p.chamber_pressure[0])),
+        "chamber_pressure": float(p.chamber_pressure[0]),
+        "throat_area": vehicle.nozzle.A_t,
+        "first_elastic_frequency": float(omegas[0]),
+        "elastic_frequencies": [float(w) for w in omegas],
+        "burnout_time": float(traj.burnout_time[0]),
+        "burnout_mach": float(traj.burnout_mach[0]),
+        "cone_half_angle_deg": vehicle.cone_half_angle_deg,
+        "damping_ratio": vehicle.zeta,
+        "parameters": {k: float(np.asarray(v)[0]) for k, v in p.as_dict().items()},
+        "assumptions": list(vehicle.spec.assumptions),
+    }

@@ -109,15 +109,22 @@ def label_branches(values: np.ndarray, n_rigid: int) -> tuple[np.ndarray, np.nda
     return rigid, mode, omega1
 
 
-def track(evaluate: Evaluate, grid: np.ndarray, *, n_rigid: int, max_refine: int = 4) -> Sweep:
+def track(evaluate: Evaluate, grid: np.ndarray, *, n_rigid: int, max_refine: int = 4,
+          watch: int | None = None) -> Sweep:
     """Evaluate ``grid`` (batched) and follow every branch by continuity.
 
-    Steps where a match is ambiguous are halved, up to ``max_refine`` times, with all
-    new points of one level evaluated in one batch.
+    Steps where a match of a watched branch is ambiguous are halved, up to
+    ``max_refine`` times, with all new points of one level evaluated in one batch.
+    Watched: the elastic branches, or with ``watch`` only the ``watch`` of them
+    nearest zero at the start (the high-frequency ones crowd together and would
+    refine the step for nothing).
     """
     params = np.asarray(grid, dtype=float)
     values = np.asarray(evaluate(params))
     elastic = ~rigid_mask(values[0], n_rigid)
+    if watch is not None:
+        rank = np.argsort(np.argsort(np.where(elastic, np.abs(values[0]), np.inf)))
+        elastic &= rank < watch
     for _ in range(max_refine):
         ordered, ambiguous = _follow(values, elastic)
         bad = np.flatnonzero(ambiguous)
@@ -183,16 +190,18 @@ def first_crossing(sweep: Sweep) -> tuple[int, int] | None:
 
 
 def critical_parameter(evaluate: Evaluate, lo: float, hi: float, *, n_rigid: int,
-                       n_grid: int = 41, xtol: float | None = None) -> tuple[Critical, Sweep]:
+                       n_grid: int = 41, xtol: float | None = None,
+                       watch: int | None = None) -> tuple[Critical, Sweep]:
     """Critical parameter in ``[lo, hi]``: tracked coarse sweep, then bisection.
 
     Each bisection point is matched to the left end of the bracket, so the watched
-    branches keep their identity; ``xtol`` defaults to ``1e-6 (hi - lo)``.
+    branches keep their identity; ``xtol`` defaults to ``1e-6 (hi - lo)``; ``watch``
+    as in :func:`track`.
     """
     if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
         raise ValueError(f"range: expected A:B with A < B, got {lo}:{hi}")
     xtol = 1e-6 * (hi - lo) if xtol is None else xtol
-    sweep = track(evaluate, np.linspace(lo, hi, n_grid), n_rigid=n_rigid)
+    sweep = track(evaluate, np.linspace(lo, hi, n_grid), n_rigid=n_rigid, watch=watch)
     found = first_crossing(sweep)
     if found is None:
         return Critical(hi, None, None, None, True, (hi, hi)), sweep

@@ -87,6 +87,7 @@ class FlightSpec(Strict):
 
 class VehicleSpec(Strict):
     name: str = "vehicle"
+    assumptions: list[str] = Field(default_factory=list)
     p: int = Field(3, ge=3, le=8)
     segments: list[SegmentSpec] = Field(min_length=1)
     nose: NoseSpec

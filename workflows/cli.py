@@ -17,15 +17,15 @@ from fem.errors import InputError, LvstabError
 EXIT_INPUT = 2
 
 
-def parse_range(text: str) -> tuple[float, float]:
+def parse_range(text: str, option: str = "--range") -> tuple[float, float]:
     """``"A:B"`` with finite ``A < B``."""
     parts = text.split(":")
     try:
         lo, hi = (float(v) for v in parts)
     except ValueError:
-        raise InputError(f"--range: expected A:B with numbers A < B, got {text!r}") from None
+        raise InputError(f"{option}: expected A:B with numbers A < B, got {text!r}") from None
     if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-        raise InputError(f"--range: expected A:B with numbers A < B, got {text!r}")
+        raise InputError(f"{option}: expected A:B with numbers A < B, got {text!r}")
     return lo, hi
 
 
@@ -94,6 +94,140 @@ def format_validation(results: Sequence, *, markdown: bool = False) -> str:
     return "\n".join(lines)
 
 
+def _vehicle_and_params(args: argparse.Namespace):
+    from fem.parameters import parse_set
+    from fem.vehicle import load_vehicle
+
+    return load_vehicle(args.vehicle), parse_set(args.set)
+
+
+def parse_profile(text: str | None):
+    """``--pc-profile "M:ratio,M:ratio,..."``: chamber pressure ratio against Mach."""
+    from fem.trajectory import constant_pressure, tabulated_profile
+
+    if text is None:
+        return constant_pressure
+    try:
+        pairs = [tuple(float(v) for v in item.split(":")) for item in text.split(",")]
+        mach, ratio = zip(*pairs, strict=True)
+    except ValueError:
+        raise InputError("--pc-profile: expected MACH:RATIO pairs separated by commas, "
+                         f"e.g. 0:1,1:1.5, got {text!r}") from None
+    return tabulated_profile(list(mach), list(ratio))
+
+
+def cmd_vehicle_show(args: argparse.Namespace) -> None:
+    from fem.flight import vehicle_summary
+
+    vehicle, params = _vehicle_and_params(args)
+    summary = vehicle_summary(vehicle, params)
+    if args.json:
+        _print_json(summary)
+        return
+    rows = [("vehicle", summary["name"]), ("length", f"{summary['length']:.3f} m, "
+                                           f"{summary['elements']} elements"),
+            ("lift-off mass", f"{summary['mass']:.1f} kg (propellant "
+                              f"{summary['propellant_mass']:.1f} kg)"),
+            ("centre of mass", f"{summary['center_of_mass']:.3f} m from the nose"),
+            ("lift-off thrust", f"{summary['thrust'] / 1e3:.1f} kN at "
+                                f"{summary['chamber_pressure'] / 1e6:.3f} MPa"),
+            ("elastic frequencies", ", ".join(f"{w:.2f}" for w in summary["elastic_frequencies"])
+             + " rad/s (at rest, undamped)"),
+            ("burnout", f"t = {summary['burnout_time']:.3f} s, Mach {summary['burnout_mach']:.3f}"),
+            ("cone half angle", f"{summary['cone_half_angle_deg']:.2f} deg"),
+            ("damping ratio", f"{summary['damping_ratio']:.5f}")]
+    for name, value in rows:
+        print(f"{name:<20} {value}")
+    if summary["assumptions"]:
+        print("assumptions:")
+        for line in summary["assumptions"]:
+            print(f"  - {line}")
+
+
+def cmd_sweep(args: argparse.Namespace) -> None:
+    from fem.sweep import mach_sweep
+
+    lo, hi = parse_range(args.mach, "--mach")
+    vehicle, params = _vehicle_and_params(args)
+    sweep = mach_sweep(vehicle, params, mach_min=lo, mach_max=hi, n_points=args.points,
+                       method=args.method, profile=parse_profile(args.pc_profile))
+    result = sweep.as_dict()
+    if args.plot:
+        from workflows.plots import root_locus
+
+        root_locus(sweep, args.plot, title=vehicle.spec.name)
+        result["plot"] = str(args.plot)
+    if args.json:
+        _print_json(result)
+        return
+    o, r = result["onset"], result["rigid_onset"]
+    if o["censored"]:
+        print(f"elastic onset: none up to Mach {o['mach']:.4f} (censored)")
+    else:
+        print(f"elastic onset: Mach {o['mach']:.4f}, {o['type']} of bending mode {o['branch']}, "
+              f"frequency {o['frequency']:.3f} rad/s")
+    print(f"rigid-body onset: Mach {r['mach']:.4f} ({r['type'] or 'none in range'})")
+    print(f"sweep Mach {result['mach_range'][0]:g}..{result['mach_range'][1]:.4f} "
+          f"(burnout at Mach {result['burnout_mach']:.4f})")
+    for b in result["branches"]:
+        name = "rigid body" if b["kind"] == "rigid" else f"bending mode {b['branch']}"
+        spans = ", ".join(f"{i['type']} {i['start']:.3f}..{i['end']:.3f}" for i in b["intervals"])
+        print(f"  {name:<16} {spans or 'stable'}")
+    if args.plot:
+        print(f"plot: {args.plot}")
+
+
+def cmd_thrust_sweep(args: argparse.Namespace) -> None:
+    from fem.sweep import thrust_sweep
+    from fem.vehicle import load_vehicle
+
+    lo, hi = parse_range(args.q, "--q")
+    if not args.speed >= 0:
+        raise InputError(f"--speed: expected a speed >= 0 in m/s, got {args.speed!r}")
+    vehicle = load_vehicle(args.vehicle)
+    sweeps = [thrust_sweep(vehicle, args.speed, (lo, hi), velocity_terms=v, n_points=args.points)
+              for v in (True, False)]
+    result = {"speed": args.speed, "q_over_pi2": sweeps[0].q_over_pi2.tolist()}
+    for ts in sweeps:
+        key = "with_velocity_terms" if ts.velocity_terms else "without_velocity_terms"
+        s = ts.sweep
+        start = s.values[0]
+        modes = [j for j in np.flatnonzero(~s.rigid) if start[j].imag >= 0 and s.mode[j] <= 4]
+        result[key] = {
+            "critical_q_over_pi2": ts.critical, "type": ts.critical_type,
+            "modes": {int(s.mode[j]): [[float(v.real), float(v.imag)] for v in s.values[:, j]]
+                      for j in sorted(modes, key=lambda j: s.mode[j])}}
+    if args.plot:
+        from workflows.plots import thrust_locus
+
+        thrust_locus(sweeps, args.plot, speed=args.speed)
+        result["plot"] = str(args.plot)
+    if args.json:
+        _print_json(result)
+        return
+    for key in ("with_velocity_terms", "without_velocity_terms"):
+        r = result[key]
+        where = ("none in range" if r["critical_q_over_pi2"] is None else
+                 f"Q/pi^2 = {r['critical_q_over_pi2']:.4f} ({r['type']})")
+        print(f"{key.replace('_', ' '):<24} first elastic instability: {where}")
+    if args.plot:
+        print(f"plot: {args.plot}")
+
+
+def cmd_terms(args: argparse.Namespace) -> None:
+    from fem.sweep import term_table
+
+    vehicle, params = _vehicle_and_params(args)
+    rows = term_table(vehicle, args.mach, params)
+    if args.json:
+        _print_json({"mach": args.mach, "terms": rows})
+        return
+    print(f"non-dimensional first entries at Mach {args.mach:g} (K / (rhoA c0^2 / l), "
+          "C / (rhoA c0), M / (rhoA l)), signed as they enter:")
+    for r in rows:
+        print(f"  {r['term'] + str(tuple(r['entry'])):<14} {r['value']:>14.6g}   {r['element']}")
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     print("lvstab demo: validation suite of the finite element core")
     return cmd_validate(args)
@@ -121,6 +255,46 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     p.set_defaults(func=cmd_validate)
+
+    def vehicle_options(p: argparse.ArgumentParser, with_set: bool = True) -> None:
+        p.add_argument("--vehicle", default=None, metavar="FILE",
+                       help="vehicle YAML (docs/vehicle-format.md); default: the built-in one")
+        if with_set:
+            p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                           help="uncertain parameter: stiffness_scale, normal_force_scale, "
+                                "nose_drag_scale, friction_scale, chamber_pressure (Pa)")
+        p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("vehicle", help="vehicle definitions")
+    vsub = p.add_subparsers(dest="vehicle_command", required=True)
+    p = vsub.add_parser("show", help="mass, centre of mass, thrust, frequencies, assumptions")
+    vehicle_options(p)
+    p.set_defaults(func=cmd_vehicle_show)
+
+    p = sub.add_parser("sweep", help="Mach sweep along the trajectory at maximum thrust")
+    vehicle_options(p)
+    p.add_argument("--mach", default="0.05:2.8", metavar="A:B")
+    p.add_argument("--points", type=int, default=111, help="sweep points for the branches")
+    p.add_argument("--method", choices=("full", "reduced"), default="full",
+                   help="eigen-solver of the onset search")
+    p.add_argument("--pc-profile", metavar="M:RATIO,...",
+                   help="chamber pressure ratio p_c(M)/p_c, piecewise linear")
+    p.add_argument("--plot", metavar="FILE.png")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("thrust-sweep", help="eigenvalues against thrust at a fixed speed, "
+                                            "with and without the velocity terms")
+    vehicle_options(p, with_set=False)
+    p.add_argument("--speed", type=float, required=True, metavar="C", help="m/s")
+    p.add_argument("--q", default="0:12", metavar="A:B", help="range of Q/pi^2")
+    p.add_argument("--points", type=int, default=61)
+    p.add_argument("--plot", metavar="FILE.png")
+    p.set_defaults(func=cmd_thrust_sweep)
+
+    p = sub.add_parser("terms", help="non-dimensional matrix term sizes (the paper's Table 3)")
+    vehicle_options(p)
+    p.add_argument("--mach", type=float, required=True, metavar="M")
+    p.set_defaults(func=cmd_terms)
 
     p = sub.add_parser("demo", help="the main job on the built-in defaults")
     p.add_argument("--json", action="store_true")

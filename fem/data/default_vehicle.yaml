@@ -4,6 +4,17 @@
 # 546 * sqrt((I2/A) / 0.9744) kg/m (a test checks these numbers against it);
 # radius defaults to the thin-walled sqrt(2 I2/A).
 name: two-stage vehicle of Trikha et al. (Table 2)
+assumptions:
+  - "segment lengths are fractions of l = 40 m (section 5.1); 56 elements"
+  - "stage segments: rhoA = 546 kg/m, EI = rhoA (E/rho)(I2/A) = 1.364e10 N m^2"
+  - "thin-walled shells of equal wall: r = sqrt(2 I2/A); nose rhoA = 546 sqrt((I2/A)/0.9744)"
+  - "rhoI = rhoA I2/A for every segment, falling with rhoA as propellant burns"
+  - "aerodynamic radius linear from 0 at the tip through the element-centre radii; S_ref of the stage (r = 1.396 m)"
+  - "cone half angle atan(r_payload / 0.06 l), about 34 degrees"
+  - "stage 1 (the tail segment) is the solid motor: 85 % of its mass is propellant, burning uniformly"
+  - "motor: p_c = 7 MPa, T_c = 3300 K, gamma = 1.18, 26 kg/kmol, eps = 8; throat sized for 5140 kN at sea level; port area 0.5 m^2"
+  - "structural damping: 5 % of the strain energy dissipated per cycle, stiffness-proportional at omega_1"
+  - "gravity off (eq 59); Mach number on the sea-level speed of sound"
 p: 3
 segments:
   - {name: nose cone tip, length: 0.4, elements: 1, E_over_rho: 2.5e7, I2_over_A: 0.0625, mass_per_length: 138.281478302}

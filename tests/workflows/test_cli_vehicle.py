@@ -1,0 +1,101 @@
+"""The vehicle commands end to end, through a subprocess."""
+
+import json
+import struct
+
+import pytest
+
+from tests.workflows.test_cli import lvstab
+
+
+def is_png(path) -> bool:
+    data = path.read_bytes()
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        return False
+    width, height = struct.unpack(">II", data[16:24])
+    return width > 100 and height > 100
+
+
+def test_vehicle_show_json():
+    out = lvstab("vehicle", "show", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["mass"] == pytest.approx(21.5e3, rel=1e-3)
+    assert data["thrust"] == pytest.approx(5.14e6, rel=1e-9)
+    assert 19 < data["center_of_mass"] < 22
+    assert data["first_elastic_frequency"] == pytest.approx(72, rel=0.02)
+    assert data["assumptions"]
+
+
+def test_set_changes_what_it_names():
+    out = lvstab("vehicle", "show", "--json", "--set", "stiffness_scale=1.21",
+                 "--set", "chamber_pressure=7.7e6")
+    data = json.loads(out.stdout)
+    nominal = json.loads(lvstab("vehicle", "show", "--json").stdout)
+    # frequencies scale with sqrt(EI); thrust nearly with p_c (the p_a A_e term is fixed)
+    assert data["first_elastic_frequency"] == pytest.approx(
+        1.1 * nominal["first_elastic_frequency"], rel=1e-9)
+    assert 1.09 < data["thrust"] / nominal["thrust"] < 1.11
+    assert data["mass"] == nominal["mass"]
+
+
+def test_sweep_json_and_plot(tmp_path):
+    plot = tmp_path / "sweep.png"
+    out = lvstab("sweep", "--json", "--points", "40", "--plot", str(plot))
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    onset = data["onset"]
+    assert set(onset) >= {"mach", "type", "branch", "frequency", "censored"}
+    assert 0.8 < onset["mach"] < 1.5 and onset["type"] == "flutter" and onset["branch"] == 1
+    assert data["rigid_onset"]["mach"] == pytest.approx(0.05)
+    first = next(b for b in data["branches"] if b["branch"] == 1)
+    # the tracked interval starts within one sweep step of the bisected onset
+    step = (2.8 - 0.05) / 39
+    assert abs(first["intervals"][0]["start"] - onset["mach"]) <= step
+    assert is_png(plot)
+
+
+def test_pc_profile_moves_the_onset():
+    base = json.loads(lvstab("sweep", "--json", "--points", "20").stdout)["onset"]["mach"]
+    more = json.loads(lvstab("sweep", "--json", "--points", "20", "--pc-profile",
+                             "0:1,0.5:1.5,3:1.5").stdout)["onset"]["mach"]
+    assert more != pytest.approx(base, abs=1e-3)
+
+
+def test_thrust_sweep_velocity_terms_lower_the_critical_thrust(tmp_path):
+    """The paper's section 5.2 finding, at c = 500 m/s."""
+    plot = tmp_path / "thrust.png"
+    out = lvstab("thrust-sweep", "--speed", "500", "--json", "--plot", str(plot), "--points", "41")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    with_v = data["with_velocity_terms"]["critical_q_over_pi2"]
+    without = data["without_velocity_terms"]["critical_q_over_pi2"]
+    assert with_v is not None and without is not None and with_v < without
+    assert is_png(plot)
+
+
+def test_terms_table():
+    out = lvstab("terms", "--mach", "2.5", "--json")
+    assert out.returncode == 0, out.stderr
+    rows = {r["term"]: r for r in json.loads(out.stdout)["terms"]}
+    assert set(rows) >= {"K_E", "K_I", "K_A", "K_w", "K_a1", "K_a2", "C_1", "C_2", "K_AR",
+                         "C_AR", "K_nc1"}
+    # the paper's ordering: K_E >> |K_I| > |K_A| >> the rest; no lift on the cylinder
+    assert rows["K_E"]["value"] > 100 * abs(rows["K_I"]["value"])
+    assert abs(rows["K_I"]["value"]) > abs(rows["K_A"]["value"]) > abs(rows["K_w"]["value"])
+    assert rows["K_AR"]["value"] == 0 and rows["C_AR"]["value"] == 0
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("sweep", "--set", "stiffness=1"), "--set: expected NAME=VALUE with NAME one of"),
+    (("sweep", "--mach", "2:1"), "--mach: expected A:B with numbers A < B"),
+    (("sweep", "--pc-profile", "0:1,x"), "--pc-profile: expected MACH:RATIO pairs"),
+    (("vehicle", "show", "--vehicle", "missing.yaml"), "missing.yaml: no such file"),
+    (("terms", "--mach", "3.5"), "mach: expected 0..burnout"),
+    (("thrust-sweep", "--speed", "-1"), "--speed: expected a speed >= 0"),
+])
+def test_bad_vehicle_input(args, message):
+    out = lvstab(*args)
+    assert out.returncode == 2 and out.stdout == ""
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], out.stderr
