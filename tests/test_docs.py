@@ -72,3 +72,32 @@ def test_readme_example_prints_what_it_says(tmp_path):
                          capture_output=True, text=True, env={"PYTHONPATH": str(ROOT)})
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == stated
+
+
+@pytest.mark.parametrize("block", yaml_blocks("docs/vehicle-format.md"))
+def test_vehicle_format_example_is_the_default(block):
+    from fem.vehicle import VehicleSpec, default_vehicle
+
+    spec = VehicleSpec.model_validate(yaml.safe_load(block))
+    default = default_vehicle().spec
+    assert spec.segments == default.segments and spec.motor == default.motor
+
+
+def test_figures_script_runs_and_the_pages_quote_its_numbers(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("figures", ROOT / "docs/figures.py")
+    figures = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(figures)
+    numbers = figures.main(tmp_path, points=30)
+    for name in ("mach-sweep.png", "thrust-sweep.png", "pc-profile.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    sweep_page = (ROOT / "docs/analysis-mach-sweep.md").read_text()
+    assert f"**Mach {numbers['onset']['mach']:.3f}**" in sweep_page
+    assert f"Mach {numbers['onset_pc_profile']['mach']:.3f}" in sweep_page
+    thrust_page = (ROOT / "docs/analysis-thrust-sweep.md").read_text()
+    assert f"`Q/pi^2 = {numbers['thrust_critical']['without']:.2f}`" in thrust_page
+    assert f"`Q/pi^2 = {numbers['thrust_critical']['with']:.3f}`" in thrust_page
+    terms_page = (ROOT / "docs/analysis-terms.md").read_text()
+    for row in numbers["terms_mach_2_5"]:
+        assert f"| `{row['term']}` | {tuple(row['entry'])} | {row['value']:.6g} |" in terms_page
