@@ -34,12 +34,12 @@ class Strict(BaseModel):
 
 
 def _describe(error: dict) -> str:
-    where = ".".join(str(part) for part in error["loc"]) or "file"
+    where = ".".join(str(part) for part in error["loc"])
     message = error["msg"].removeprefix("Value error, ")
     if error["type"] == "missing":
         return f"{where}: required field is missing"
     if error["type"] in ("value_error", "assertion_error"):
-        return f"{where}: {message}"
+        return f"{where}: {message}" if where else message  # whole-file checks name their field
     return f"{where}: {message} (got {error.get('input')!r})"
 
 

@@ -91,13 +91,14 @@ class ThrustSweep:
 
 
 def thrust_sweep(vehicle: Vehicle, speed: float, q_range: tuple[float, float] = (0.0, 12.0), *,
-                 velocity_terms: bool = True, n_points: int = 61) -> ThrustSweep:
+                 velocity_terms: bool = True, n_points: int = 61,
+                 stiffness_scale: float = 1.0) -> ThrustSweep:
     """Eigenvalues against ``Q/pi^2`` (``Q = f_t l^2 / EI`` of the stage) at speed ``speed``.
 
     As the paper's section 5.2: lift-off mass held constant, aerodynamics off,
     ``cdot = f_t / M``, inertia relief ``P(x) = f_t m(x) / M`` with ``m(x)`` the mass
     ahead of ``x``; eigenvalues non-dimensional, ``lambda (rhoA l^4 / EI)^(1/2)`` of the
-    stage.
+    stage (nominal ``EI``; ``stiffness_scale`` scales the vehicle's, not the reference).
     """
     mesh = vehicle.mesh
     EI, rhoA = mesh.element_values("EI")[-1], vehicle.rhoA0[-1]
@@ -115,9 +116,10 @@ def thrust_sweep(vehicle: Vehicle, speed: float, q_range: tuple[float, float] = 
         f_t = torch.as_tensor(np.asarray(q) * np.pi**2 * EI / length**2, dtype=DTYPE)
         loads = Loads(speed=speed, acceleration=f_t / vehicle.mass, thrust=f_t,
                       axial_force=f_t[:, None, None] * torch.as_tensor(share)[None])
-        props = Properties.of_mesh(mesh, f_t.numel())
+        base = Properties.of_mesh(mesh, f_t.numel())
+        props = Properties(base.EI * stiffness_scale, base.rhoA, base.rhoI)
         system = element_system(mesh, props, loads, terms=terms, zeta=vehicle.zeta,
-                                omega1=vehicle.omega1)
+                                omega1=vehicle.omega1 * np.sqrt(stiffness_scale))
         return eigenvalues(system.matrices()).numpy() * scale
 
     grid = np.linspace(*q_range, n_points)

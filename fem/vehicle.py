@@ -25,6 +25,12 @@ from fem.propulsion import Nozzle
 from fem.schema import Strict, load_model, validate
 
 
+def exactly_one(model: Strict, first: str, second: str) -> None:
+    """Raise unless exactly one of the two fields is given."""
+    if (getattr(model, first) is None) == (getattr(model, second) is None):
+        raise ValueError(f"give exactly one of {first}, {second}")
+
+
 class SegmentSpec(Strict):
     name: str
     length: float = Field(gt=0)
@@ -42,8 +48,7 @@ class NoseSpec(Strict):
 
     @model_validator(mode="after")
     def _one(self) -> "NoseSpec":
-        if (self.cone_length is None) == (self.half_angle_deg is None):
-            raise ValueError("give exactly one of cone_length, half_angle_deg")
+        exactly_one(self, "cone_length", "half_angle_deg")
         return self
 
 
@@ -64,8 +69,7 @@ class MotorSpec(Strict):
 
     @model_validator(mode="after")
     def _one(self) -> "MotorSpec":
-        if (self.target_thrust is None) == (self.throat_area is None):
-            raise ValueError("give exactly one of target_thrust, throat_area")
+        exactly_one(self, "target_thrust", "throat_area")
         return self
 
 
@@ -75,8 +79,7 @@ class DampingSpec(Strict):
 
     @model_validator(mode="after")
     def _one(self) -> "DampingSpec":
-        if (self.energy_loss_per_cycle is None) == (self.zeta is None):
-            raise ValueError("give exactly one of energy_loss_per_cycle, zeta")
+        exactly_one(self, "energy_loss_per_cycle", "zeta")
         return self
 
 

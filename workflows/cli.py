@@ -179,13 +179,13 @@ def cmd_sweep(args: argparse.Namespace) -> None:
 
 def cmd_thrust_sweep(args: argparse.Namespace) -> None:
     from fem.sweep import thrust_sweep
-    from fem.vehicle import load_vehicle
 
     lo, hi = parse_range(args.q, "--q")
     if not args.speed >= 0:
         raise InputError(f"--speed: expected a speed >= 0 in m/s, got {args.speed!r}")
-    vehicle = load_vehicle(args.vehicle)
-    sweeps = [thrust_sweep(vehicle, args.speed, (lo, hi), velocity_terms=v, n_points=args.points)
+    vehicle, params = _vehicle_and_params(args)
+    sweeps = [thrust_sweep(vehicle, args.speed, (lo, hi), velocity_terms=v, n_points=args.points,
+                           stiffness_scale=float(np.asarray(params.stiffness_scale)))
               for v in (True, False)]
     result = {"speed": args.speed, "q_over_pi2": sweeps[0].q_over_pi2.tolist()}
     for ts in sweeps:
@@ -256,13 +256,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     p.set_defaults(func=cmd_validate)
 
-    def vehicle_options(p: argparse.ArgumentParser, with_set: bool = True) -> None:
+    def vehicle_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--vehicle", default=None, metavar="FILE",
                        help="vehicle YAML (docs/vehicle-format.md); default: the built-in one")
-        if with_set:
-            p.add_argument("--set", action="append", metavar="NAME=VALUE",
-                           help="uncertain parameter: stiffness_scale, normal_force_scale, "
-                                "nose_drag_scale, friction_scale, chamber_pressure (Pa)")
+        p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                       help="uncertain parameter: stiffness_scale, normal_force_scale, "
+                            "nose_drag_scale, friction_scale, chamber_pressure (Pa)")
         p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("vehicle", help="vehicle definitions")
@@ -284,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("thrust-sweep", help="eigenvalues against thrust at a fixed speed, "
                                             "with and without the velocity terms")
-    vehicle_options(p, with_set=False)
+    vehicle_options(p)  # of --set, only stiffness_scale matters: aero off, thrust swept
     p.add_argument("--speed", type=float, required=True, metavar="C", help="m/s")
     p.add_argument("--q", default="0:12", metavar="A:B", help="range of Q/pi^2")
     p.add_argument("--points", type=int, default=61)

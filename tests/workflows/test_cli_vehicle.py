@@ -99,3 +99,15 @@ def test_bad_vehicle_input(args, message):
     assert out.returncode == 2 and out.stdout == ""
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], out.stderr
+
+
+def test_bad_vehicle_file_through_the_cli(tmp_path):
+    from importlib import resources
+
+    text = resources.files("fem").joinpath("data/default_vehicle.yaml").read_text()
+    path = tmp_path / "v.yaml"
+    path.write_text(text.replace("burning_segments: [stage 1]", "burning_segments: [stage 3]"))
+    out = lvstab("vehicle", "show", "--vehicle", str(path))
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr.strip().startswith(
+        f"lvstab: error: {path}: motor.burning_segments: no segment named 'stage 3'")
