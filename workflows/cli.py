@@ -228,9 +228,98 @@ def cmd_terms(args: argparse.Namespace) -> None:
         print(f"  {r['term'] + str(tuple(r['entry'])):<14} {r['value']:>14.6g}   {r['element']}")
 
 
+def _campaign_runtime(args: argparse.Namespace) -> dict:
+    return {"workers": args.workers, "scheduler": args.scheduler, "dashboard": args.dashboard,
+            "progress": not args.no_progress}
+
+
+def cmd_campaign_run(args: argparse.Namespace) -> None:
+    from workflows.campaign import run
+    from workflows.config import load_campaign, with_overrides
+
+    config, base = load_campaign(args.config)
+    config = with_overrides(config, samples=args.samples, seed=args.seed, chunk=args.chunk)
+    campaign = run(config, args.out, base=base, **_campaign_runtime(args))
+    _report_campaign(campaign.path, args.json)
+
+
+def cmd_campaign_resume(args: argparse.Namespace) -> None:
+    from workflows.campaign import resume
+
+    campaign = resume(args.dir, **_campaign_runtime(args))
+    _report_campaign(campaign.path, args.json)
+
+
+def _report_campaign(path, as_json: bool) -> None:
+    from workflows.campaign import summary
+
+    result = summary(path)
+    if as_json:
+        _print_json(result)
+    else:
+        print(format_summary(result, path))
+
+
+def format_summary(s: dict, path=None) -> str:
+    low, high = s["p_failure_ci"]
+    lines = [f"campaign {path}" if path else "campaign",
+             f"  samples            {s['n']} computed of {s['samples']}"
+             + (f", {s['errors']} failed solves" if s["errors"] else ""),
+             f"  P(onset < {s['m_req']:g})     {s['p_failure']:.4f}  "
+             f"(95 % Clopper-Pearson {low:.4f} .. {high:.4f}; {s['failed']} of {s['n']})",
+             f"  onset Mach         mean {s['onset_mean']:.4f} "
+             f"[{s['onset_mean_ci'][0]:.4f}, {s['onset_mean_ci'][1]:.4f}], std "
+             f"{s['onset_std']:.4f} [{s['onset_std_ci'][0]:.4f}, {s['onset_std_ci'][1]:.4f}]"]
+    for name, q in s["onset_quantiles"].items():
+        lines.append(f"  onset {name:<12} {q['value']:.4f} [{q['ci'][0]:.4f}, {q['ci'][1]:.4f}]")
+    sh = s["shares"]
+    lines.append(f"  shares             flutter {sh['flutter']:.3f}, divergence "
+                 f"{sh['divergence']:.3f}, censored {sh['censored']:.3f}")
+    lines.append("  convergence        " + "  ".join(
+        f"N={r['n']}: {r['p_failure']:.3f}" for r in s["convergence"]))
+    if not s["complete"]:
+        lines.append("  (incomplete: lvstab campaign resume DIR computes the rest)")
+    return "\n".join(lines)
+
+
+def cmd_campaign_status(args: argparse.Namespace) -> None:
+    from workflows.campaign import status
+
+    result = status(args.dir)
+    if args.json:
+        _print_json(result)
+        return
+    print(f"{result['path']}: {result['status']}; {result['computed']} of {result['samples']} "
+          f"samples in {result['chunks'] - result['chunks_missing']} of {result['chunks']} "
+          f"chunks, {result['failed']} failed; design {result['design']}, seed "
+          f"{result['seed']}, created {result['created']}")
+
+
+def cmd_campaign_summary(args: argparse.Namespace) -> None:
+    _report_campaign(args.dir, args.json)
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
-    print("lvstab demo: validation suite of the finite element core")
-    return cmd_validate(args)
+    """The main job on the built-in default: the default campaign, then its summary."""
+    from pathlib import Path
+
+    from workflows.campaign import open_campaign, resume, run
+    from workflows.config import default_campaign, with_overrides
+
+    out = Path(args.out)
+    config = with_overrides(default_campaign(), samples=args.samples)
+    runtime = {"workers": args.workers, "scheduler": None, "dashboard": False, "progress": True}
+    if (out / "manifest.json").is_file():
+        existing = open_campaign(out)
+        if existing.config.normalised() != config.normalised():
+            raise InputError(f"--out: {out} holds another campaign; choose another --out")
+        campaign = resume(out, **runtime)
+    else:
+        print(f"lvstab demo: default campaign ({config.design.samples} samples, "
+              f"{args.workers} local workers) -> {out}")
+        campaign = run(config, out, **runtime)
+    _report_campaign(campaign.path, args.json)
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -295,7 +384,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mach", type=float, required=True, metavar="M")
     p.set_defaults(func=cmd_terms)
 
+    def runtime_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--workers", type=int, default=2, help="local dask workers (default 2)")
+        p.add_argument("--scheduler", metavar="ADDRESS",
+                       help="an existing dask scheduler, e.g. tcp://10.0.0.5:8786")
+        p.add_argument("--dashboard", action="store_true", help="local cluster dashboard on")
+        p.add_argument("--no-progress", action="store_true")
+        p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("campaign", help="Monte Carlo campaigns")
+    csub = p.add_subparsers(dest="campaign_command", required=True)
+    p = csub.add_parser("run", help="draw the samples and compute their onset Mach")
+    p.add_argument("config", nargs="?", help="campaign YAML; default: the built-in campaign")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--samples", type=int)
+    p.add_argument("--seed", type=int)
+    p.add_argument("--chunk", type=int, help="samples per task (default 16)")
+    runtime_options(p)
+    p.set_defaults(func=cmd_campaign_run)
+    p = csub.add_parser("resume", help="compute what an interrupted campaign is missing")
+    p.add_argument("dir")
+    runtime_options(p)
+    p.set_defaults(func=cmd_campaign_resume)
+    p = csub.add_parser("status", help="what a campaign directory holds")
+    p.add_argument("dir")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_campaign_status)
+    p = csub.add_parser("summary", help="failure probability and onset statistics")
+    p.add_argument("dir")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_campaign_summary)
+
     p = sub.add_parser("demo", help="the main job on the built-in defaults")
+    p.add_argument("--out", default="runs/default", metavar="DIR")
+    p.add_argument("--samples", type=int, help="scale the default 512 samples")
+    p.add_argument("--workers", type=int, default=2)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_demo)
     return parser

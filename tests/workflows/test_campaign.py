@@ -1,0 +1,209 @@
+"""Campaigns on a real local dask cluster: completeness, determinism, faults, errors."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from fem.errors import StorageError
+from fem.schema import validate
+from workflows.campaign import create, execute, open_campaign, run, status, summary
+from workflows.cluster import local_cluster
+from workflows.config import CampaignConfig, default_campaign
+
+ROOT = Path(__file__).parents[2]
+
+SECTION_11 = """\
+vehicle: default                        # or a path to a vehicle file
+parameters:                             # names of section 10; others stay nominal
+  stiffness_scale: {dist: normal, mean: 1.0, std: 0.05}
+  normal_force_scale: {dist: uniform, low: 0.8, high: 1.2}
+  chamber_pressure: {dist: lognormal, mean: 7.0e6, std: 2.45e5}
+  nose_drag_scale: {dist: truncnormal, mean: 1.0, std: 0.1, low: 0.7, high: 1.3}
+correlation: null                       # or a matrix in the order listed above
+design: {method: lhs, samples: 512, seed: 2026}   # mc | lhs | sobol
+mach: {min: 0.05, max: 2.8}
+m_req: 0.9
+"""
+
+
+def small(samples: int = 16, chunk: int = 4, **changes) -> CampaignConfig:
+    data = yaml.safe_load(SECTION_11)
+    data["design"]["samples"] = samples
+    data["solver"] = {"chunk": chunk}
+    data.update(changes)
+    return validate(CampaignConfig, data)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """The same cluster the command line starts (2 workers), in-process."""
+    with local_cluster(2) as c:
+        yield c
+
+
+@pytest.fixture
+def client(cluster):
+    from distributed import Client
+    with Client(cluster) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def reference(cluster, tmp_path_factory):
+    """An uninterrupted run of the small campaign on the two-worker cluster."""
+    from distributed import Client
+    out = tmp_path_factory.mktemp("ref") / "campaign"
+    with Client(cluster) as c:
+        campaign = execute(create(small(), out), c, progress=False)
+    return campaign.results().sort_values("sample").reset_index(drop=True)
+
+
+def sorted_results(path) -> pd.DataFrame:
+    return open_campaign(path).results().sort_values("sample").reset_index(drop=True)
+
+
+def test_section_11_example_is_accepted_unchanged():
+    config = validate(CampaignConfig, yaml.safe_load(SECTION_11))
+    assert config.design.samples == 512 and config.names[2] == "chamber_pressure"
+    assert default_campaign().design.seed == 2026
+
+
+def test_every_sample_once_with_inputs_stored(reference):
+    assert reference["sample"].tolist() == list(range(16))
+    assert (reference["status"] == "ok").all()
+    assert set(reference.columns) >= {"sample", "stiffness_scale", "normal_force_scale",
+                                      "nose_drag_scale", "friction_scale", "chamber_pressure",
+                                      "onset_mach", "onset_type", "censored", "status"}
+    assert (reference["friction_scale"] == 1.0).all()  # not sampled: nominal
+    assert reference["onset_mach"].between(0.6, 1.6).all()
+
+
+def test_same_results_on_one_worker_and_through_a_scheduler_address(tmp_path, reference,
+                                                                       cluster):
+    from distributed import Client
+
+    with local_cluster(1) as one, Client(one) as c:
+        execute(create(small(), tmp_path / "one"), c, progress=False)
+    pd.testing.assert_frame_equal(sorted_results(tmp_path / "one"), reference)
+    run(small(), tmp_path / "remote", scheduler=cluster.scheduler_address, progress=False)
+    pd.testing.assert_frame_equal(sorted_results(tmp_path / "remote"), reference)
+
+
+def test_worker_killed_mid_campaign(tmp_path, client, reference):
+    pids = list(client.run(os.getpid).values())
+    killed = []
+
+    def kill_one(chunk: int) -> None:
+        if not killed:
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(chunk)
+
+    campaign = execute(create(small(), tmp_path / "c"), client, progress=False, on_chunk=kill_one)
+    assert killed and not campaign.missing()
+    pd.testing.assert_frame_equal(sorted_results(tmp_path / "c"), reference)
+    client.wait_for_workers(2, timeout=60)  # the nanny restarts it for the next tests
+
+
+def test_main_process_killed_then_resumed(tmp_path, reference):
+    config = tmp_path / "c.yaml"
+    data = yaml.safe_load(SECTION_11)
+    data["design"]["samples"] = 16
+    data["solver"] = {"chunk": 4}
+    config.write_text(yaml.safe_dump(data, sort_keys=False))  # parameter order matters
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "workflows.cli", "campaign", "run", str(config),
+                             "--out", str(out), "--no-progress", "--workers", "1"],
+                            cwd=tmp_path, env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((out / "results").glob("part-*.parquet")):
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    parts = list((out / "results").glob("part-*.parquet"))
+    assert 1 <= len(parts) < 4, "the kill must land mid-campaign"
+    before = status(out)
+    assert before["status"] == "incomplete"
+    done = subprocess.run([sys.executable, "-m", "workflows.cli", "campaign", "resume", str(out),
+                           "--no-progress", "--workers", "1", "--json"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["n"] == 16
+    pd.testing.assert_frame_equal(sorted_results(out), reference)
+
+
+def test_resume_refuses_a_changed_config(tmp_path, reference):
+    campaign = create(small(), tmp_path / "c")
+    text = (campaign.path / "config.yaml").read_text().replace("m_req: 0.9", "m_req: 0.95")
+    (campaign.path / "config.yaml").write_text(text)
+    with pytest.raises(StorageError, match="changed since the campaign was created"):
+        open_campaign(campaign.path)
+
+
+def test_a_failing_sample_is_recorded_and_the_campaign_goes_on(tmp_path, client):
+    """Chamber pressures down to 0.1 MPa: the motor cannot lift the vehicle there."""
+    config = small(8, 4, parameters={
+        "chamber_pressure": {"dist": "uniform", "low": 1.0e5, "high": 7.0e6}})
+    campaign = execute(create(config, tmp_path / "c"), client, progress=False)
+    results = campaign.results()
+    failed = results[results["status"] == "failed"]
+    assert len(results) == 8 and 0 < len(failed) < 8
+    assert failed["message"].str.contains("thrust at lift-off").all()
+    assert (results.loc[results["status"] == "ok", "onset_mach"] > 0).all()
+    s = summary(campaign.path)
+    assert s["errors"] == len(failed) and s["n"] == 8 - len(failed)
+
+
+def test_summary_of_a_directory_that_is_not_a_campaign(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "workflows.cli", "campaign", "summary",
+                          "--json", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and "not a campaign directory (no manifest.json)" in out.stderr
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda d: d["parameters"].update(stiffnes={"dist": "normal", "mean": 1, "std": 0.1}),
+     "parameters: unknown parameter 'stiffnes'; allowed: stiffness_scale"),
+    (lambda d: d["parameters"]["stiffness_scale"].update(std=-0.05),
+     "parameters.stiffness_scale.normal.std: Input should be greater than 0"),
+    (lambda d: d.update(correlation=[[1, 0.9, 0.9, 0], [0.9, 1, -0.9, 0], [0.9, -0.9, 1, 0],
+                                     [0, 0, 0, 1]]), "correlation: matrix is not positive"),
+    (lambda d: d.update(mach={"min": 2.8, "max": 0.05}), "mach: min must be below max"),
+    (lambda d: d["design"].update(samples=0), "design.samples: Input should be greater than"),
+])
+def test_bad_configs_get_one_line_exit_2_and_no_directory(tmp_path, edit, message):
+    data = yaml.safe_load(SECTION_11)
+    edit(data)
+    config = tmp_path / "bad.yaml"
+    config.write_text(yaml.safe_dump(data))
+    out = subprocess.run([sys.executable, "-m", "workflows.cli", "campaign", "run", str(config),
+                          "--out", str(tmp_path / "never")], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], out.stderr
+    assert not (tmp_path / "never").exists()
+
+
+@pytest.mark.parametrize("dashboard", [False, True])
+def test_local_cluster_listens_on_loopback_dashboard_only_when_asked(dashboard):
+    import urllib.error
+    import urllib.request
+
+    with local_cluster(1, dashboard=dashboard) as c:
+        assert c.scheduler_address.startswith("tcp://127.0.0.1:")
+        port = c.scheduler.http_server.port
+        assert (port == 8787) == dashboard
+        try:
+            code = urllib.request.urlopen(f"http://127.0.0.1:{port}/status", timeout=10).status
+        except urllib.error.HTTPError as exc:
+            code = exc.code
+        assert (code == 200) == dashboard

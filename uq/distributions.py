@@ -1,0 +1,103 @@
+"""Marginal distributions of the uncertain parameters and their Gaussian copula.
+
+Each marginal maps uniform variates to values by its inverse CDF (``ppf``), so any
+design on the unit cube (Monte Carlo, Latin hypercube, Sobol) becomes a sample.
+``lognormal`` takes the mean and standard deviation of the variable itself.
+"""
+
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+from scipy import stats
+
+from fem.schema import Strict
+
+
+class Normal(Strict):
+    dist: Literal["normal"]
+    mean: float
+    std: float = Field(gt=0)
+
+    def frozen(self):
+        return stats.norm(self.mean, self.std)
+
+
+class LogNormal(Strict):
+    dist: Literal["lognormal"]
+    mean: float = Field(gt=0)
+    std: float = Field(gt=0)
+
+    def frozen(self):
+        sigma2 = np.log1p((self.std / self.mean) ** 2)
+        return stats.lognorm(s=np.sqrt(sigma2), scale=self.mean * np.exp(-sigma2 / 2))
+
+
+class Uniform(Strict):
+    dist: Literal["uniform"]
+    low: float
+    high: float
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Uniform":
+        if not self.low < self.high:
+            raise ValueError(f"low must be below high, got {self.low} and {self.high}")
+        return self
+
+    def frozen(self):
+        return stats.uniform(self.low, self.high - self.low)
+
+
+class TruncNormal(Strict):
+    dist: Literal["truncnormal"]
+    mean: float
+    std: float = Field(gt=0)
+    low: float
+    high: float
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "TruncNormal":
+        if not self.low < self.high:
+            raise ValueError(f"low must be below high, got {self.low} and {self.high}")
+        return self
+
+    def frozen(self):
+        a, b = (self.low - self.mean) / self.std, (self.high - self.mean) / self.std
+        return stats.truncnorm(a, b, loc=self.mean, scale=self.std)
+
+
+Distribution = Annotated[Normal | LogNormal | Uniform | TruncNormal, Field(discriminator="dist")]
+DISTRIBUTIONS = ("normal", "lognormal", "uniform", "truncnormal")
+
+
+def check_correlation(matrix: list[list[float]], names: list[str]) -> np.ndarray:
+    """A valid correlation matrix for ``names``: square, symmetric, unit diagonal, entries
+    in [-1, 1], positive definite. Raises ``ValueError`` naming what is wrong."""
+    R = np.asarray(matrix, dtype=float)
+    n = len(names)
+    if R.shape != (n, n):
+        raise ValueError(f"expected a {n} x {n} matrix in the order of parameters "
+                         f"({', '.join(names)}), got shape {R.shape}")
+    if not np.allclose(R, R.T, atol=1e-12):
+        raise ValueError("matrix must be symmetric")
+    if not np.allclose(np.diag(R), 1.0):
+        raise ValueError("diagonal entries must be 1")
+    if np.any(np.abs(R) > 1):
+        raise ValueError("entries must lie in [-1, 1]")
+    smallest = float(np.linalg.eigvalsh(R).min())
+    if smallest <= 1e-10:
+        raise ValueError(f"matrix is not positive definite (smallest eigenvalue {smallest:.3g})")
+    return R
+
+
+def transform(u: np.ndarray, marginals: list, correlation: np.ndarray | None) -> np.ndarray:
+    """Uniform design points (`n x d`, in (0, 1)) to parameter values (`n x d`).
+
+    With a correlation matrix the uniforms pass through a Gaussian copula:
+    ``z = Phi^-1(u)``, ``z' = L z`` with ``L L^T = R``, ``u' = Phi(z')``.
+    """
+    u = np.clip(np.asarray(u, dtype=float), 1e-12, 1 - 1e-12)
+    if correlation is not None:
+        z = stats.norm.ppf(u) @ np.linalg.cholesky(correlation).T
+        u = stats.norm.cdf(z)
+    return np.column_stack([m.frozen().ppf(u[:, j]) for j, m in enumerate(marginals)])
