@@ -215,6 +215,9 @@ def execute(campaign: Campaign, client, *, progress: bool = True,
     done_samples = len(campaign.samples) - sum(
         campaign.chunk_rows(i).stop - campaign.chunk_rows(i).start for i in todo)
     _update_manifest(campaign, status="running")
+    if todo:
+        from workflows.cluster import warm_up
+        warm_up(client)
     vehicle = client.scatter(campaign.vehicle, broadcast=True) if todo else None
     futures = {}
     for i in todo:

@@ -11,17 +11,27 @@ from contextlib import contextmanager
 from fem.errors import InputError
 
 SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# Worker settings for numeric tasks. Dask's defaults cost this kernel ~25 %: its
+# profiler samples every thread's stack every 10 ms, and it spawns workers with
+# MALLOC_TRIM_THRESHOLD_=65536, which hands freed memory back to the OS at once so
+# every large temporary page-faults again. (benchmarks/campaign.py measures it.)
+NUMERIC_WORKERS = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.nanny.pre-spawn-environ": dict(SINGLE_THREADED),
+}
 
 
 def local_cluster(workers: int, *, dashboard: bool = False):
     """A ``LocalCluster`` of ``workers`` single-threaded processes on 127.0.0.1."""
+    import dask
     from distributed import LocalCluster
 
-    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                        host="127.0.0.1",
-                        dashboard_address="127.0.0.1:8787" if dashboard else "127.0.0.1:0",
-                        scheduler_kwargs={"dashboard": dashboard}, env=SINGLE_THREADED,
-                        silence_logs=40)
+    with dask.config.set(NUMERIC_WORKERS):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            host="127.0.0.1",
+                            dashboard_address="127.0.0.1:8787" if dashboard else "127.0.0.1:0",
+                            scheduler_kwargs={"dashboard": dashboard}, env=SINGLE_THREADED,
+                            silence_logs=40)
 
 
 @contextmanager
@@ -49,3 +59,24 @@ def dask_client(*, workers: int = 2, scheduler: str | None = None, dashboard: bo
     finally:
         client.close()
         cluster.close()
+
+
+def _import_task_module() -> bool:
+    import torch
+
+    import workflows.evaluate  # noqa: F401  (torch, fem and the kernel with it)
+
+    torch.set_num_threads(1)
+    return True
+
+
+def warm_up(client) -> float:
+    """Import the task's modules on every worker (torch among them); seconds taken.
+
+    Done before dispatch so that the first chunks do not carry the import time.
+    """
+    import time
+
+    start = time.perf_counter()
+    client.run(_import_task_module)
+    return time.perf_counter() - start
