@@ -101,3 +101,11 @@ def test_figures_script_runs_and_the_pages_quote_its_numbers(tmp_path):
     terms_page = (ROOT / "docs/analysis-terms.md").read_text()
     for row in numbers["terms_mach_2_5"]:
         assert f"| `{row['term']}` | {tuple(row['entry'])} | {row['value']:.6g} |" in terms_page
+
+
+@pytest.mark.parametrize("block", yaml_blocks("docs/campaign-format.md"))
+def test_campaign_format_examples_validate(block):
+    from workflows.config import CampaignConfig
+
+    config = CampaignConfig.model_validate(yaml.safe_load(block))
+    assert config.names
