@@ -123,18 +123,25 @@ class Campaign:
         return pd.concat(frames, ignore_index=True)
 
 
-def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None) -> Campaign:
+def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
+           samples: pd.DataFrame | None = None, vehicle: dict | None = None) -> Campaign:
     """Write a new campaign directory (atomically: all of it or nothing).
 
-    Refuses an existing directory that is not empty.
+    ``samples`` (columns ``config.names``) replaces the designed draw, as active
+    learning does; ``vehicle`` (a spec dict) replaces the config's vehicle. Refuses an
+    existing directory that is not empty.
     """
     out = Path(out)
-    vehicle = resolve_vehicle(config, base)
+    vehicle = resolve_vehicle(config, base) if vehicle is None else vehicle
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         hint = ("; to continue it: lvstab campaign resume " + str(out)
                 if (out / "manifest.json").is_file() else "")
         raise StorageError(f"{out}: exists and is not empty{hint}")
-    samples = draw_samples(config)
+    if samples is None:
+        samples = draw_samples(config)
+    else:
+        samples = samples[config.names].reset_index(drop=True)
+        samples.insert(0, "sample", np.arange(len(samples), dtype=np.int64))
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:

@@ -299,6 +299,135 @@ def cmd_campaign_summary(args: argparse.Namespace) -> None:
     _report_campaign(args.dir, args.json)
 
 
+def cmd_surrogate_train(args: argparse.Namespace) -> None:
+    from surrogates.jobs import train_campaign
+
+    result = train_campaign(args.dir, args.out, test=args.test)
+    if args.json:
+        _print_json(result)
+        return
+    print(f"model: {result['model']}  (trained on {result['splits']['train']} runs, "
+          f"validated on {result['splits']['validation']}, tested on {result['splits']['test']})")
+    rows = [("RMSE", "rmse"), ("MAE", "mae"), ("R^2", "r2"), ("max error", "max_error"),
+            ("95 % interval coverage", "coverage95"),
+            ("RMSE, quadratic response surface", "rmse_quadratic"),
+            ("RMSE, Gaussian process", "rmse_gp")]
+    for label, key in rows:
+        print(f"  {label:<34} {result[key]:.6g}")
+    if "separate_test" in result:
+        t = result["separate_test"]
+        print(f"  separate campaign ({t['n']} runs): RMSE {t['rmse']:.6g}, R^2 {t['r2']:.6g}, "
+              f"coverage {t['coverage95']:.3f}")
+
+
+def cmd_surrogate_predict(args: argparse.Namespace) -> None:
+    import pandas as pd
+
+    from surrogates.model import OnsetSurrogate
+
+    model = OnsetSurrogate.load(args.model)
+    if (args.input is None) == (not args.set):
+        raise InputError("surrogate predict: give either --set NAME=VALUE ... or --input FILE")
+    if args.input is not None:
+        frame = _read_table(args.input)
+    else:
+        values = {}
+        for item in args.set:
+            name, sep, text = item.partition("=")
+            if not sep or name not in model.domain.names:
+                raise InputError(f"--set: expected NAME=VALUE with NAME one of "
+                                 f"{', '.join(model.domain.names)}, got {item!r}")
+            try:
+                values[name] = [float(text)]
+            except ValueError:
+                raise InputError(f"--set {name}: expected a number, got {text!r}") from None
+        frame = pd.DataFrame(values)
+    result = model.predict(frame)
+    if args.output is not None:
+        _write_table(pd.concat([frame.reset_index(drop=True), result.reset_index(drop=True)],
+                               axis=1), args.output)
+        print(f"{len(result)} predictions -> {args.output}")
+        return
+    if args.json:
+        _print_json(result.to_dict(orient="records"))
+        return
+    print(result.to_string(index=False))
+
+
+def _read_table(path: str):
+    import pandas as pd
+
+    if not path.endswith((".csv", ".parquet")):
+        raise InputError(f"--input: expected a .csv or .parquet file, got {path!r}")
+    try:
+        return pd.read_csv(path) if path.endswith(".csv") else pd.read_parquet(path)
+    except FileNotFoundError:
+        raise InputError(f"--input: no such file {path!r}") from None
+
+
+def _write_table(frame, path: str) -> None:
+    from workflows.storage import atomic_path
+
+    if not path.endswith((".csv", ".parquet")):
+        raise InputError(f"--output: expected a .csv or .parquet file, got {path!r}")
+    with atomic_path(path) as tmp:
+        frame.to_csv(tmp, index=False) if path.endswith(".csv") else frame.to_parquet(tmp)
+
+
+def cmd_surrogate_refine(args: argparse.Namespace) -> None:
+    from surrogates.jobs import refine
+    from workflows.cluster import dask_client
+
+    with dask_client(workers=args.workers, scheduler=args.scheduler) as client:
+        result = refine(args.dir, args.budget, client, model=args.model)
+    if args.json:
+        _print_json(result)
+        return
+    b, a = result["before"], result["after"]
+    print(f"round {result['round']}: {result['added_runs']} FE runs added "
+          f"({result['runs_total']} in all)")
+    for label, r in (("before", b), ("after", a)):
+        print(f"  {label:<7} P(onset < M_req) from the surrogate {r['p_surrogate']:.5f}, "
+              f"interval {r['p_failure_ci'][0]:.5f} .. {r['p_failure_ci'][1]:.5f} "
+              f"(uncertain band {r['band']:.5f})")
+    print(f"  test RMSE {result['test']['rmse']:.6g}, coverage {result['test']['coverage95']:.3f}")
+
+
+def cmd_surrogate_reliability(args: argparse.Namespace) -> None:
+    from surrogates.jobs import reliability
+    from workflows.cluster import dask_client
+
+    with dask_client(workers=args.workers, scheduler=args.scheduler) as client:
+        r = reliability(args.dir, client, model=args.model, n=args.samples,
+                        max_verify=args.verify)
+    if args.json:
+        _print_json(r)
+        return
+    mc = r["plain_monte_carlo"]
+    print(f"P(onset < {r['m_req']:g}):")
+    print(f"  plain Monte Carlo ({mc['n']} FE runs)        {mc['p_failure']:.5f}  "
+          f"[{mc['p_failure_ci'][0]:.5f}, {mc['p_failure_ci'][1]:.5f}]")
+    print(f"  surrogate, {r['n']:.0e} samples, {r['verified']} band samples verified by FE "
+          f"{r['p_failure']:.5f}  [{r['p_failure_ci'][0]:.5f}, {r['p_failure_ci'][1]:.5f}]")
+
+
+def cmd_surrogate_sobol(args: argparse.Namespace) -> None:
+    from surrogates.model import OnsetSurrogate
+    from uq.sensitivity import sobol_indices
+    from workflows.campaign import open_campaign
+
+    campaign = open_campaign(args.dir)
+    model = OnsetSurrogate.load(args.model or f"{args.dir}/surrogate")
+    result = sobol_indices(model, campaign.config, n=args.samples)
+    if args.json:
+        _print_json(result)
+        return
+    print(f"{'parameter':<20} {'first order':>20} {'total order':>20}")
+    for name, s in result.items():
+        print(f"{name:<20} {s['S1']:>11.4f} +- {s['S1_conf']:.4f} {s['ST']:>11.4f} +- "
+              f"{s['ST_conf']:.4f}")
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     """The main job on the built-in default: the default campaign, then its summary."""
     from pathlib import Path
@@ -414,6 +543,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_campaign_summary)
+
+    p = sub.add_parser("surrogate", help="the neural surrogate of the onset Mach")
+    ssub = p.add_subparsers(dest="surrogate_command", required=True)
+    p = ssub.add_parser("train", help="train on a campaign; print test metrics")
+    p.add_argument("dir", help="campaign directory")
+    p.add_argument("--out", metavar="MODEL", help="model directory (default DIR/surrogate)")
+    p.add_argument("--test", metavar="DIR2", help="also test on another campaign")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_surrogate_train)
+    p = ssub.add_parser("predict", help="onset Mach for given parameters")
+    p.add_argument("model", help="model directory")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE")
+    p.add_argument("--input", metavar="FILE.csv|.parquet")
+    p.add_argument("--output", metavar="FILE.csv|.parquet")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_surrogate_predict)
+    for name, func, help_text in (
+            ("refine", cmd_surrogate_refine, "active learning: FE runs where it is unsure"),
+            ("reliability", cmd_surrogate_reliability,
+             "failure probability from 10^6 surrogate samples, verified by FE")):
+        p = ssub.add_parser(name, help=help_text)
+        p.add_argument("dir", help="campaign directory")
+        p.add_argument("--model", metavar="MODEL")
+        if name == "refine":
+            p.add_argument("--budget", type=int, required=True, metavar="N")
+        else:
+            p.add_argument("--samples", type=int, default=10**6)
+            p.add_argument("--verify", type=int, default=256, help="FE runs in the band")
+        p.add_argument("--workers", type=int, default=2)
+        p.add_argument("--scheduler", metavar="ADDRESS")
+        p.add_argument("--json", action="store_true")
+        p.set_defaults(func=func)
+    p = ssub.add_parser("sobol", help="first and total order Sobol indices (SALib)")
+    p.add_argument("dir", help="campaign directory")
+    p.add_argument("--model", metavar="MODEL")
+    p.add_argument("--samples", type=int, default=8192)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_surrogate_sobol)
 
     p = sub.add_parser("demo", help="the main job on the built-in defaults")
     p.add_argument("--out", default="runs/default", metavar="DIR")

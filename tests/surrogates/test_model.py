@@ -1,0 +1,134 @@
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+from fem.errors import StorageError
+from fem.schema import validate
+from surrogates.model import OnsetSurrogate, Settings, train
+from workflows.config import CampaignConfig
+
+CONFIG = validate(CampaignConfig, yaml.safe_load("""
+parameters:
+  stiffness_scale: {dist: normal, mean: 1.0, std: 0.05}
+  normal_force_scale: {dist: uniform, low: 0.8, high: 1.2}
+  chamber_pressure: {dist: normal, mean: 7.0e6, std: 2.45e5}
+m_req: 0.9
+"""))
+
+
+def synthetic(n: int, seed: int, *, censor_at: float | None = None) -> pd.DataFrame:
+    """A smooth, not quadratic, onset function of the three parameters."""
+    rng = np.random.default_rng(seed)
+    s = rng.normal(1, 0.05, n)
+    f = rng.uniform(0.8, 1.2, n)
+    p = rng.normal(7e6, 2.45e5, n)
+    onset = 1.05 + 1.2 * (s - 1) - 0.3 * (f - 1) + 0.02 * np.sin(8 * (s - 1)) \
+        - 0.1 * np.tanh((p - 7e6) / 3e5) + 0.5 * (s - 1) * (f - 1)
+    censored = np.zeros(n, dtype=bool)
+    if censor_at is not None:
+        censored = onset > censor_at
+        onset = np.where(censored, censor_at, onset)
+    return pd.DataFrame({"sample": np.arange(n), "stiffness_scale": s, "normal_force_scale": f,
+                         "chamber_pressure": p, "onset_mach": onset, "censored": censored,
+                         "status": "ok"})
+
+
+FAST = Settings(epochs=2500, patience=500)
+
+
+@pytest.fixture(scope="module")
+def trained():
+    return train(synthetic(400, 1), CONFIG, FAST)
+
+
+def test_ensemble_is_accurate_and_beats_the_quadratic(trained):
+    model, report = trained
+    test = synthetic(500, 2)
+    pred = model.predict(test)["onset_mean"].to_numpy()
+    rmse = float(np.sqrt(np.mean((pred - test["onset_mach"]) ** 2)))
+    spread = float(test["onset_mach"].std())
+    assert rmse < 0.02 * spread  # R^2 > 0.9996
+    assert report["test"]["rmse"] <= report["rmse_quadratic"]
+    assert report["test"]["r2"] > 0.999
+
+
+def test_interval_is_calibrated_on_the_validation_split(trained):
+    """95 % intervals: coverage on fresh data between 85 % and 100 % (the calibration
+    quantile from 60 validation points has a standard error of about 3 %)."""
+    model, _ = trained
+    test = synthetic(1000, 3)
+    pred = model.predict(test)
+    covered = np.abs(pred["onset_mean"] - test["onset_mach"]) <= 1.96 * pred["onset_std"]
+    assert 0.85 <= covered.mean() <= 1.0
+
+
+def test_censored_runs_are_not_ordinary_values():
+    cut = 1.10
+    model, _ = train(synthetic(400, 4, censor_at=cut), CONFIG, FAST)
+    truth = synthetic(2000, 5)
+    pred = model.predict(truth)
+    high = truth["onset_mach"] > cut + 0.03
+    # beyond the censoring Mach the model knows the onset is higher, and says it is censored
+    assert (pred.loc[high, "onset_mean"] > cut - 0.01).mean() > 0.95
+    assert pred.loc[high, "p_censored"].mean() > 0.8
+    assert pred.loc[truth["onset_mach"] < cut - 0.05, "p_censored"].mean() < 0.1
+
+
+def test_out_of_domain_flag(trained):
+    model, _ = trained
+    frame = pd.DataFrame({"stiffness_scale": [1.0, 1.5], "normal_force_scale": [1.0, 1.0],
+                          "chamber_pressure": [7e6, 7e6]})
+    assert model.predict(frame)["out_of_domain"].tolist() == [False, True]
+
+
+def test_save_load_roundtrip_and_refusals(trained, tmp_path):
+    model, _ = trained
+    path = model.save(tmp_path / "m")
+    again = OnsetSurrogate.load(path)
+    frame = synthetic(50, 6)
+    pd.testing.assert_frame_equal(model.predict(frame), again.predict(frame))
+    meta = json.loads((path / "metadata.json").read_text())
+    assert meta["domain"]["names"] == CONFIG.names and "metrics" in meta
+    with pytest.raises(StorageError, match="not a surrogate model directory"):
+        OnsetSurrogate.load(tmp_path / "nothing")
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "metadata.json").write_text('{"kind": "other"}')
+    with pytest.raises(StorageError, match="not an lvstab onset surrogate"):
+        OnsetSurrogate.load(tmp_path / "foreign")
+    weights = path / "weights.pt"
+    weights.write_bytes(weights.read_bytes()[:-10])
+    with pytest.raises(StorageError, match="does not match its metadata"):
+        OnsetSurrogate.load(path)
+
+
+class Payload:
+    """Unpickling this would run code."""
+
+    def __reduce__(self):
+        return (exec, ("import pathlib; pathlib.Path('PWNED').write_text('x')",))
+
+
+def test_loading_never_runs_pickled_code(trained, tmp_path, monkeypatch):
+    import hashlib
+
+    model, _ = trained
+    path = model.save(tmp_path / "m")
+    torch.save({"w1": Payload()}, path / "weights.pt")
+    meta = json.loads((path / "metadata.json").read_text())
+    meta["weights_sha256"] = hashlib.sha256((path / "weights.pt").read_bytes()).hexdigest()
+    (path / "metadata.json").write_text(json.dumps(meta))
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(StorageError, match="objects other than tensors; refused"):
+        OnsetSurrogate.load(path)
+    assert not (tmp_path / "PWNED").exists()
+
+
+def test_training_is_deterministic():
+    a, _ = train(synthetic(120, 7), CONFIG, Settings(epochs=300, patience=300))
+    b, _ = train(synthetic(120, 7), CONFIG, Settings(epochs=300, patience=300))
+    frame = synthetic(20, 8)
+    pd.testing.assert_frame_equal(a.predict(frame), b.predict(frame))
