@@ -1,0 +1,35 @@
+"""The benchmarks' targets, as slow tests (make test-slow): each runs the benchmark
+script once and checks its JSON against the issue's targets."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[1]
+
+
+def bench(name: str, *args: str) -> dict:
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / name), "--json", *args],
+                         capture_output=True, text=True, cwd=ROOT, timeout=3600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_surrogate_targets(tmp_path):
+    r = bench("surrogate.py", "--work", str(tmp_path))
+    assert r["rmse"] <= 0.002 and r["r2"] >= 0.999
+    assert r["rmse"] <= r["detail"]["default"]["held_out_split"]["rmse"] * 3  # separate ~ split
+    split = r["detail"]["default"]["held_out_split"]["rmse"]
+    assert split <= r["rmse_quadratic"] and split <= 1.5 * r["rmse_gp"]
+    assert 0.90 <= r["coverage95"] <= 0.98
+    assert r["wide_rmse"] <= 0.01
+
+
+@pytest.mark.slow
+def test_onset_kernel_targets():
+    r = bench("onset.py")
+    assert r["speedup"] >= 100 and r["max_onset_difference"] <= 0.003
