@@ -2,7 +2,7 @@
 PY      := .venv/bin/python
 VENV_OK := .venv/.installed
 
-.PHONY: demo test test-slow lint bench clean-venv
+.PHONY: demo test test-slow lint bench browser clean-venv
 
 $(VENV_OK): pyproject.toml
 	test -x $(PY) || python3 -m venv .venv
@@ -14,9 +14,16 @@ $(VENV_OK): pyproject.toml
 demo: $(VENV_OK)
 	.venv/bin/lvstab demo
 
-test: $(VENV_OK)
+test: $(VENV_OK) browser
 	.venv/bin/ruff check .
 	$(PY) -m pytest -q
+
+# Headless Chromium (Debian's package) renders the report in the tests.
+browser:
+	@command -v chromium >/dev/null || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; \
+	  else echo "chromium missing: sudo apt-get install chromium (the report test needs it)"; fi; }
 
 test-slow: $(VENV_OK)
 	$(PY) -m pytest -q -m slow

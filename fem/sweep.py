@@ -164,3 +164,24 @@ def _first_entry(name: str, E: np.ndarray, divisor: float, where: str) -> dict:
     i, j = divmod(index, E.shape[1])
     return {"term": name, "element": where, "entry": [i + 1, j + 1],
             "value": float(E[i, j]) / float(divisor)}
+
+
+def mode_shape(vehicle: Vehicle, params: Parameters | None, mach: float, frequency: float
+               ) -> tuple[np.ndarray, np.ndarray, complex]:
+    """The elastic mode nearest ``i frequency`` at Mach ``mach``: node positions (`n_nodes`),
+    the transverse displacement ``w`` at the nodes (complex, `n_nodes`, largest
+    modulus 1, phase of the largest entry 0) and the eigenvalue."""
+    from fem.stability import rigid_mask
+
+    p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
+    traj = trajectories(vehicle, p)
+    batch = flight_system(vehicle, p, np.array([mach]), traj)
+    values, vectors = eigenvalues(batch.system.matrices(), vectors=True)
+    values, vectors = values[0].numpy(), vectors[0].numpy()
+    elastic = ~rigid_mask(values, vehicle.mesh.n_rigid) & (values.imag > 0)
+    j = np.flatnonzero(elastic)[np.argmin(np.abs(values[elastic] - 1j * frequency))]
+    w = np.zeros(vehicle.mesh.n_dof_full, dtype=complex)
+    w[vehicle.mesh.free] = vectors[: vehicle.mesh.ndof, j]
+    nodal = w[0 : 2 * (vehicle.mesh.n_elem + 1) : 2]
+    nodal = nodal / nodal[np.argmax(np.abs(nodal))]
+    return vehicle.mesh.x_nodes, nodal, complex(values[j])

@@ -234,6 +234,8 @@ def train(results: pd.DataFrame, config, settings: Settings | None = None, *,
     report["rmse_gp"] = float(np.sqrt(np.mean((gp.predict(z[tk]) - y[tk]) ** 2)))
     report["splits"] = {"train": int(fit.size), "validation": int(val.size),
                         "test": int(test.size)}
+    samples = results[results["status"] == "ok"].sort_values("sample")["sample"].to_numpy()
+    report["test_samples"] = samples[tk].astype(int).tolist()  # for parity plots
     model.metadata = {"campaign_hash": campaign_hash, "m_req": float(config.m_req),
                       "settings": settings.as_dict(), "metrics": report,
                       "mach": config.mach.model_dump()}

@@ -428,26 +428,61 @@ def cmd_surrogate_sobol(args: argparse.Namespace) -> None:
               f"{s['ST_conf']:.4f}")
 
 
+def cmd_report(args: argparse.Namespace) -> None:
+    from workflows.cluster import dask_client
+    from workflows.report import build
+
+    with dask_client(workers=args.workers, scheduler=args.scheduler) as client:
+        page = build(args.dir, client, n_surrogate=args.samples, max_verify=args.verify)
+    print(f"report: {page}")
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
-    """The main job on the built-in default: the default campaign, then its summary."""
+    """The main job on the built-in default: campaign, surrogate, report, headline numbers."""
+    import json
     from pathlib import Path
 
-    from workflows.campaign import open_campaign, resume, run
+    from surrogates.jobs import train_campaign
+    from workflows.campaign import create, execute, open_campaign
+    from workflows.cluster import dask_client
     from workflows.config import default_campaign, with_overrides
+    from workflows.report import build
 
     out = Path(args.out)
     config = with_overrides(default_campaign(), samples=args.samples)
-    runtime = {"workers": args.workers, "scheduler": None, "dashboard": False, "progress": True}
-    if (out / "manifest.json").is_file():
-        existing = open_campaign(out)
-        if existing.config.normalised() != config.normalised():
-            raise InputError(f"--out: {out} holds another campaign; choose another --out")
-        campaign = resume(out, **runtime)
-    else:
-        print(f"lvstab demo: default campaign ({config.design.samples} samples, "
-              f"{args.workers} local workers) -> {out}")
-        campaign = run(config, out, **runtime)
-    _report_campaign(campaign.path, args.json)
+    with dask_client(workers=args.workers) as client:
+        if (out / "manifest.json").is_file():
+            campaign = open_campaign(out)
+            if campaign.config.normalised() != config.normalised():
+                raise InputError(f"--out: {out} holds another campaign; choose another --out")
+            print(f"lvstab demo: continuing the campaign in {out}")
+        else:
+            print(f"lvstab demo: default campaign ({config.design.samples} samples, "
+                  f"{args.workers} local dask workers) -> {out}")
+            campaign = create(config, out)
+        execute(campaign, client)
+        print("lvstab demo: training the surrogate")
+        metrics = train_campaign(out)
+        print("lvstab demo: reliability report (10^6 surrogate samples, FE-verified band)")
+        page = build(out, client)
+    s = json.loads((page.parent / "summary.json").read_text())
+    mc, rel, nominal = s["campaign"], s["reliability"], s["nominal"]
+    if args.json:
+        _print_json({"report": str(page), "p_failure": mc["p_failure"],
+                     "p_failure_ci": mc["p_failure_ci"], "p_failure_surrogate": rel["p_failure"],
+                     "p_failure_surrogate_ci": rel["p_failure_ci"],
+                     "nominal_onset": nominal["onset_mach"], "surrogate_rmse": metrics["rmse"]})
+        return 0
+    print(f"report: {page}")
+    print(f"  P(onset < {mc['m_req']:g})  Monte Carlo {mc['p_failure']:.4f} "
+          f"[{mc['p_failure_ci'][0]:.4f}, {mc['p_failure_ci'][1]:.4f}] ({mc['n']} FE runs); "
+          f"surrogate-assisted {rel['p_failure']:.4f} "
+          f"[{rel['p_failure_ci'][0]:.4f}, {rel['p_failure_ci'][1]:.4f}]")
+    print(f"  onset Mach: median {mc['onset_quantiles']['q50']['value']:.4f}, 5 % below "
+          f"{mc['onset_quantiles']['q05']['value']:.4f}; nominal vehicle "
+          f"{nominal['onset_mach']:.4f} ({nominal['type']})")
+    print(f"  surrogate test RMSE {metrics['rmse']:.2e} Mach, coverage "
+          f"{metrics['coverage95']:.3f}; most influential: {s['sobol_ranking'][0]}")
     return 0
 
 
@@ -581,6 +616,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=8192)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_surrogate_sobol)
+
+    p = sub.add_parser("report", help="reliability report: DIR/report/index.html")
+    p.add_argument("dir", help="campaign directory")
+    p.add_argument("--samples", type=int, default=10**6, help="surrogate samples")
+    p.add_argument("--verify", type=int, default=256, help="FE runs in the uncertain band")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--scheduler", metavar="ADDRESS")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("demo", help="the main job on the built-in defaults")
     p.add_argument("--out", default="runs/default", metavar="DIR")

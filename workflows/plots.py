@@ -81,3 +81,96 @@ def thrust_locus(sweeps, path: str | Path, *, speed: float, count: int = 4) -> P
     for ax in (ax_re, ax_im):
         ax.grid(alpha=0.3)
     return _save(fig, path)
+
+
+def onset_distribution(onset: np.ndarray, m_req: float, path) -> Path:
+    """Histogram and empirical CDF of the onset Mach with a 95 % DKW band."""
+    fig, (ax_h, ax_c) = plt.subplots(1, 2, figsize=(10, 4))
+    ax_h.hist(onset, bins=min(40, max(10, onset.size // 15)), color=PALETTE[0], alpha=0.8)
+    for ax in (ax_h, ax_c):
+        ax.axvline(m_req, color="crimson", ls="--", lw=1.2, label=f"M_req = {m_req:g}")
+        ax.set_xlabel("elastic onset Mach number")
+        ax.grid(alpha=0.3)
+    ax_h.set_ylabel("runs")
+    ax_h.legend(fontsize=8)
+    x = np.sort(onset)
+    f = np.arange(1, x.size + 1) / x.size
+    eps = np.sqrt(np.log(2 / 0.05) / (2 * x.size))  # Dvoretzky-Kiefer-Wolfowitz, 95 %
+    ax_c.step(x, f, where="post", color=PALETTE[0], label="empirical CDF")
+    ax_c.fill_between(x, np.clip(f - eps, 0, 1), np.clip(f + eps, 0, 1), step="post",
+                      color=PALETTE[0], alpha=0.2, label="95 % band (DKW)")
+    ax_c.set_ylabel("P(onset <= M)")
+    ax_c.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def convergence_plot(rows: list[dict], path) -> Path:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    n = np.array([r["n"] for r in rows])
+    p = np.array([r["p_failure"] for r in rows])
+    low = np.array([r["p_failure_ci"][0] for r in rows])
+    high = np.array([r["p_failure_ci"][1] for r in rows])
+    ax.fill_between(n, low, high, color=PALETTE[0], alpha=0.2, label="95 % Clopper-Pearson")
+    ax.plot(n, p, "o-", color=PALETTE[0], label="estimate")
+    ax.set_xscale("log", base=2)
+    ax.set_xlabel("samples N")
+    ax.set_ylabel("P(onset < M_req)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def onset_against_parameters(frame, names: list[str], m_req: float, path) -> Path:
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), sharey=True)
+    axes = np.atleast_1d(axes)
+    units = {"chamber_pressure": "chamber pressure (MPa)"}
+    for ax, name in zip(axes, names, strict=True):
+        x = frame[name].to_numpy() / (1e6 if name == "chamber_pressure" else 1.0)
+        ax.scatter(x, frame["onset_mach"], s=6, alpha=0.6, color=PALETTE[0])
+        ax.axhline(m_req, color="crimson", ls="--", lw=1)
+        ax.set_xlabel(units.get(name, f"{name} (-)"))
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("elastic onset Mach number")
+    return _save(fig, path)
+
+
+def sobol_bars(indices: dict, path) -> Path:
+    names = list(indices)
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    pos = np.arange(len(names))
+    for k, (key, label) in enumerate((("S1", "first order"), ("ST", "total order"))):
+        ax.bar(pos + (k - 0.5) * 0.38, [indices[n][key] for n in names], 0.38,
+               yerr=[indices[n][key + "_conf"] for n in names], capsize=3, label=label,
+               color=PALETTE[k])
+    ax.set_xticks(pos, names, rotation=20, ha="right", fontsize=8)
+    ax.set_ylabel("Sobol index of the onset Mach (-)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    return _save(fig, path)
+
+
+def parity(fe: np.ndarray, mean: np.ndarray, std: np.ndarray, path) -> Path:
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    ax.errorbar(fe, mean, yerr=1.96 * std, fmt="o", ms=3, alpha=0.7, color=PALETTE[0],
+                ecolor="0.6", label="test runs, 95 % interval")
+    lo, hi = float(min(fe.min(), mean.min())), float(max(fe.max(), mean.max()))
+    ax.plot([lo, hi], [lo, hi], "k-", lw=0.8)
+    ax.set_xlabel("onset Mach, finite element model")
+    ax.set_ylabel("onset Mach, surrogate")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def mode_shape_plot(x: np.ndarray, w: np.ndarray, title: str, path) -> Path:
+    fig, ax = plt.subplots(figsize=(8, 3))
+    ax.plot(x, w.real, color=PALETTE[0], label="real part")
+    ax.plot(x, w.imag, color=PALETTE[1], ls="--", label="imaginary part")
+    ax.plot(x, np.abs(w), color="0.5", lw=0.8, label="modulus")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xlabel("distance from the nose x (m)")
+    ax.set_ylabel("transverse displacement w (normalised)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)

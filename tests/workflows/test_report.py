@@ -1,0 +1,122 @@
+"""The reliability report of a small campaign: figures, numbers, and a real render."""
+
+import html.parser
+import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workflows.report import fmt, lookup
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    from workflows.campaign import create, execute
+    from workflows.cluster import dask_client
+    from workflows.config import default_campaign, with_overrides
+    from workflows.report import build
+
+    out = tmp_path_factory.mktemp("r") / "c"
+    with dask_client(workers=2) as client:
+        execute(create(with_overrides(default_campaign(), samples=64), out), client,
+                progress=False)
+        page = build(out, client, n_surrogate=100_000, max_verify=16, sweep_points=40)
+    return page, json.loads((page.parent / "summary.json").read_text())
+
+
+class Page(html.parser.HTMLParser):
+    """Collects the images, the number spans, and the text outside them."""
+
+    def __init__(self):
+        super().__init__()
+        self.images, self.numbers, self.text, self._span, self._skip = [], [], [], None, 0
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "img":
+            self.images.append(attrs["src"])
+        if tag == "span" and attrs.get("class") == "num":
+            self._span = [attrs["data-key"], attrs["data-value"], ""]
+        if tag in ("code", "style", "title"):
+            self._skip += 1
+
+    def handle_endtag(self, tag):
+        if tag == "span" and self._span is not None:
+            self.numbers.append(tuple(self._span))
+            self._span = None
+        if tag in ("code", "style", "title"):
+            self._skip -= 1
+
+    def handle_data(self, data):
+        if self._span is not None:
+            self._span[2] += data
+        elif not self._skip:
+            self.text.append(data)
+
+
+def parse(page: Path) -> Page:
+    p = Page()
+    p.feed(page.read_text())
+    return p
+
+
+def test_every_figure_is_a_png(report):
+    page, _ = report
+    images = parse(page).images
+    assert len(images) == 7  # distribution, convergence, parameters, Sobol, parity, locus, mode
+    assert sorted(images) == sorted(p.name for p in page.parent.glob("*.png"))
+    for name in images:
+        data = (page.parent / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, name
+
+
+def test_every_number_on_the_page_is_the_summary_number(report):
+    page, summary = report
+    p = parse(page)
+    assert len(p.numbers) > 60
+    for key, value, shown in p.numbers:
+        assert json.loads(value) == lookup(summary, key), key
+        assert shown == fmt(key, lookup(summary, key)), key
+    # the headline and the table must show the campaign's own estimate
+    keys = {k for k, _, _ in p.numbers}
+    assert {"campaign.p_failure", "campaign.p_failure_ci.0", "reliability.p_failure",
+            "surrogate.rmse", "nominal.onset_mach", "sobol.stiffness_scale.ST"} <= keys
+    # no decimal number anywhere else (versions and the creation time excepted)
+    rest = " ".join(p.text)
+    rest = re.sub(r"python .*?distributed \S+", "", rest, flags=re.S)
+    rest = re.sub(r"created \S+", "", rest)
+    assert re.findall(r"\d+\.\d+", rest) == []
+
+
+def test_summary_numbers_are_consistent(report):
+    _, s = report
+    assert s["campaign"]["n"] == 64
+    low, high = s["campaign"]["p_failure_ci"]
+    assert low <= s["campaign"]["p_failure"] <= high
+    assert s["reliability"]["plain_monte_carlo"]["p_failure"] == s["campaign"]["p_failure"]
+    assert sum(v["ST"] for v in s["sobol"].values()) == pytest.approx(1, abs=0.15)
+    assert 0.8 < s["nominal"]["onset_mach"] < 1.5
+
+
+def test_page_renders_in_headless_chromium(report, tmp_path):
+    from PIL import Image
+
+    page, _ = report
+    browser = shutil.which("chromium")
+    assert browser, "chromium is missing: `make browser` installs it (Debian's package)"
+    shot = tmp_path / "shot.png"
+    out = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",
+                          "--disable-quic", "--no-first-run", "--disable-background-networking",
+                          "--disable-component-update", "--disable-sync",
+                          f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1200,3000",
+                          f"--screenshot={shot}", page.resolve().as_uri()],
+                         capture_output=True, text=True, timeout=120)
+    assert shot.is_file(), out.stderr[-1000:]
+    pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)
+    assert pixels.shape[0] >= 2000
+    ink = (pixels < 200).mean()  # text, tables and figures
+    assert 0.02 < ink < 0.6 and pixels.std() > 20

@@ -1,0 +1,177 @@
+"""The reliability report of a campaign: ``DIR/report/index.html`` and ``summary.json``.
+
+Static and offline: one folder, PNG figures beside the page, no scripts or remote
+resources. Every number on the page is rendered from ``summary.json`` through one
+template macro that also writes the number's key and full value into the page, so
+a test can check the page against the file number by number.
+"""
+
+import json
+from pathlib import Path
+
+import jinja2
+import numpy as np
+import pandas as pd
+
+from fem.errors import InputError
+from fem.parameters import Parameters
+from fem.sweep import mach_sweep, mode_shape
+from fem.vehicle import Vehicle, VehicleSpec
+from surrogates.jobs import model_path, reliability, train_campaign
+from surrogates.model import OnsetSurrogate
+from uq.sensitivity import sobol_indices
+from workflows import plots
+from workflows.campaign import open_campaign, summary
+from workflows.storage import atomic_path, write_json
+
+
+def _distribution_text(d) -> dict:
+    return d.model_dump()
+
+
+def conclusions(s: dict) -> list[dict]:
+    """Sentences generated from the numbers: text pieces and summary keys."""
+    mc, rel = s["campaign"], s["reliability"]
+    parts = [
+        {"text": "Over "}, {"key": "campaign.n"}, {"text": " finite element runs the "
+         "probability that a flexible mode goes unstable below Mach "}, {"key": "campaign.m_req"},
+        {"text": " is estimated at "}, {"key": "campaign.p_failure"},
+        {"text": " (95 % interval "}, {"key": "campaign.p_failure_ci.0"}, {"text": " to "},
+        {"key": "campaign.p_failure_ci.1"}, {"text": "); the surrogate-assisted estimate from "},
+        {"key": "reliability.n"}, {"text": " samples, with "}, {"key": "reliability.verified"},
+        {"text": " uncertain ones checked by the finite element model, is "},
+        {"key": "reliability.p_failure"}, {"text": " (95 % interval "},
+        {"key": "reliability.p_failure_ci.0"}, {"text": " to "},
+        {"key": "reliability.p_failure_ci.1"}, {"text": "). The median onset is Mach "},
+        {"key": "campaign.onset_quantiles.q50.value"},
+        {"text": ", and 5 % of the runs go unstable below Mach "},
+        {"key": "campaign.onset_quantiles.q05.value"}, {"text": ". The nominal vehicle's first "
+         "bending mode starts to flutter at Mach "}, {"key": "nominal.onset_mach"},
+        {"text": f". The largest share of the onset's variance comes from "
+                 f"{s['sobol_ranking'][0]} (total Sobol index "},
+        {"key": f"sobol.{s['sobol_ranking'][0]}.ST"}, {"text": ")."},
+    ]
+    if mc["p_failure_ci"][1] < rel["p_failure_ci"][0] or rel["p_failure_ci"][1] < \
+            mc["p_failure_ci"][0]:
+        parts.append({"text": " The two estimates disagree beyond their intervals: check the "
+                              "surrogate's domain and training runs."})
+    else:
+        parts.append({"text": " The two estimates agree within their intervals."})
+    return parts
+
+
+def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int = 256,
+          sweep_points: int = 111) -> Path:
+    """Write ``DIR/report/``; train the surrogate first if the campaign has none."""
+    campaign = open_campaign(path)
+    if campaign.missing():
+        raise InputError(f"{path}: the campaign is incomplete; resume it before reporting")
+    out = campaign.path / "report"
+    out.mkdir(exist_ok=True)
+    mpath = model_path(campaign.path)
+    if not (mpath / "metadata.json").is_file() or "test_samples" not in json.loads(
+            (mpath / "metadata.json").read_text()).get("metrics", {}):
+        train_campaign(campaign.path)  # none yet, or one that does not record its test runs
+    model = OnsetSurrogate.load(mpath)
+    s = {"inputs": inputs(campaign), "campaign": summary(campaign.path)}
+    s["reliability"] = reliability(campaign.path, client, n=n_surrogate, max_verify=max_verify)
+    s["sobol"] = sobol_indices(model, campaign.config)
+    s["sobol_ranking"] = sorted(s["sobol"], key=lambda k: -s["sobol"][k]["ST"])
+    metrics = model.metadata["metrics"]
+    s["surrogate"] = {**metrics["test"], "rmse_quadratic": metrics["rmse_quadratic"],
+                      "rmse_gp": metrics["rmse_gp"], "splits": metrics["splits"]}
+    results = campaign.results().sort_values("sample")
+    ok = results[results["status"] == "ok"]
+    # figures
+    plots.onset_distribution(ok["onset_mach"].to_numpy(), campaign.config.m_req,
+                             out / "onset-distribution.png")
+    plots.convergence_plot(s["campaign"]["convergence"], out / "convergence.png")
+    plots.onset_against_parameters(ok, campaign.config.names, campaign.config.m_req,
+                                   out / "onset-parameters.png")
+    plots.sobol_bars(s["sobol"], out / "sobol.png")
+    test = ok[ok["sample"].isin(metrics["test_samples"]) & ~ok["censored"]]
+    pred = model.predict(test)
+    plots.parity(test["onset_mach"].to_numpy(), pred["onset_mean"].to_numpy(),
+                 pred["onset_std"].to_numpy(), out / "parity.png")
+    vehicle = Vehicle(VehicleSpec.model_validate(campaign.vehicle))
+    sweep = mach_sweep(vehicle, Parameters(), mach_min=campaign.config.mach.min,
+                       mach_max=campaign.config.mach.max, n_points=sweep_points)
+    plots.root_locus(sweep, out / "root-locus.png", title="nominal vehicle")
+    nominal = sweep.as_dict()["onset"]
+    s["nominal"] = {"onset_mach": nominal["mach"], "type": nominal["type"],
+                    "branch": nominal["branch"], "frequency": nominal["frequency"],
+                    "censored": nominal["censored"]}
+    if not nominal["censored"]:
+        x, w, value = mode_shape(vehicle, Parameters(), nominal["mach"], nominal["frequency"])
+        s["nominal"]["eigenvalue"] = [value.real, value.imag]
+        plots.mode_shape_plot(x, w, f"critical mode at onset, Mach {nominal['mach']:.3f}: "
+                                    f"lambda = {value.real:.3f} + {value.imag:.2f} i (1/s)",
+                              out / "mode-shape.png")
+    s["conclusions"] = conclusions(s)
+    s = json.loads(json.dumps(s, default=_plain))
+    write_json(out / "summary.json", s)
+    html = render(s)
+    with atomic_path(out / "index.html") as tmp:
+        tmp.write_text(html)
+    return out / "index.html"
+
+
+def _plain(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, pd.Timestamp):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def inputs(campaign) -> dict:
+    c, m = campaign.config, campaign.manifest
+    return {"vehicle": campaign.vehicle["name"], "parameters":
+            {k: _distribution_text(v) for k, v in c.parameters.items()},
+            "correlation": c.correlation, "design": c.design.method, "samples": c.design.samples,
+            "seed": c.design.seed, "mach": [c.mach.min, c.mach.max], "m_req": c.m_req,
+            "solver": c.solver.model_dump(), "config_hash": m["config_hash"],
+            "versions": m["versions"], "created": m["created"]}
+
+
+FORMATS = {"p": "{:.4f}", "mach": "{:.4f}", "index": "{:.3f}", "count": "{:d}",
+           "rmse": "{:.2e}", "pressure": "{:.4g}", "value": "{:.4g}"}
+
+
+def lookup(s: dict, key: str):
+    value = s
+    for part in key.split("."):
+        value = value[int(part)] if isinstance(value, list) else value[part]
+    return value
+
+
+def fmt(key: str, value) -> str:
+    """How a number with this summary key is shown (the tests use the same rule)."""
+    last = key.split(".")[-1]
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, int):
+        return f"{value:d}"
+    if key.startswith(("campaign.p_failure", "reliability.p_")) or last in ("p_failure",):
+        return f"{value:.4f}"
+    if key.startswith("sobol.") or last in ("r2", "coverage95") or "shares" in key:
+        return f"{value:.4f}" if last == "r2" else f"{value:.3f}"
+    if last in ("rmse", "mae", "max_error", "rmse_quadratic", "rmse_gp"):
+        return f"{value:.2e}"
+    if abs(value) >= 1e5:
+        return f"{value:.4g}"
+    return f"{value:.4f}"
+
+
+def render(s: dict) -> str:
+    env = jinja2.Environment(loader=jinja2.PackageLoader("workflows", "templates"),
+                             autoescape=jinja2.select_autoescape(["html"]),
+                             undefined=jinja2.StrictUndefined)
+
+    def num(key: str) -> str:
+        value = lookup(s, key)
+        return jinja2.utils.markupsafe.Markup(
+            f'<span class="num" data-key="{key}" data-value="{json.dumps(value)}">'
+            f"{jinja2.utils.markupsafe.escape(fmt(key, value))}</span>")
+
+    return env.get_template("report.html.j2").render(s=s, num=num)
