@@ -8,8 +8,9 @@ float64, boundary conditions applied (constrained dofs removed).
 """
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache, cached_property
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -84,11 +85,11 @@ class Loads:
     nose_force: torch.Tensor | float = 0.0
     axial_force: torch.Tensor | float = 0.0
     normal_force_slope: torch.Tensor | float = 0.0
-    _scalars: tuple[str, ...] = field(default=("speed", "acceleration", "dynamic_pressure",
-                                               "thrust", "nose_force"), repr=False)
+    SCALARS: ClassVar[tuple[str, ...]] = ("speed", "acceleration", "dynamic_pressure", "thrust",
+                                          "nose_force")
 
     def checked(self, mesh: Mesh, batch: int) -> "Loads":
-        scalars = {n: _as_batch(getattr(self, n), (batch,), n) for n in self._scalars}
+        scalars = {n: _as_batch(getattr(self, n), (batch,), n) for n in self.SCALARS}
         shape = (batch, mesh.n_elem, mesh.n_quad)
         fields = {n: _as_batch(getattr(self, n), shape, n)
                   for n in ("axial_force", "normal_force_slope")}

@@ -133,6 +133,7 @@ def loop_onset(vehicle, params, mach: np.ndarray) -> dict:
     from fem.aerodynamics import normal_force_slope
     from fem.flight import axial_force, trajectories
     from fem.stability import OMEGA_TOL, SIGMA_TOL, label_branches
+    from fem.terms import ALL_TERMS
 
     p = params.resolved(vehicle.chamber_pressure)
     traj = trajectories(vehicle, p)
@@ -155,7 +156,6 @@ def loop_onset(vehicle, params, mach: np.ndarray) -> dict:
                  "P": lambda x, one=one: float(axial_force(vehicle, one, np.array([x]))[0, 0, 0]),
                  "dCN": lambda x: float(p.normal_force_scale[0] * normal_force_slope(
                      np.array([x]), vehicle.element_centres, vehicle.element_radii)[0])}
-        from fem.terms import ALL_TERMS
         values = loop_eigenvalues(*loop_assemble(mesh, props, loads, set(ALL_TERMS),
                                                  zeta=vehicle.zeta, omega1=omega1))
         if previous is None:

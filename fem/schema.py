@@ -33,6 +33,13 @@ class Strict(BaseModel):
         return data
 
 
+def require_below(model: BaseModel, low: str, high: str) -> None:
+    """Raise unless field ``low`` is strictly below field ``high`` (for validators)."""
+    a, b = getattr(model, low), getattr(model, high)
+    if not a < b:
+        raise ValueError(f"{low} must be below {high}, got {a} and {b}")
+
+
 def _describe(error: dict) -> str:
     where = ".".join(str(part) for part in error["loc"])
     message = error["msg"].removeprefix("Value error, ")

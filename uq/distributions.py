@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import Field, model_validator
 from scipy import stats
 
-from fem.schema import Strict
+from fem.schema import Strict, require_below
 
 
 class Normal(Strict):
@@ -40,8 +40,7 @@ class Uniform(Strict):
 
     @model_validator(mode="after")
     def _ordered(self) -> "Uniform":
-        if not self.low < self.high:
-            raise ValueError(f"low must be below high, got {self.low} and {self.high}")
+        require_below(self, "low", "high")
         return self
 
     def frozen(self):
@@ -57,8 +56,7 @@ class TruncNormal(Strict):
 
     @model_validator(mode="after")
     def _ordered(self) -> "TruncNormal":
-        if not self.low < self.high:
-            raise ValueError(f"low must be below high, got {self.low} and {self.high}")
+        require_below(self, "low", "high")
         return self
 
     def frozen(self):

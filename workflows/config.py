@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from fem.parameters import NAMES
-from fem.schema import Strict, load_model, validate
+from fem.schema import Strict, load_model, require_below, validate
 from uq.distributions import Distribution, check_correlation
 
 
@@ -29,8 +29,7 @@ class MachRange(Strict):
 
     @model_validator(mode="after")
     def _ordered(self) -> "MachRange":
-        if not self.min < self.max:
-            raise ValueError(f"min must be below max, got {self.min} and {self.max}")
+        require_below(self, "min", "max")
         return self
 
 

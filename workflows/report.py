@@ -25,10 +25,6 @@ from workflows.campaign import open_campaign, summary
 from workflows.storage import atomic_path, write_json
 
 
-def _distribution_text(d) -> dict:
-    return d.model_dump()
-
-
 def conclusions(s: dict) -> list[dict]:
     """Sentences generated from the numbers: text pieces and summary keys."""
     mc, rel = s["campaign"], s["reliability"]
@@ -127,15 +123,11 @@ def _plain(value):
 def inputs(campaign) -> dict:
     c, m = campaign.config, campaign.manifest
     return {"vehicle": campaign.vehicle["name"], "parameters":
-            {k: _distribution_text(v) for k, v in c.parameters.items()},
+            {k: v.model_dump() for k, v in c.parameters.items()},
             "correlation": c.correlation, "design": c.design.method, "samples": c.design.samples,
             "seed": c.design.seed, "mach": [c.mach.min, c.mach.max], "m_req": c.m_req,
             "solver": c.solver.model_dump(), "config_hash": m["config_hash"],
             "versions": m["versions"], "created": m["created"]}
-
-
-FORMATS = {"p": "{:.4f}", "mach": "{:.4f}", "index": "{:.3f}", "count": "{:d}",
-           "rmse": "{:.2e}", "pressure": "{:.4g}", "value": "{:.4g}"}
 
 
 def lookup(s: dict, key: str):
