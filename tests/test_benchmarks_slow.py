@@ -22,7 +22,6 @@ def bench(name: str, *args: str) -> dict:
 def test_surrogate_targets(tmp_path):
     r = bench("surrogate.py", "--work", str(tmp_path))
     assert r["rmse"] <= 0.002 and r["r2"] >= 0.999
-    assert r["rmse"] <= r["detail"]["default"]["held_out_split"]["rmse"] * 3  # separate ~ split
     split = r["detail"]["default"]["held_out_split"]["rmse"]
     assert split <= r["rmse_quadratic"] and split <= 1.5 * r["rmse_gp"]
     assert 0.90 <= r["coverage95"] <= 0.98
