@@ -4,7 +4,8 @@ Accuracy: trained on the default campaign (spec section 10, 1000 FE runs, seed
 2026) and tested on a separate campaign (256 runs, seed 99); the quadratic response
 surface and the Gaussian process are fitted to the same training runs. The wide
 campaign has all five parameters uniform within +-30 % of nominal, with the same
-budget. Speed: batched prediction rows per second on one core, and one query.
+budget. Speed: batched prediction rows per second on one core, and one query, timed
+in a fresh process that loads the trained model.
 
 Targets: RMSE <= 0.002 Mach, R^2 >= 0.999, no worse than the quadratic surface,
 within 1.5x of the GP; 95 % interval coverage 90..98 %; wide campaign RMSE <= 0.01;
@@ -79,9 +80,13 @@ def _time(f) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--speed-only", metavar="MODEL", help=argparse.SUPPRESS)
     parser.add_argument("--train", type=int, default=1000)
     parser.add_argument("--work", type=Path, default=Path(__file__).parent / ".work")
     args = parser.parse_args()
+    if args.speed_only:
+        print(json.dumps(speed(OnsetSurrogate.load(args.speed_only))))
+        return
     args.work.mkdir(parents=True, exist_ok=True)
     default = campaign(args.work, f"default-{args.train}", config(args.train, 2026))
     test = campaign(args.work, "default-test-256", config(256, 99))
@@ -96,7 +101,14 @@ def main() -> None:
         out[name] = {"separate_test": separate, "held_out_split": {
             k: report[k] for k in ("rmse", "r2", "coverage95")},
             "rmse_quadratic": report["rmse_quadratic"], "rmse_gp": report["rmse_gp"]}
-    rows_per_second, single_ms = speed(OnsetSurrogate.load(args.work / "model-default"))
+    # timed in a fresh process, as a user loads a model and predicts: in this one, after
+    # training the ensembles and the GPs, the same prediction runs ~30 % slower
+    import subprocess
+    import sys
+    timing = subprocess.run([sys.executable, __file__, "--speed-only",
+                             str(args.work / "model-default")], capture_output=True, text=True,
+                            check=True)
+    rows_per_second, single_ms = json.loads(timing.stdout.strip().splitlines()[-1])
     d, w = out["default"]["separate_test"], out["wide"]["separate_test"]
     result = {"rows_per_second": rows_per_second, "single_query_ms": single_ms,
               "rmse": d["rmse"], "r2": d["r2"], "coverage95": d["coverage95"],

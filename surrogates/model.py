@@ -64,7 +64,9 @@ class OnsetSurrogate:
         with torch.no_grad():
             for start in range(0, x.shape[0], chunk):
                 out = net(z_all[start : start + chunk])  # members x n x 2
-                std, avg = torch.std_mean(out[..., 0], dim=0)
+                onset = out[..., 0]
+                avg = onset.mean(0)  # by hand: torch.std_mean over 5 members is 10x slower
+                std = ((onset - avg).square().sum(0) / (onset.shape[0] - 1)).sqrt()
                 stop = start + out.shape[1]
                 mean[start:stop] = (self.y_mean + self.y_scale * avg).numpy()
                 spread[start:stop] = (self.y_scale * std).numpy()
