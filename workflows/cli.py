@@ -486,8 +486,18 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line errors (exit code 2, no usage dump)."""
+
+    def error(self, message: str):
+        where = self.prog.removeprefix("lvstab").strip()
+        print(f"lvstab: error: {where + ': ' if where else ''}{message} "
+              f"(see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(EXIT_INPUT)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="lvstab", description="Probabilistic stability analysis of flexible launch vehicles")
     sub = parser.add_subparsers(dest="command", required=True)
 

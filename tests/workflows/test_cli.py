@@ -96,3 +96,17 @@ def test_bad_range(case, bad):
 def test_missing_file():
     out = lvstab("eig", "no-such-case.yaml")
     assert out.returncode == 2 and "no-such-case.yaml: no such file" in out.stderr
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("campaign", "run", "--out", "x", "--samples", "abc"),
+     "lvstab: error: campaign run: argument --samples: invalid int value: 'abc'"),
+    (("critical", "c.yaml", "--vary", "mass", "--range", "1:2"),
+     "lvstab: error: critical: argument --vary: invalid choice: 'mass'"),
+    (("frobnicate",), "lvstab: error: argument command: invalid choice: 'frobnicate'"),
+])
+def test_argument_errors_are_one_line(args, message):
+    out = lvstab(*args)
+    assert out.returncode == 2 and out.stdout == ""
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(message), out.stderr
