@@ -28,19 +28,22 @@ def axial_force(vehicle: Vehicle, state: State, x: np.ndarray) -> np.ndarray:
     acceleration and ``rhoA`` the current mass per length (burned propellant removed
     uniformly from the motor). At the tail ``P(l^-) = f_t - p_c A_c``.
     """
-    mesh = vehicle.mesh
-    nodes = mesh.x_nodes
     burned_per_length = state.burned[..., None] / vehicle.burn_length * vehicle.burning
     rhoA = vehicle.rhoA0 - burned_per_length  # ... x n_elem
-    cumulative = np.concatenate([np.zeros((*rhoA.shape[:-1], 1)),
-                                 np.cumsum(rhoA * mesh.lengths, axis=-1)], axis=-1)
-    element = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, mesh.n_elem - 1)
-    mass_ahead = cumulative[..., element] + rhoA[..., element] * (x - nodes[element])
     motor = (x > vehicle.motor_front).astype(float)
     extra = (Ellipsis,) + (None,) * x.ndim
     return (state.nose_drag[extra] + state.friction_per_length[extra] * x
-            + state.sensed_acceleration[extra] * mass_ahead
+            + state.sensed_acceleration[extra] * mass_ahead(vehicle.mesh, rhoA, x)
             - state.chamber_pressure[extra] * vehicle.port_area * motor)
+
+
+def mass_ahead(mesh, rhoA: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``∫_0^x rhoA dx`` for element-wise constant ``rhoA`` (`... x n_elem`): `... x *x.shape`."""
+    nodes = mesh.x_nodes
+    cumulative = np.concatenate([np.zeros((*rhoA.shape[:-1], 1)),
+                                 np.cumsum(rhoA * mesh.lengths, axis=-1)], axis=-1)
+    element = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, mesh.n_elem - 1)
+    return cumulative[..., element] + rhoA[..., element] * (x - nodes[element])
 
 
 @dataclass(frozen=True)
@@ -51,10 +54,6 @@ class FlightBatch:
     system: ElementSystem
     props: Properties
     loads: Loads
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.state.mach.shape
 
 
 def trajectories(vehicle: Vehicle, params: Parameters, *,

@@ -15,7 +15,7 @@ import torch
 
 from fem.assembly import DTYPE, Loads, Properties, element_matrices, element_system
 from fem.eigen import eigenvalues
-from fem.flight import flight_system, trajectories
+from fem.flight import flight_system, mass_ahead, trajectories
 from fem.onset import Onset, onset_mach
 from fem.parameters import Parameters
 from fem.stability import Sweep, critical_parameter, track
@@ -104,11 +104,7 @@ def thrust_sweep(vehicle: Vehicle, speed: float, q_range: tuple[float, float] = 
     EI, rhoA = mesh.element_values("EI")[-1], vehicle.rhoA0[-1]
     length = mesh.length
     scale = float(np.sqrt(rhoA * length**4 / EI))
-    cumulative = np.concatenate([[0.0], np.cumsum(vehicle.rhoA0 * mesh.lengths)])
-    element = np.clip(np.searchsorted(mesh.x_nodes, mesh.x_quad, side="right") - 1, 0,
-                      mesh.n_elem - 1)
-    share = (cumulative[element] + vehicle.rhoA0[element] * (mesh.x_quad - mesh.x_nodes[element])
-             ) / vehicle.mass
+    share = mass_ahead(mesh, vehicle.rhoA0, mesh.x_quad) / vehicle.mass
     terms = [t for t in ALL_TERMS if t not in ("K_AR", "C_AR", "C_rho", "K_nc2")
              and (velocity_terms or t not in VELOCITY_TERMS)]
 

@@ -14,7 +14,7 @@ import pandas as pd
 from fem.errors import InputError
 from surrogates.model import OnsetSurrogate, Settings, train
 from surrogates.refine import rounds, select
-from uq.estimators import clopper_pearson
+from uq.estimators import clopper_pearson, failures
 from uq.reliability import surrogate_failure_probability
 from workflows.campaign import Campaign, create, execute, open_campaign
 
@@ -83,7 +83,7 @@ def reliability(path: str | Path, client, *, model: str | Path | None = None,
                                         verify=verify, max_verify=max_verify)
     r = campaign.results()
     ok = r[r["status"] == "ok"]
-    k = int(((~ok["censored"]) & (ok["onset_mach"] < campaign.config.m_req)).sum())
+    k = int(failures(ok["onset_mach"], ok["censored"], campaign.config.m_req).sum())
     out["plain_monte_carlo"] = {"n": len(ok), "failed": k, "p_failure": k / len(ok),
                                 "p_failure_ci": list(clopper_pearson(k, len(ok)))}
     return out

@@ -45,6 +45,11 @@ def bootstrap_interval(values: np.ndarray, statistic, *, level: float = 0.95,
 QUANTILES = (0.05, 0.5, 0.95)
 
 
+def failures(onset: np.ndarray, censored: np.ndarray, m_req: float) -> np.ndarray:
+    """The failure event: an elastic onset observed below ``M_req`` (censored runs never)."""
+    return ~np.asarray(censored, dtype=bool) & (np.asarray(onset, dtype=float) < m_req)
+
+
 @dataclass(frozen=True)
 class Summary:
     n: int
@@ -77,8 +82,7 @@ def summarise(onset: np.ndarray, kind: np.ndarray, censored: np.ndarray, ok: np.
     censored, ok = np.asarray(censored, dtype=bool), np.asarray(ok, dtype=bool)
     x, c, t = onset[ok], censored[ok], kind[ok]
     n = int(ok.sum())
-    fail = (~c) & (x < m_req)
-    k = int(fail.sum())
+    k = int(failures(x, c, m_req).sum())
     uncensored = x[~c]
     mean = float(uncensored.mean()) if uncensored.size else float("nan")
     std = float(uncensored.std(ddof=1)) if uncensored.size > 1 else float("nan")
@@ -112,7 +116,7 @@ def convergence(onset: np.ndarray, censored: np.ndarray, ok: np.ndarray, m_req: 
         keep = ok[:size]
         x, c = onset[:size][keep], censored[:size][keep]
         n = int(keep.sum())
-        k = int(((~c) & (x < m_req)).sum())
+        k = int(failures(x, c, m_req).sum())
         rows.append({"n": n, "p_failure": k / n if n else float("nan"),
                      "p_failure_ci": list(clopper_pearson(k, n)),
                      "onset_mean": float(x[~c].mean()) if (~c).any() else float("nan")})
