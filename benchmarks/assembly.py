@@ -116,31 +116,32 @@ def main() -> None:
             system = element_system(mesh, props, loads, zeta=zeta)
             if not corrected:
                 return eigenvalues(system.project(basis.Phi))
-            return basis.solve(system).corrected
+            return basis.solve(system, count=6)
         return run
 
-    def errors(red: torch.Tensor) -> np.ndarray:
-        """Relative errors of the six lowest elastic eigenvalues of every state."""
-        full_np, red_np = full.numpy(), red.numpy()
+    def errors(red: torch.Tensor, plain: torch.Tensor) -> np.ndarray:
+        """Relative errors of the six lowest elastic eigenvalues (Im >= 0, after the rigid
+        ones) of every state; chosen on the plain values, ``red`` is index-aligned."""
+        full_np, red_np, plain_np = full.numpy(), red.numpy(), plain.numpy()
         out = []
         for b in range(args.states):
-            rigid = rigid_mask(red_np[b], mesh.n_rigid)
-            elastic = [j for j in np.argsort(np.abs(red_np[b]), kind="stable")
-                       if not rigid[j] and red_np[b, j].imag > 0][:6]
+            rigid = rigid_mask(plain_np[b], mesh.n_rigid)
+            elastic = [j for j in np.argsort(np.abs(plain_np[b]), kind="stable")
+                       if not rigid[j] and plain_np[b, j].imag >= 0][:6]
             for j in elastic:
                 nearest = full_np[b][np.argmin(np.abs(full_np[b] - red_np[b, j]))]
                 out.append(abs(red_np[b, j] - nearest) / abs(nearest))
         return np.array(out)
 
-    t_reduced, red = timed(reduced(24, corrected=True))
-    err24 = errors(red)
+    t_reduced, solution = timed(reduced(24, corrected=True))
+    err24 = errors(solution.corrected, solution.values)
     worst = float(err24.max())
     t_plain, plain = timed(reduced(24, corrected=False))
-    err_plain = errors(plain)
+    err_plain = errors(plain, plain)
     by_k = []
     for k in (32, 48):
         t_k, red_k = timed(reduced(k, corrected=False))
-        by_k.append((k, t_pipeline / t_k, float(errors(red_k).max())))
+        by_k.append((k, t_pipeline / t_k, float(errors(red_k, red_k).max())))
 
     result = {"assembly_speedup": t_loop / t_batch,
               "assembly_overhead": t_pipeline / t_eig - 1.0,

@@ -194,18 +194,17 @@ def stationary_frequency(mesh: Mesh, props: Properties, terms: Iterable[str] = A
 
 @dataclass(frozen=True)
 class ElementSystem:
-    """``M, C, K`` of a batch as element matrices and point entries, before assembly.
+    """``M, C, K`` of a batch as element matrices, before assembly.
 
     ``blocks``: ``{"M", "C", "K"}`` -> `batch x n_elem x n_local x n_local` (absent:
-    zero); ``points``: entries ``(row, col, value)`` of ``K`` in reduced dof indices,
-    ``value`` `batch` (the follower forces). The same system can be scattered into
-    global matrices, projected onto a basis, or applied to vectors element by element.
+    zero). The end follower forces are entries of the end elements' ``K`` blocks. The
+    same system can be scattered into global matrices, projected onto a basis, or
+    applied to vectors element by element.
     """
 
     mesh: Mesh
     batch: int
     blocks: dict[str, torch.Tensor]
-    points: tuple[tuple[int, int, torch.Tensor], ...] = ()
 
     @cached_property
     def stacked(self) -> torch.Tensor:
@@ -214,25 +213,13 @@ class ElementSystem:
         return torch.stack([self.blocks[n] if n in self.blocks else torch.zeros(shape, dtype=DTYPE)
                             for n in "MCK"])
 
-    def _with_points(self, out: torch.Tensor, entry) -> Matrices:
-        """Add ``value * entry(row, col)`` of each point to the K slot of ``out`` (`3 x ...`)."""
-        K = out[2]
-        for row, col, value in self.points:
-            term = entry(row, col)
-            K = K + value.reshape(-1, *([1] * (K.ndim - 1))) * term
-        return Matrices(out[0], out[1], K)
-
     def matrices(self) -> Matrices:
         """Global matrices, constrained dofs left out: each `batch x ndof x ndof`."""
         n = self.mesh.ndof
         keep, index = (torch.as_tensor(a) for a in self.mesh.scatter_index)
         values = self.stacked.reshape(3 * self.batch, -1)[:, keep]
         out = torch.zeros(3 * self.batch, n * n, dtype=DTYPE).index_add_(1, index, values)
-        out = out.reshape(3, self.batch, n, n)
-        K = out[2]
-        for row, col, value in self.points:
-            K[:, row, col] += value
-        return Matrices(out[0], out[1], K)
+        return Matrices(*out.reshape(3, self.batch, n, n))
 
     def _local(self, basis: torch.Tensor) -> torch.Tensor:
         """A basis (`[batch x] ndof x k`) at each element's local dofs:
@@ -252,9 +239,7 @@ class ElementSystem:
         local = self._local(basis)
         b = "b" if basis.ndim == 3 else ""
         right = torch.einsum(f"xbeij,{b}ejl->xbeil", self.stacked, local)
-        out = torch.einsum(f"{b}eik,xbeil->xbkl", local, right)
-        return self._with_points(out, lambda r, c: basis[..., r, :, None]
-                                 * basis[..., c, None, :])
+        return Matrices(*torch.einsum(f"{b}eik,xbeil->xbkl", local, right))
 
     def diagonal(self, basis: torch.Tensor) -> Matrices:
         """Diagonals of ``Psi^T X Psi``: each `batch x k` (``basis`` as in :meth:`project`)."""
@@ -266,39 +251,38 @@ class ElementSystem:
         else:  # one matrix product: (3 batch) x (n_elem n_local^2) @ (.. x k)
             pairs = (local[:, :, None, :] * local[:, None, :, :]).reshape(-1, basis.shape[-1])
             out = (self.stacked.reshape(3 * self.batch, -1) @ pairs).reshape(3, self.batch, -1)
-        return self._with_points(out, lambda r, c: basis[..., r, :] * basis[..., c, :])
+        return Matrices(*out)
 
-    def apply(self, u: torch.Tensor, *, transpose: bool = False) -> Matrices:
-        """``X u`` (or ``X^T u``) for ``X = M, C, K``, element by element.
+    def pencil(self, basis: torch.Tensor, y: torch.Tensor, z: torch.Tensor,
+               test: torch.Tensor, *, transpose: bool = False) -> torch.Tensor:
+        """``test^T P(z) basis y`` with ``P(z) = z^2 M + z C + K`` (or ``P(z)^T``), one
+        ``z`` per column of ``y``, element by element: `batch x n x m` complex128.
 
-        ``u``: `batch x ndof x m`, real or complex; returns three tensors of its shape.
+        ``basis``: `ndof x k` and ``test``: `ndof x n` (shared by the batch); ``y``:
+        `batch x k x m` complex; ``z``: `batch x m` complex. ``[z^2 y, z y, y]`` are
+        taken to the elements together and contracted with ``[M C K]`` side by side, in
+        real arithmetic; no `ndof x ndof` matrix is formed.
         """
-        mesh = self.mesh
-        batch, _, m = u.shape
-        parts = torch.view_as_real(u).movedim(-1, -2).reshape(batch, -1, 2 * m) \
-            if u.is_complex() else u
-        free, dofs = torch.as_tensor(mesh.free), torch.as_tensor(mesh.element_dofs)
-        full = torch.zeros(batch, mesh.n_dof_full, parts.shape[-1], dtype=DTYPE)
-        full[:, free] = parts
+        batch, m = z.shape
+        n_elem, n_local = self.mesh.n_elem, self.mesh.n_local
         E = self.stacked.transpose(-1, -2) if transpose else self.stacked
-        local = torch.einsum("xbeij,bejm->xbeim", E, full[:, dofs])
-        out = torch.zeros(3 * batch, mesh.n_dof_full, parts.shape[-1], dtype=DTYPE)
-        out.index_add_(1, dofs.reshape(-1), local.reshape(3 * batch, -1, parts.shape[-1]))
-        out = out.reshape(3, batch, mesh.n_dof_full, -1)[:, :, free]
-        if u.is_complex():
-            out = torch.view_as_complex(out.reshape(3, batch, -1, 2, m).movedim(-2, -1)
-                                        .contiguous())
-        M, C, K = out
-        for row, col, value in self.points:
-            src, dst = (row, col) if transpose else (col, row)
-            K[:, dst] += value[:, None].to(u.dtype) * u[:, src]
-        return Matrices(M, C, K)
+        # [M C K] interleaved by column: batch x n_elem x n_local x (n_local 3)
+        E = E.permute(1, 2, 3, 4, 0).reshape(batch, n_elem, n_local, 3 * n_local)
+        zc = z[:, None, :]
+        Y = torch.stack([zc * zc * y, zc * y, y], dim=2)           # batch x k x 3 x m
+        Y = torch.view_as_real(Y).reshape(batch, y.shape[1], 6 * m)
+        local_basis = self._local(basis).reshape(n_elem * n_local, -1)
+        U = (local_basis @ Y).reshape(batch, n_elem, 3 * n_local, 2 * m)
+        w = (E @ U).reshape(batch, n_elem * n_local, 2 * m)
+        dofs = torch.zeros(batch, self.mesh.ndof + 1, 2 * m, dtype=DTYPE)  # + a dump row
+        dofs = dofs.index_add_(1, torch.as_tensor(self.mesh.reduced_dofs), w)[:, :-1]
+        return torch.view_as_complex((test.T @ dofs).reshape(batch, -1, m, 2))
 
 
 def element_system(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
                    terms: Iterable[str] = ALL_TERMS, zeta: torch.Tensor | float = 0.0,
                    omega1: torch.Tensor | float | None = None) -> ElementSystem:
-    """Element matrices and point entries of ``M, C, K`` (arguments as :func:`assemble`)."""
+    """Element matrices of ``M, C, K`` (arguments as :func:`assemble`)."""
     props = props.checked(mesh)
     batch = props.EI.shape[0]
     loads = (loads or Loads()).checked(mesh, batch)
@@ -310,12 +294,16 @@ def element_system(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
             omega1 = stationary_frequency(mesh, props, on)
         damping = 2 * zeta_t / _as_batch(omega1, (batch,), "omega1")
     blocks = element_matrices(mesh, props, loads, [n for n in TERMS if n in on], damping)
-    points = []
-    for term, end, value in (("K_nc1", "tail", loads.thrust), ("K_nc2", "nose", -loads.nose_force)):
-        row, col = mesh.end_dof(end, "w"), mesh.end_dof(end, "slope")
-        if term in on and row is not None and col is not None:  # a constrained end does no work
-            points.append((row, col, value))
-    return ElementSystem(mesh, batch, blocks, tuple(points))
+    # K_nc1, K_nc2: K[w, w_x] at the tail (last element, local 2, 3) and the nose
+    # (first element, local 0, 1); a constrained dof drops out on assembly
+    followers = [(-1, 2, 3, loads.thrust), (0, 0, 1, -loads.nose_force)]
+    for (element, row, col, value), name in zip(followers, ("K_nc1", "K_nc2"), strict=True):
+        if name in on:
+            K = blocks["K"].clone() if "K" in blocks else torch.zeros(
+                batch, mesh.n_elem, mesh.n_local, mesh.n_local, dtype=DTYPE)
+            K[:, element, row, col] += value
+            blocks["K"] = K
+    return ElementSystem(mesh, batch, blocks)
 
 
 def assemble(mesh: Mesh, props: Properties, loads: Loads | None = None, *,

@@ -59,10 +59,10 @@ class ReducedSolution:
     """Eigen-solution in a reduced basis.
 
     ``values``: `batch x 2k` complex128, the plain Galerkin eigenvalues by modulus;
-    ``corrected``: the same with the ``count`` lowest replaced by ``values + delta``,
-    the leading modal-truncation correction; ``error``: `batch x count`, the estimate
-    ``|delta| / |lambda|`` of the plain values' relative error (NaN where the reduced
-    eigenvalue is zero).
+    ``corrected``: the same with the lowest elastic ones (see :meth:`ReducedBasis.solve`)
+    replaced by ``values + delta``, the leading modal-truncation correction;
+    ``error``: `batch x 2k` float64, the estimate ``|delta| / |lambda|`` of the plain
+    values' relative error where it was computed, NaN elsewhere.
     """
 
     values: torch.Tensor
@@ -99,53 +99,56 @@ class ReducedBasis:
         """Eigenvalues of ``system`` in this basis, with the truncation correction.
 
         With ``P(lambda) = lambda^2 M + lambda C + K``, reduced right and left
-        eigenvectors ``y, yl`` of ``lambda``, residuals ``r = P Phi y`` and
-        ``s = P^H Phi yl``, and ``D = diag(Psi^T P(lambda) Psi)`` over the truncated modes
-        ``Psi``, the leading Schur-complement correction is
-        ``delta = (s^H Psi) D^-1 (Psi^T r) / (yl^H (2 lambda M_r + C_r) y)``. It is computed
-        for the ``count`` (default ``k``) lowest eigenvalues by modulus, once per
-        conjugate pair; no `ndof x ndof` matrix is formed.
+        eigenvectors ``y, yl`` of ``lambda``, residuals ``r = Psi^T P Phi y`` and
+        ``s = Psi^T P^H Phi yl`` over the truncated modes ``Psi`` and
+        ``D = diag(Psi^T P(lambda) Psi)``, the leading Schur-complement correction is
+        ``delta = (s^H D^-1 r) / (yl^H (2 lambda M_r + C_r) y)``. After the ``2 n_rigid``
+        rigid-body eigenvalues, it is computed for the ``count`` (default ``k / 2``)
+        lowest by modulus with ``Im >= 0`` (one per conjugate pair, real ones each on
+        their own) and carried over to their conjugates; ``y`` and ``yl`` come from one
+        step of inverse iteration on the `k x k` pencil at the reduced eigenvalue. No
+        `ndof x ndof` matrix is formed.
         """
-        count = self.k if count is None else min(count, 2 * self.k)
+        skip = 2 * system.mesh.n_rigid
         reduced = system.project(self.Phi)
-        values, right = torch.linalg.eig(state_matrix(reduced))
-        values, right = sort_by_modulus(values, right)
-        # one of each conjugate pair among the lowest `count`: Im >= 0 (ties: the first)
-        low = values[:, :count]
-        partner = torch.argmin((low[:, :, None] - low[:, None, :].conj()).abs(), dim=2)
-        index = torch.arange(count).expand_as(partner)
-        upper = (low.imag > 0) | ((low.imag == 0) & (partner >= index))
-        width = int(upper.sum(1).max())
-        pick = torch.argsort((~upper).to(torch.int8), dim=1, stable=True)[:, :width]
-        lam = torch.gather(low, 1, pick)
-        delta = self._correction(system, reduced, lam, right, pick)
-        delta = torch.where(torch.gather(upper, 1, pick), delta, torch.zeros_like(delta))
-        full_delta = torch.zeros_like(low).scatter_add_(1, pick, delta)
-        full_delta = full_delta + torch.where(
-            partner != index, torch.gather(full_delta, 1, partner).conj(), 0)
-        corrected = values.clone()
-        corrected[:, :count] += full_delta
-        return ReducedSolution(values, corrected, full_delta.abs() / low.abs())
+        values = sort_by_modulus(torch.linalg.eigvals(state_matrix(reduced)))
+        # after the rigid-body ones, the lowest `count` with Im >= 0 (real ones included)
+        rank = (values.imag < 0).to(torch.int8)
+        rank[:, :skip] = 2
+        count = min(self.k // 2 if count is None else count, int((rank == 0).sum(1).min()))
+        pick = torch.argsort(rank, dim=1, stable=True)[:, :count]
+        delta = torch.zeros_like(values).scatter_(
+            1, pick, self._correction(system, reduced, torch.gather(values, 1, pick)))
+        done = torch.zeros(values.shape, dtype=torch.bool).scatter_(1, pick, True)
+        # ... and their conjugates (wherever they are: a pair may straddle the rigid cut)
+        distance, partner = (values[:, :, None] - values[:, None, :].conj()).abs().min(2)
+        mirrored = ~done & (distance <= 1e-12 * values.abs()) & torch.gather(done, 1, partner)
+        corrected = values + torch.where(mirrored, torch.gather(delta, 1, partner).conj(), delta)
+        error = torch.where(done | mirrored, (corrected - values).abs() / values.abs(), torch.nan)
+        return ReducedSolution(values, corrected, error)
 
-    def _correction(self, system: ElementSystem, reduced: Matrices, lam: torch.Tensor,
-                    right: torch.Tensor, pick: torch.Tensor) -> torch.Tensor:
-        """``delta`` (`batch x m`) for the eigenvalues ``lam`` at columns ``pick``."""
+    def _correction(self, system: ElementSystem, reduced: Matrices,
+                    lam: torch.Tensor) -> torch.Tensor:
+        """``delta`` (`batch x m`) for the reduced eigenvalues ``lam`` (`batch x m`);
+        zero where the pencil at ``lam`` is exactly singular."""
         cplx = torch.complex128
+        batch, m = lam.shape
         k = self.k
-        cols = pick[:, None, :].expand(-1, right.shape[1], -1)
-        vectors = torch.gather(right, 2, cols)
-        left_all = torch.linalg.inv(right).conj().transpose(-1, -2)
-        left = torch.gather(left_all, 2, cols)
-        y = vectors[:, :k]
-        yl = torch.linalg.solve(reduced.M.to(cplx), left[:, k:])
-        Phi, Psi_T = self.Phi.to(cplx), self.complement.T.to(cplx)
-        z = lam[:, None, :]
-        Xu = system.apply(Phi @ y)
-        Xs = system.apply(Phi @ yl, transpose=True)
-        r = Psi_T @ (z**2 * Xu.M + z * Xu.C + Xu.K)
-        s = Psi_T @ (z.conj()**2 * Xs.M + z.conj() * Xs.C + Xs.K)
+        # P_r(lam) = [lam^2, lam, 1] . [M_r, C_r, K_r]: batch x m x k x k
+        powers = torch.stack([lam * lam, lam, torch.ones_like(lam)], dim=2)
+        stacked = torch.stack([reduced.M, reduced.C, reduced.K], dim=1).to(cplx)
+        pencils = (powers @ stacked.reshape(batch, 3, k * k)).reshape(batch, m, k, k)
+        LU, pivots, _ = torch.linalg.lu_factor_ex(pencils)
+        start = torch.ones(batch, m, k, 1, dtype=cplx)
+        y = torch.linalg.lu_solve(LU, pivots, start)[..., 0].transpose(1, 2)   # batch x k x m
+        yl = torch.linalg.lu_solve(LU, pivots, start, adjoint=True)[..., 0].transpose(1, 2)
+        y, yl = (v / v.abs().amax(1, keepdim=True) for v in (y, yl))
+        r = system.pencil(self.Phi, y, lam, self.complement)
+        s = system.pencil(self.Phi, yl, lam.conj(), self.complement, transpose=True)
         d = system.diagonal(self.complement)
-        D = z**2 * d.M[:, :, None] + z * d.C[:, :, None] + d.K[:, :, None]
+        z = lam[:, None, :]
+        D = z * (z * d.M[:, :, None] + d.C[:, :, None]) + d.K[:, :, None]  # batch x n x m
         slope = (2 * lam * (yl.conj() * (reduced.M.to(cplx) @ y)).sum(1)
                  + (yl.conj() * (reduced.C.to(cplx) @ y)).sum(1))
-        return (s.conj() * r / D).sum(1) / slope
+        delta = (s.conj() * r / D).sum(1) / slope
+        return torch.where(torch.isfinite(delta), delta, torch.zeros_like(delta))

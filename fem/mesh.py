@@ -132,32 +132,29 @@ class Mesh:
         return np.setdiff1d(np.arange(self.n_dof_full), fixed)
 
     @cached_property
+    def reduced_dofs(self) -> np.ndarray:
+        """Reduced dof index of each local dof, flattened (`n_elem n_local` int);
+        constrained dofs map to ``ndof``, one past the last."""
+        reduced = np.full(self.n_dof_full, self.free.size)
+        reduced[self.free] = np.arange(self.free.size)
+        return reduced[self.element_dofs].reshape(-1)
+
+    @cached_property
     def scatter_index(self) -> tuple[np.ndarray, np.ndarray]:
         """Where each local matrix entry lands in the reduced global matrix.
 
         Returns ``(keep, index)``: a mask over the `n_elem x n_local x n_local` entries
         (both dofs free) and, for the kept ones, the flat index ``row * ndof + col``.
         """
-        reduced = np.full(self.n_dof_full, -1)
-        reduced[self.free] = np.arange(self.free.size)
-        local = reduced[self.element_dofs]
+        local = self.reduced_dofs.reshape(self.n_elem, self.n_local)
         rows, cols = local[:, :, None], local[:, None, :]
-        keep = (rows >= 0) & (cols >= 0)
+        keep = (rows < self.free.size) & (cols < self.free.size)
         flat = rows * self.free.size + cols
         return keep.reshape(-1), flat.reshape(-1)[keep.reshape(-1)]
 
     @property
     def ndof(self) -> int:
         return int(self.free.size)
-
-    def end_dof(self, end: str, which: str) -> int | None:
-        """Reduced index of ``w`` or ``w_x`` (``which``) at ``end``; ``None`` if constrained."""
-        node = 0 if end == "nose" else self.n_elem
-        full = 2 * node + (0 if which == "w" else 1)
-        position = np.searchsorted(self.free, full)
-        if position < self.free.size and self.free[position] == full:
-            return int(position)
-        return None
 
     @property
     def n_rigid(self) -> int:

@@ -146,9 +146,8 @@ def term_table(vehicle: Vehicle, mach: float, params: Parameters | None = None) 
         matrix = TERMS[name].matrix
         E = element_matrices(vehicle.mesh, batch.props, batch.loads, [name])[matrix][0, element]
         rows.append(_first_entry(name, E.numpy(), divisors[matrix], "first stage-1 element"))
-    for _, _, value in batch.system.points[:1]:  # K_nc1: the tail node
-        rows.append({"term": "K_nc1", "element": "tail element", "entry": [3, 4],
-                     "value": float(value[0]) / float(divisors["K"])})
+    rows.append({"term": "K_nc1", "element": "tail element", "entry": [3, 4],
+                 "value": float(batch.loads.thrust[0]) / float(divisors["K"])})
     return rows
 
 

@@ -153,14 +153,20 @@ def test_element_system_products_equal_matrix_products(rng, nose, tail):
     props, loads, _ = random_state(rng, mesh, batch=2)
     system = element_system(mesh, props, loads, zeta=0.01)
     full = system.matrices()
-    shape = (2, mesh.ndof, 3)
-    u = torch.as_tensor(rng.normal(size=shape) + 1j * rng.normal(size=shape))
+    basis = torch.as_tensor(rng.normal(size=(mesh.ndof, 4)))
+    test = torch.as_tensor(rng.normal(size=(mesh.ndof, 5)))
+    y = torch.as_tensor(rng.normal(size=(2, 4, 3)) + 1j * rng.normal(size=(2, 4, 3)))
+    z = torch.as_tensor(rng.normal(size=(2, 3)) + 1j * rng.normal(size=(2, 3))) * 10
     for transpose in (False, True):
-        got = system.apply(u, transpose=transpose)
-        for X, Xu in ((full.M, got.M), (full.C, got.C), (full.K, got.K)):
-            X = X.transpose(-1, -2) if transpose else X
-            torch.testing.assert_close(Xu, X.to(u.dtype) @ u, rtol=1e-12,
-                                       atol=1e-12 * float(X.abs().max()))
+        got = system.pencil(basis, y, z, test, transpose=transpose)
+        for j in range(3):
+            zj = z[:, j, None, None]
+            P = zj**2 * full.M + zj * full.C + full.K
+            P = P.transpose(-1, -2) if transpose else P
+            expected = test.T.to(P.dtype) @ P @ (basis.to(P.dtype) @ y[:, :, j, None])
+            scale = float(P.abs().max() * basis.abs().max() * test.abs().max())
+            torch.testing.assert_close(got[:, :, j], expected[..., 0], rtol=1e-12,
+                                       atol=1e-12 * scale)
     for basis in (torch.as_tensor(rng.normal(size=(mesh.ndof, 4))),
                   torch.as_tensor(rng.normal(size=(2, mesh.ndof, 4)))):
         diag = system.diagonal(basis)

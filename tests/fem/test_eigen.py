@@ -77,13 +77,13 @@ def vehicle_like(batch: int, rng: np.random.Generator):
 
 
 def lowest_elastic_errors(reduced: np.ndarray, full: np.ndarray, n_rigid: int, count: int = 6):
-    """Indices of the ``count`` lowest elastic eigenvalues (upper half plane) of each
+    """Indices of the ``count`` lowest elastic eigenvalues with Im >= 0 of each
     member and the full-model eigenvalue nearest each: two `batch x count` arrays."""
     picks, nearest = [], []
     for b in range(full.shape[0]):
         rigid = rigid_mask(reduced[b], n_rigid)
         js = [j for j in np.argsort(np.abs(reduced[b]), kind="stable")
-              if not rigid[j] and reduced[b, j].imag > 0][:count]
+              if not rigid[j] and reduced[b, j].imag >= 0][:count]
         picks.append(js)
         nearest.append([full[b][np.argmin(np.abs(full[b] - reduced[b, j]))] for j in js])
     return np.array(picks), np.array(nearest)
@@ -101,7 +101,7 @@ def test_reduced_basis_error_estimate_and_correction(rng):
     stationary = assemble(mesh, Properties.of_mesh(mesh), terms={"M_T", "M_R", "K_E"})
     worst = []
     for k in (12, 24, 36):
-        solution = ReducedBasis.stationary(stationary.M, stationary.K, k).solve(system, count=16)
+        solution = ReducedBasis.stationary(stationary.M, stationary.K, k).solve(system, count=6)
         plain, corrected = solution.values.numpy(), solution.corrected.numpy()
         estimate = solution.error.numpy()
         picks, nearest = lowest_elastic_errors(plain, full, mesh.n_rigid)
