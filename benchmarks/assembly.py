@@ -6,10 +6,12 @@ two-stage vehicle geometry, spec section 7, under synthetic flight loads):
 (a) batched assembly vs the plain loop assembly           target >= 50x faster
 (b) batched assembly + eigenvalues vs eigenvalues alone   target: assembly adds <= 20 %
 (c) reduced basis (k = 24) vs full eigen-solution         target >= 20x faster,
-    six lowest elastic eigenvalues within 1e-4 relative. The reduced path builds the
+    six lowest elastic eigenvalues within 1e-4 relative. "Six lowest elastic": after
+    the four rigid-body eigenvalues, the six lowest by modulus with Im >= 0 (one per
+    conjugate pair), chosen on the plain reduced values. The reduced path builds the
     basis, assembles directly in it (no `ndof x ndof` matrices) and applies the
-    modal-truncation correction to the 16 lowest eigenvalues; the plain Galerkin
-    values are reported beside it, for k = 24, 32, 48.
+    modal-truncation correction to those six; the plain Galerkin values are reported
+    beside it, for k = 24, 32, 48.
 
 Flight states: speeds uniform in 20..950 m/s (Mach 0.06..2.8), thrust 4.5..5.5 MN,
 nose drag, normal force on the nose cone, burning stage 1, structural damping.

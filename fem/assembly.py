@@ -237,9 +237,14 @@ class ElementSystem:
         """
         basis = torch.as_tensor(basis, dtype=DTYPE)
         local = self._local(basis)
-        b = "b" if basis.ndim == 3 else ""
-        right = torch.einsum(f"xbeij,{b}ejl->xbeil", self.stacked, local)
-        return Matrices(*torch.einsum(f"{b}eik,xbeil->xbkl", local, right))
+        k = basis.shape[-1]
+        if basis.ndim == 3:
+            right = torch.einsum("xbeij,bejl->xbeil", self.stacked, local)
+            return Matrices(*torch.einsum("beik,xbeil->xbkl", local, right))
+        right = torch.einsum("xbeij,ejl->xbeil", self.stacked, local)
+        # a shared basis: the sum over elements is one batched product with Phi_e^T
+        out = local.reshape(-1, k).T @ right.reshape(3 * self.batch, -1, k)
+        return Matrices(*out.reshape(3, self.batch, k, k))
 
     def diagonal(self, basis: torch.Tensor) -> Matrices:
         """Diagonals of ``Psi^T X Psi``: each `batch x k` (``basis`` as in :meth:`project`)."""

@@ -136,8 +136,9 @@ class ReducedBasis:
         k = self.k
         # P_r(lam) = [lam^2, lam, 1] . [M_r, C_r, K_r]: batch x m x k x k
         powers = torch.stack([lam * lam, lam, torch.ones_like(lam)], dim=2)
-        stacked = torch.stack([reduced.M, reduced.C, reduced.K], dim=1).to(cplx)
-        pencils = (powers @ stacked.reshape(batch, 3, k * k)).reshape(batch, m, k, k)
+        stacked = torch.stack([reduced.M, reduced.C, reduced.K], dim=1).reshape(batch, 3, k * k)
+        pencils = torch.complex(powers.real @ stacked, powers.imag @ stacked)
+        pencils = pencils.reshape(batch, m, k, k)
         LU, pivots, _ = torch.linalg.lu_factor_ex(pencils)
         start = torch.ones(batch, m, k, 1, dtype=cplx)
         y = torch.linalg.lu_solve(LU, pivots, start)[..., 0].transpose(1, 2)   # batch x k x m
