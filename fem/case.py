@@ -13,8 +13,9 @@ import numpy as np
 import torch
 from pydantic import Field, model_validator
 
-from fem.assembly import DTYPE, Loads, Matrices, Properties, assemble
-from fem.eigen import eigenvalues
+from fem.assembly import DTYPE, ElementSystem, Loads, Matrices, Properties, assemble, element_system
+from fem.eigen import ReducedBasis, ReducedSolution, eigenvalues
+from fem.errors import InputError
 from fem.mesh import Mesh, Segment
 from fem.schema import Strict, load_model, validate
 from fem.terms import ALL_TERMS
@@ -150,6 +151,11 @@ class Case:
         ``vary="load"`` multiplies the axial force and follower forces by each value;
         ``vary="speed"`` sets the speed to it; ``None`` assembles the file as it is.
         """
+        return self.system(vary, values).matrices()
+
+    def system(self, vary: str | None = None, values: np.ndarray | None = None
+               ) -> ElementSystem:
+        """The element matrices behind :meth:`matrices` (same arguments)."""
         if vary not in (None, *VARY):
             raise ValueError(f"vary: expected one of {', '.join(VARY)}, got {vary!r}")
         values = np.array([1.0]) if values is None else np.asarray(values, dtype=float)
@@ -168,12 +174,28 @@ class Case:
             .expand(batch, -1, -1),
         )
         d = self.spec.damping
-        return assemble(self.mesh, self.properties(batch), loads, terms=self.terms, zeta=d.zeta,
-                        omega1=d.omega1)
+        return element_system(self.mesh, self.properties(batch), loads, terms=self.terms,
+                              zeta=d.zeta, omega1=d.omega1)
 
     def eigenvalues(self) -> np.ndarray:
         """State eigenvalues in the output units, sorted by modulus: `2 ndof` complex."""
         return eigenvalues(self.matrices())[0].numpy() * self.scale
+
+    def reduced(self, k: int) -> ReducedSolution:
+        """The file's eigenvalues in its first ``k`` undamped stationary modes (those of
+        the switched-on mass terms and ``K_E``, rigid-body modes included), with the
+        modal-truncation correction and error estimate of :meth:`ReducedBasis.solve`;
+        eigenvalues in the output units, `1 x 2k`."""
+        if not 1 <= k < self.mesh.ndof:
+            raise InputError(f"--reduced: expected a number of modes in 1..{self.mesh.ndof - 1} "
+                             f"(the case has {self.mesh.ndof} dofs), got {k}")
+        if "K_E" not in self.terms:
+            raise InputError("--reduced: the stationary modes need terms.K_E on")
+        mass = [name for name in ("M_T", "M_R") if name in self.terms]
+        at_rest = assemble(self.mesh, self.properties(1), terms={*mass, "K_E"})
+        solution = ReducedBasis.stationary(at_rest.M, at_rest.K, k).solve(self.system())
+        return ReducedSolution(solution.values * self.scale, solution.corrected * self.scale,
+                               solution.error)
 
     def evaluator(self, vary: str):
         """``params (n_points) -> eigenvalues (n_points x 2 ndof)`` in output units."""

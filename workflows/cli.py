@@ -37,17 +37,50 @@ def cmd_eig(args: argparse.Namespace) -> None:
     from fem.case import Case
 
     case = Case.load(args.case)
+    if args.reduced is not None:
+        return _reduced_eig(case, args)
     values = case.eigenvalues()
     if args.json:
-        _print_json({"eigenvalues": [[float(v.real), float(v.imag)] for v in values],
+        _print_json({"eigenvalues": _pairs(values),
                      "nondimensional": case.spec.output.nondimensional})
         return
     unit = "lambda*" if case.spec.output.nondimensional else "lambda (1/s)"
     print(f"{'#':>4}  {'Re ' + unit:>22}  {'Im ' + unit:>22}")
     for i, v in enumerate(values[: args.count]):
         print(f"{i + 1:>4}  {v.real:>22.10g}  {v.imag:>22.10g}")
-    if values.size > args.count:
-        print(f"({values.size - args.count} more; --count N or --json for all)")
+    _more(values.size, args.count)
+
+
+def _reduced_eig(case, args: argparse.Namespace) -> None:
+    """``eig --reduced K``: plain Galerkin values, corrected values and the estimate."""
+    solution = case.reduced(args.reduced)
+    plain, corrected = solution.values[0].numpy(), solution.corrected[0].numpy()
+    error = solution.error[0].numpy()
+    if args.json:
+        _print_json({"eigenvalues": _pairs(plain), "corrected": _pairs(corrected),
+                     "error_estimate": [None if np.isnan(e) else float(e) for e in error],
+                     "nondimensional": case.spec.output.nondimensional,
+                     "modes": args.reduced})
+        return
+    unit = "lambda*" if case.spec.output.nondimensional else "lambda (1/s)"
+    print(f"first {args.reduced} stationary modes; corrected = plain + leading "
+          f"modal-truncation term")
+    print(f"{'#':>4}  {'Re ' + unit:>18}  {'Im ' + unit:>18}  {'Re corrected':>18}  "
+          f"{'Im corrected':>18}  {'est. rel. error':>15}")
+    for i, (v, w, e) in enumerate(zip(plain[: args.count], corrected, error, strict=False)):
+        estimate = "-" if np.isnan(e) else f"{e:.2e}"
+        print(f"{i + 1:>4}  {v.real:>18.10g}  {v.imag:>18.10g}  {w.real:>18.10g}  "
+              f"{w.imag:>18.10g}  {estimate:>15}")
+    _more(plain.size, args.count)
+
+
+def _pairs(values: np.ndarray) -> list[list[float]]:
+    return [[float(v.real), float(v.imag)] for v in values]
+
+
+def _more(size: int, count: int) -> None:
+    if size > count:
+        print(f"({size - count} more; --count N or --json for all)")
 
 
 def cmd_critical(args: argparse.Namespace) -> None:
@@ -505,6 +538,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("case", help="case YAML file (docs/case-format.md)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--count", type=int, default=20, help="rows to print (table only)")
+    p.add_argument("--reduced", type=int, default=None, metavar="K",
+                   help="solve in the first K undamped stationary modes, with the "
+                        "truncation correction and its error estimate")
     p.set_defaults(func=cmd_eig)
 
     p = sub.add_parser("critical", help="critical load multiplier or speed of a case file")

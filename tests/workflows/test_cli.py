@@ -48,6 +48,29 @@ def test_eig_json(case):
     assert 22.0 < elastic[0] < 22.373
 
 
+def test_eig_reduced_json(case):
+    """``--reduced K``: the 2K eigenvalues of the first K stationary modes, the corrected
+    ones and the estimate (null for the rigid-body ones), in the same units."""
+    out = lvstab("eig", str(case), "--reduced", "12", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["modes"] == 12 and data["nondimensional"] is True
+    assert len(data["eigenvalues"]) == len(data["corrected"]) == len(data["error_estimate"]) == 24
+    assert data["error_estimate"][:4] == [None] * 4
+    full = json.loads(lvstab("eig", str(case), "--json").stdout)["eigenvalues"]
+    full = [complex(*v) for v in full]
+    first = complex(*data["corrected"][5])  # the first elastic pair, Im > 0
+    assert abs(first - full[5]) / abs(full[5]) < 1e-6
+    assert 0 < data["error_estimate"][5] < 1e-6
+
+
+def test_eig_reduced_rejects_k_outside_the_model(case):
+    out = lvstab("eig", str(case), "--reduced", "82")
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr.strip() == ("lvstab: error: --reduced: expected a number of modes in "
+                                  "1..81 (the case has 82 dofs), got 82")
+
+
 def test_critical_is_the_table1_coalescence(case):
     out = lvstab("critical", str(case), "--vary", "load", "--range", "100:120", "--json")
     assert out.returncode == 0, out.stderr
