@@ -23,6 +23,7 @@ from fem.quadrature import element_rule
 from fem.terms import ALL_TERMS, TERMS, Fields, check_terms
 
 DTYPE = torch.float64
+_BLOCK = 16  # states per block where a per-state intermediate would be large
 
 
 def _as_batch(value: object, shape: tuple[int, ...], name: str) -> torch.Tensor:
@@ -241,10 +242,17 @@ class ElementSystem:
         if basis.ndim == 3:
             right = torch.einsum("xbeij,bejl->xbeil", self.stacked, local)
             return Matrices(*torch.einsum("beik,xbeil->xbkl", local, right))
-        right = torch.einsum("xbeij,ejl->xbeil", self.stacked, local)
-        # a shared basis: the sum over elements is one batched product with Phi_e^T
-        out = local.reshape(-1, k).T @ right.reshape(3 * self.batch, -1, k)
-        return Matrices(*out.reshape(3, self.batch, k, k))
+        # a shared basis: X_e Phi_e, then one product with Phi_e^T summed over elements,
+        # in blocks of states so that X_e Phi_e stays small (a few MB; one block for all
+        # would be 3 batch n_elem n_local k doubles, paged in afresh on every call)
+        flat = local.reshape(-1, k).T
+        out = torch.empty(3, self.batch, k, k, dtype=DTYPE)
+        for start in range(0, self.batch, _BLOCK):
+            block = self.stacked[:, start:start + _BLOCK]
+            right = torch.einsum("xbeij,ejl->xbeil", block, local)
+            out[:, start:start + _BLOCK] = (flat @ right.reshape(-1, flat.shape[1], k)
+                                            ).reshape(3, -1, k, k)
+        return Matrices(*out)
 
     def diagonal(self, basis: torch.Tensor) -> Matrices:
         """Diagonals of ``Psi^T X Psi``: each `batch x k` (``basis`` as in :meth:`project`)."""

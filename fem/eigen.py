@@ -54,6 +54,20 @@ def eigenvalues(m: Matrices, *, vectors: bool = False):
     return sort_by_modulus(torch.linalg.eigvals(A))
 
 
+def conjugate_partner(values: torch.Tensor, reach: int = 3) -> torch.Tensor:
+    """Index of each eigenvalue's complex conjugate in ``values`` (`batch x n`, sorted by
+    modulus, so conjugates are at most ``reach`` places apart); real ones point to
+    themselves; -1 where none is found: `batch x n` int64."""
+    n = values.shape[-1]
+    index = torch.arange(n)
+    partner = torch.where(values.imag == 0, index, -1).expand_as(values).clone()
+    for offset in (o for step in range(1, reach + 1) for o in (step, -step)):
+        other = (index + offset).clamp(0, n - 1)
+        match = (values[:, other] == values.conj()) & (partner < 0)
+        partner = torch.where(match, other, partner)
+    return partner
+
+
 @dataclass(frozen=True)
 class ReducedSolution:
     """Eigen-solution in a reduced basis.
@@ -121,8 +135,9 @@ class ReducedBasis:
             1, pick, self._correction(system, reduced, torch.gather(values, 1, pick)))
         done = torch.zeros(values.shape, dtype=torch.bool).scatter_(1, pick, True)
         # ... and their conjugates (wherever they are: a pair may straddle the rigid cut)
-        distance, partner = (values[:, :, None] - values[:, None, :].conj()).abs().min(2)
-        mirrored = ~done & (distance <= 1e-12 * values.abs()) & torch.gather(done, 1, partner)
+        partner = conjugate_partner(values)
+        mirrored = ~done & (partner >= 0) & torch.gather(done, 1, partner.clamp(min=0))
+        partner = partner.clamp(min=0)
         corrected = values + torch.where(mirrored, torch.gather(delta, 1, partner).conj(), delta)
         error = torch.where(done | mirrored, (corrected - values).abs() / values.abs(), torch.nan)
         return ReducedSolution(values, corrected, error)

@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from fem.assembly import Loads, Properties, assemble, element_system
-from fem.eigen import ReducedBasis, eigenvalues, state_matrix
+from fem.eigen import ReducedBasis, conjugate_partner, eigenvalues, state_matrix
 from fem.mesh import Mesh, Segment
 from fem.modes import stationary_modes
 from fem.reference import loop_assemble, loop_eigenvalues
@@ -112,6 +112,13 @@ def test_reduced_basis_error_estimate_and_correction(rng):
         assert np.all(after <= 0.25 * actual)
         worst.append(actual.max())
     assert worst[0] > worst[1] > worst[2]
+
+
+def test_conjugate_partner_finds_each_pair_and_leaves_the_rest():
+    values = torch.tensor([[0.0, 1 - 2j, 1 + 2j, -3.0, 3.0, 2 - 4j, 4 - 2j, 4 + 2j, 2 + 4j,
+                            7 - 1j]])
+    # equal moduli put 2 -/+ 4j around 4 -/+ 2j; 7 - 1j has lost its partner
+    assert conjugate_partner(values).tolist() == [[0, 2, 1, 3, 4, 8, 7, 6, 5, -1]]
 
 
 def test_reduced_basis_rejects_bad_k(rng):
