@@ -71,6 +71,19 @@ def test_eig_reduced_rejects_k_outside_the_model(case):
                                   "1..81 (the case has 82 dofs), got 82")
 
 
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
+    """``lvstab eig ... | head``: no traceback when the reader stops early."""
+    path = tmp_path / "big.yaml"
+    path.write_text(SECTION_9.replace("elements: 40", "elements: 400"))
+    proc = subprocess.Popen([sys.executable, "-m", "workflows.cli", "eig", str(path), "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            cwd=Path(__file__).parents[2])
+    assert proc.stdout.read(10) == b'{\n  "eigen'
+    proc.stdout.close()  # more than a pipe buffer is still to come
+    assert proc.wait(timeout=300) == 1
+    assert proc.stderr.read() == b""
+
+
 def test_critical_is_the_table1_coalescence(case):
     out = lvstab("critical", str(case), "--vary", "load", "--range", "100:120", "--json")
     assert out.returncode == 0, out.stderr
