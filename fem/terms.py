@@ -7,8 +7,9 @@ a *skew* integral enters as ``E - E^T``. ``sign`` says how the term enters its m
 a :class:`Fields` whose tensors broadcast to `batch x n_elem x n_quad`.
 
 Two terms are not integrals: the follower forces ``K_nc1`` (thrust, tail) and
-``K_nc2`` (drag, nose) are point entries, and ``C_s`` is structural damping built
-from ``K_E`` (spec section 6).
+``K_nc2`` (drag, nose) are point entries (added to the end elements' ``K`` blocks by
+:func:`fem.assembly.element_system`), and ``C_s`` is structural damping built from
+``K_E`` (spec section 6).
 """
 
 from collections.abc import Callable
