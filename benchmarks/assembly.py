@@ -73,12 +73,16 @@ def flight_states(mesh: Mesh, n: int, rng: np.random.Generator) -> tuple[Propert
     return props, loads
 
 
-def timed(func, repeat: int = 3):
-    best, result = np.inf, None
-    for _ in range(repeat):
+def timed(func, repeat: int = 3, budget: float = 1.0):
+    """Best time of ``func`` over at least ``repeat`` calls and ``budget`` seconds of
+    calls, and its result: a short call gets more tries, being the most exposed to the
+    load bursts of a shared machine."""
+    best, result, spent, calls = np.inf, None, 0.0, 0
+    while calls < repeat or spent < budget:
         start = time.perf_counter()
         result = func()
-        best = min(best, time.perf_counter() - start)
+        elapsed = time.perf_counter() - start
+        best, spent, calls = min(best, elapsed), spent + elapsed, calls + 1
     return best, result
 
 
@@ -104,7 +108,7 @@ def main() -> None:
                   "P": lambda x, a=P0, b=P1: a + (b - a) * x / mesh.length,
                   "dCN": lambda x: 2 * np.pi * 1.615**2 / 2.4 * 2 * x / 2.4 if x < 2.4 else 0.0}
             loop_assemble(mesh, pr, ld, set(ALL_TERMS), zeta=zeta)
-    t_loop, _ = timed(loop, repeat=1)
+    t_loop, _ = timed(loop, repeat=1, budget=0.0)
 
     A = state_matrix(m)
     t_eig, _ = timed(lambda: torch.linalg.eigvals(A))

@@ -23,7 +23,7 @@ from fem.quadrature import element_rule
 from fem.terms import ALL_TERMS, TERMS, Fields, check_terms
 
 DTYPE = torch.float64
-_BLOCK = 16  # states per block where a per-state intermediate would be large
+BLOCK_STATES = 64  # flight states per block where per-state temporaries are large
 
 
 def _as_batch(value: object, shape: tuple[int, ...], name: str) -> torch.Tensor:
@@ -129,16 +129,28 @@ def _fields(props: Properties, loads: Loads) -> Fields:
     )
 
 
-def _integrate(mesh: Mesh, a: int, b: int, coefficient: torch.Tensor) -> torch.Tensor:
-    """``∫ coefficient N^(a)T N^(b) dx`` per element: `batch x n_elem x n_local x n_local`."""
+def _integrate(mesh: Mesh, groups: list[tuple[int, int, bool, torch.Tensor]]) -> torch.Tensor:
+    """``sum over groups of ∫ coefficient N^(a)T N^(b) dx`` (``skew``: minus the transpose)
+    per element, as one contraction: `batch x n_elem x n_local x n_local`.
+
+    ``groups``: ``(a, b, skew, coefficient)``, coefficients broadcastable to
+    `batch x n_elem x n_quad`. The element-length factors of each derivative pair go
+    into its coefficient, the slope-dof scaling onto the sum.
+    """
     lengths = torch.as_tensor(mesh.lengths, dtype=DTYPE)
+    coefficients, products = [], []
+    for a, b, skew, coefficient in groups:
+        W = _weighted_products(mesh.p, mesh.split_quadrature, a, b)
+        products.append(W - W.transpose(-1, -2) if skew else W)
+        coefficients.append((coefficient * (lengths ** (1 - a - b))[:, None])
+                            .expand(-1, mesh.n_elem, mesh.n_quad))
+    batch = max(c.shape[0] for c in coefficients)
+    C = torch.cat([c.expand(batch, -1, -1) for c in coefficients], dim=2)
+    W = torch.cat(products).reshape(-1, mesh.n_local**2)
+    E = (C.reshape(-1, W.shape[0]) @ W).reshape(batch, mesh.n_elem, mesh.n_local, mesh.n_local)
     scale = torch.where(torch.as_tensor(slope_dofs(mesh.p)), lengths[:, None],
                         torch.ones(mesh.n_elem, mesh.n_local, dtype=DTYPE))
-    W = _weighted_products(mesh.p, mesh.split_quadrature, a, b)
-    coefficient = coefficient.expand(-1, mesh.n_elem, mesh.n_quad)
-    E = torch.einsum("beq,qij->beij", coefficient, W)
-    jacobian = lengths ** (1 - a - b)
-    return E * (jacobian[:, None, None] * scale[:, :, None] * scale[:, None, :])[None]
+    return E * (scale[:, :, None] * scale[:, None, :])
 
 
 def element_matrices(mesh: Mesh, props: Properties, loads: Loads, names: Iterable[str],
@@ -163,13 +175,10 @@ def element_matrices(mesh: Mesh, props: Properties, loads: Loads, names: Iterabl
                 term.sign * integral.coefficient(f))
     if damping is not None:
         add(("C", 2, 2, False), damping[:, None, None] * f.EI)
-    out: dict[str, torch.Tensor] = {}
+    by_matrix: dict[str, list[tuple[int, int, bool, torch.Tensor]]] = {}
     for (matrix, a, b, skew), coefficient in groups.items():
-        E = _integrate(mesh, a, b, coefficient)
-        if skew:
-            E = E - E.transpose(-1, -2)
-        out[matrix] = out[matrix] + E if matrix in out else E
-    return out
+        by_matrix.setdefault(matrix, []).append((a, b, skew, coefficient))
+    return {matrix: _integrate(mesh, parts) for matrix, parts in by_matrix.items()}
 
 
 def stationary_frequency(mesh: Mesh, props: Properties, terms: Iterable[str] = ALL_TERMS
@@ -206,6 +215,11 @@ class ElementSystem:
     mesh: Mesh
     batch: int
     blocks: dict[str, torch.Tensor]
+
+    def rows(self, start: int, stop: int) -> "ElementSystem":
+        """Batch members ``start:stop`` (views of the element matrices)."""
+        return ElementSystem(self.mesh, len(range(*slice(start, stop).indices(self.batch))),
+                             {name: block[start:stop] for name, block in self.blocks.items()})
 
     @cached_property
     def stacked(self) -> torch.Tensor:
@@ -247,11 +261,10 @@ class ElementSystem:
         # would be 3 batch n_elem n_local k doubles, paged in afresh on every call)
         flat = local.reshape(-1, k).T
         out = torch.empty(3, self.batch, k, k, dtype=DTYPE)
-        for start in range(0, self.batch, _BLOCK):
-            block = self.stacked[:, start:start + _BLOCK]
-            right = torch.einsum("xbeij,ejl->xbeil", block, local)
-            out[:, start:start + _BLOCK] = (flat @ right.reshape(-1, flat.shape[1], k)
-                                            ).reshape(3, -1, k, k)
+        for start in range(0, self.batch, BLOCK_STATES // 4):
+            rows = slice(start, start + BLOCK_STATES // 4)
+            right = torch.einsum("xbeij,ejl->xbeil", self.stacked[:, rows], local)
+            out[:, rows] = (flat @ right.reshape(-1, flat.shape[1], k)).reshape(3, -1, k, k)
         return Matrices(*out)
 
     def diagonal(self, basis: torch.Tensor) -> Matrices:

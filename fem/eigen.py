@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import torch
 
-from fem.assembly import DTYPE, ElementSystem, Matrices
+from fem.assembly import BLOCK_STATES, DTYPE, ElementSystem, Matrices
 from fem.errors import NumericalError
 from fem.modes import cholesky, stationary_modes
 
@@ -131,8 +131,14 @@ class ReducedBasis:
         rank[:, :skip] = 2
         count = min(self.k // 2 if count is None else count, int((rank == 0).sum(1).min()))
         pick = torch.argsort(rank, dim=1, stable=True)[:, :count]
-        delta = torch.zeros_like(values).scatter_(
-            1, pick, self._correction(system, reduced, torch.gather(values, 1, pick)))
+        lam = torch.gather(values, 1, pick)
+        # in blocks of states: every temporary stays a few MB (cache-resident, not paged)
+        blocks = []
+        for a in range(0, system.batch, BLOCK_STATES):
+            rows = slice(a, a + BLOCK_STATES)
+            part = Matrices(reduced.M[rows], reduced.C[rows], reduced.K[rows])
+            blocks.append(self._correction(system.rows(a, a + BLOCK_STATES), part, lam[rows]))
+        delta = torch.zeros_like(values).scatter_(1, pick, torch.cat(blocks))
         done = torch.zeros(values.shape, dtype=torch.bool).scatter_(1, pick, True)
         # ... and their conjugates (wherever they are: a pair may straddle the rigid cut)
         partner = conjugate_partner(values)

@@ -28,7 +28,7 @@ from fem.eigen import ReducedBasis, eigenvalues
 from fem.errors import InputError, LvstabError
 from fem.flight import flight_system, trajectories
 from fem.parameters import Parameters
-from fem.stability import OMEGA_TOL, SIGMA_TOL, label_branches, match
+from fem.stability import OMEGA_TOL, SIGMA_TOL, label_branches, match, reported_mode
 from fem.terms import ALL_TERMS
 from fem.trajectory import PressureProfile, constant_pressure
 from fem.vehicle import Vehicle
@@ -268,7 +268,8 @@ def _bisect(solver, vehicle, p, traj, brackets: list[_Bracket], tol: float, chun
         i = b.sample
         result["mach"][i] = onset
         result["type"][i] = "flutter" if abs(value.imag) > OMEGA_TOL * b.omega1 else "divergence"
-        result["branch"][i] = int(b.mode[col])
+        upper = b.watched & (b.right_values.imag > 0)
+        result["branch"][i] = reported_mode(b.right_values, col, b.mode, upper)
         result["frequency"][i] = float(abs(value.imag))
         result["censored"][i] = False
 

@@ -189,6 +189,24 @@ def first_crossing(sweep: Sweep) -> tuple[int, int] | None:
     return point, branch
 
 
+COALESCENCE = 0.01  # frequency distance (relative to |lambda|) of a coalesced pair
+
+
+def reported_mode(values: np.ndarray, branch: int, mode: np.ndarray,
+                  watched: np.ndarray) -> int:
+    """Mode number to report for the unstable ``branch`` of ``values`` (`n_eig`).
+
+    At a coalescence flutter the two branches share one frequency, and which of them
+    carries the growing eigenvalue is decided by round-off; then the lower of their
+    mode numbers is reported. Coalesced: a ``watched`` branch whose ``|omega|`` is
+    within :data:`COALESCENCE` of ``|lambda|`` of the unstable one.
+    """
+    lam = values[branch]
+    near = watched & (np.abs(np.abs(values.imag) - abs(lam.imag)) <= COALESCENCE * abs(lam))
+    near[branch] = True
+    return int(mode[near].min())
+
+
 def critical_parameter(evaluate: Evaluate, lo: float, hi: float, *, n_rigid: int,
                        n_grid: int = 41, xtol: float | None = None,
                        watch: int | None = None) -> tuple[Critical, Sweep]:
@@ -208,20 +226,20 @@ def critical_parameter(evaluate: Evaluate, lo: float, hi: float, *, n_rigid: int
     point, branch = found
     watched = ~sweep.rigid & ~sweep.unstable()[0]
     left, right = float(sweep.params[point - 1]), float(sweep.params[point])
-    left_values = sweep.values[point - 1]
-    right_value = sweep.values[point, branch]
+    left_values, right_values = sweep.values[point - 1], sweep.values[point]
     while right - left > xtol:
         mid = (left + right) / 2
         values = _reordered(evaluate, mid, left_values)
         bad = watched & (values.real > sweep.sigma_tol)
         if bad.any():
-            right = mid
+            right, right_values = mid, values
             branch = int(np.flatnonzero(bad)[np.argmax(values[bad].real)])
-            right_value = values[branch]
         else:
             left, left_values = mid, values
+    right_value = right_values[branch]
     kind = instability_type(complex(right_value), sweep.omega1)
-    return Critical((left + right) / 2, kind, int(sweep.mode[branch]), float(abs(right_value.imag)),
+    label = reported_mode(right_values, branch, sweep.mode, watched & (right_values.imag > 0))
+    return Critical((left + right) / 2, kind, label, float(abs(right_value.imag)),
                     False, (left, right)), sweep
 
 

@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 
 from fem.case import Case
-from fem.stability import critical_parameter, instability_type, match, rigid_mask, track
+from fem.stability import (
+    critical_parameter,
+    instability_type,
+    match,
+    reported_mode,
+    rigid_mask,
+    track,
+)
 from fem.validation import THRUST, unit_beam
 
 
@@ -77,3 +84,18 @@ def test_rigid_scatter_is_never_an_onset():
     assert crit.censored
     assert sweep.values[:, sweep.rigid].real.max() > 1e-3  # the scatter is there
     assert rigid_mask(sweep.values[0], 2).sum() == 4
+
+
+def test_coalescence_reports_the_lower_mode_whichever_branch_grows():
+    """Which of two coalesced branches carries the growing eigenvalue is round-off; the
+    label must not be. A lone unstable branch keeps its own mode number."""
+    mode = np.array([0, 0, 1, 1, 2, 2, 3, 3])
+    values = np.array([-1.0, 1.0, -5 - 30j, -5 + 30j, 0.1 - 30.05j, 0.1 + 30.05j,
+                       -1 - 90j, -1 + 90j])
+    upper = values.imag > 0
+    upper[:2] = False
+    assert reported_mode(values, 5, mode, upper) == 1      # 2 grows, coalesced with 1
+    values[5], values[4] = 0.1 + 45j, 0.1 - 45j
+    assert reported_mode(values, 5, mode, upper) == 2      # 2 grows alone
+    values[7], values[6] = 0.1 + 45.2j, 0.1 - 45.2j
+    assert reported_mode(values, 7, mode, upper) == 2      # 3 grows, coalesced with 2
