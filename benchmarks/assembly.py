@@ -16,6 +16,9 @@ two-stage vehicle geometry, spec section 7, under synthetic flight loads):
 Flight states: speeds uniform in 20..950 m/s (Mach 0.06..2.8), thrust 4.5..5.5 MN,
 nose drag, normal force on the nose cone, burning stage 1, structural damping.
 
+Timing: best of several calls. The paths of (b) and (c) take turns in five rounds,
+so that a load burst on the shared machine falls on all of them alike.
+
 Usage: python benchmarks/assembly.py [--json] [--states N]
 """
 
@@ -75,8 +78,7 @@ def flight_states(mesh: Mesh, n: int, rng: np.random.Generator) -> tuple[Propert
 
 def timed(func, repeat: int = 3, budget: float = 1.0):
     """Best time of ``func`` over at least ``repeat`` calls and ``budget`` seconds of
-    calls, and its result: a short call gets more tries, being the most exposed to the
-    load bursts of a shared machine."""
+    calls, and its result."""
     best, result, spent, calls = np.inf, None, 0.0, 0
     while calls < repeat or spent < budget:
         start = time.perf_counter()
@@ -84,6 +86,19 @@ def timed(func, repeat: int = 3, budget: float = 1.0):
         elapsed = time.perf_counter() - start
         best, spent, calls = min(best, elapsed), spent + elapsed, calls + 1
     return best, result
+
+
+def interleaved(calls: dict, rounds: int = 5, budget: float = 0.4) -> tuple[dict, dict]:
+    """Best time and last result of each of ``calls`` (name -> function), the calls
+    taking turns for ``rounds`` rounds, each at least ``budget`` seconds a round: the
+    ratios between them then see the same load of the shared machine."""
+    best = dict.fromkeys(calls, np.inf)
+    results = {}
+    for _ in range(rounds):
+        for name, func in calls.items():
+            t, results[name] = timed(func, repeat=1, budget=budget)
+            best[name] = min(best[name], t)
+    return best, results
 
 
 def main() -> None:
@@ -111,8 +126,6 @@ def main() -> None:
     t_loop, _ = timed(loop, repeat=1, budget=0.0)
 
     A = state_matrix(m)
-    t_eig, _ = timed(lambda: torch.linalg.eigvals(A))
-    t_pipeline, full = timed(lambda: eigenvalues(assemble(mesh, props, loads, zeta=zeta)))
 
     def reduced(k: int, corrected: bool):
         def run():
@@ -124,6 +137,13 @@ def main() -> None:
                 return eigenvalues(system.project(basis.Phi))
             return basis.solve(system, count=6)
         return run
+
+    times, out = interleaved({
+        "eig": lambda: torch.linalg.eigvals(A),
+        "pipeline": lambda: eigenvalues(assemble(mesh, props, loads, zeta=zeta)),
+        "corrected": reduced(24, corrected=True), "plain": reduced(24, corrected=False),
+        **{f"plain {k}": reduced(k, corrected=False) for k in (32, 48)}})
+    t_eig, t_pipeline, full = times["eig"], times["pipeline"], out["pipeline"]
 
     def errors(red: torch.Tensor, plain: torch.Tensor) -> np.ndarray:
         """Relative errors of the six lowest elastic eigenvalues (Im >= 0, after the rigid
@@ -139,15 +159,13 @@ def main() -> None:
                 out.append(abs(red_np[b, j] - nearest) / abs(nearest))
         return np.array(out)
 
-    t_reduced, solution = timed(reduced(24, corrected=True))
+    t_reduced, solution = times["corrected"], out["corrected"]
     err24 = errors(solution.corrected, solution.values)
     worst = float(err24.max())
-    t_plain, plain = timed(reduced(24, corrected=False))
+    t_plain, plain = times["plain"], out["plain"]
     err_plain = errors(plain, plain)
-    by_k = []
-    for k in (32, 48):
-        t_k, red_k = timed(reduced(k, corrected=False))
-        by_k.append((k, t_pipeline / t_k, float(errors(red_k, red_k).max())))
+    by_k = [(k, t_pipeline / times[f"plain {k}"],
+             float(errors(out[f"plain {k}"], out[f"plain {k}"]).max())) for k in (32, 48)]
 
     result = {"assembly_speedup": t_loop / t_batch,
               "assembly_overhead": t_pipeline / t_eig - 1.0,

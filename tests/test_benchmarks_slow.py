@@ -32,3 +32,10 @@ def test_surrogate_targets(tmp_path):
 def test_onset_kernel_targets():
     r = bench("onset.py")
     assert r["speedup"] >= 100 and r["max_onset_difference"] <= 0.003
+
+
+@pytest.mark.slow
+def test_assembly_targets():
+    r = bench("assembly.py")
+    assert r["assembly_speedup"] >= 50 and r["assembly_overhead"] <= 0.20
+    assert r["reduced_speedup"] >= 20 and r["reduced_max_rel_error"] <= 1e-4
