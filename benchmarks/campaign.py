@@ -6,8 +6,10 @@ evaluating the same chunks one after another. The clock starts once the workers
 have imported the task's modules (reported separately: a one-off per worker).
 
 Targets: >= 1.7x with 2 workers; samples per second per core within 20 % of the
-bare kernel (the scheduling overhead).
-Usage: python benchmarks/campaign.py [--json] [--samples N]
+bare kernel (the scheduling overhead). Each rate is the best of ``--rounds`` runs, the
+three configurations taking turns, so that the shared machine's load bursts fall on
+all of them alike.
+Usage: python benchmarks/campaign.py [--json] [--samples N] [--rounds R]
 """
 
 import os
@@ -22,6 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from workflows.campaign import create, draw_samples, execute
@@ -36,33 +39,39 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--samples", type=int, default=256)
+    parser.add_argument("--rounds", type=int, default=3, help="best of this many runs of each")
     args = parser.parse_args()
     from distributed import Client
 
     config = with_overrides(default_campaign(), samples=args.samples)
     samples = draw_samples(config)
     chunk = config.solver.chunk
+    times = {"bare": np.inf, 1: np.inf, 2: np.inf}
+    warm = {}
     with tempfile.TemporaryDirectory() as tmp:
-        campaign = create(config, Path(tmp) / "bare")
-        start = time.perf_counter()
-        for i in range(campaign.manifest["n_chunks"]):
-            evaluate_chunk(campaign.vehicle, config.solver.model_dump(), config.mach.model_dump(),
-                           samples.iloc[i * chunk : (i + 1) * chunk].reset_index(drop=True))
-        t_bare = time.perf_counter() - start
-        times, warm = {}, {}
-        for workers in (1, 2):
-            with local_cluster(workers) as cluster, Client(cluster) as client:
-                warm[workers] = warm_up(client)  # imports: once per worker, not per sample
-                start = time.perf_counter()
-                execute(create(config, Path(tmp) / f"w{workers}"), client, progress=False)
-                times[workers] = time.perf_counter() - start
+        for r in range(args.rounds):  # the three take turns: a load burst falls on all
+            campaign = create(config, Path(tmp) / f"bare{r}")
+            start = time.perf_counter()
+            for i in range(campaign.manifest["n_chunks"]):
+                evaluate_chunk(campaign.vehicle, config.solver.model_dump(),
+                               config.mach.model_dump(),
+                               samples.iloc[i * chunk : (i + 1) * chunk].reset_index(drop=True))
+            times["bare"] = min(times["bare"], time.perf_counter() - start)
+            for workers in (1, 2):
+                with local_cluster(workers) as cluster, Client(cluster) as client:
+                    warm[workers] = warm_up(client)  # imports: once per worker, not timed
+                    start = time.perf_counter()
+                    execute(create(config, Path(tmp) / f"w{workers}-{r}"), client,
+                            progress=False)
+                    times[workers] = min(times[workers], time.perf_counter() - start)
+    t_bare = times.pop("bare")
     per_core = {w: args.samples / t / w for w, t in times.items()}
     bare = args.samples / t_bare
     result = {"speedup_2_workers": times[1] / times[2],
               "overhead": 1 - per_core[2] / bare,
               "samples_per_second": {"bare": bare, "1_worker": args.samples / times[1],
                                      "2_workers": args.samples / times[2]},
-              "samples": args.samples, "chunk": chunk,
+              "samples": args.samples, "chunk": chunk, "rounds": args.rounds,
               "worker_warm_up_seconds": warm}
     if args.json:
         print(json.dumps(result))

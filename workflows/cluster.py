@@ -18,6 +18,12 @@ SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM
 NUMERIC_WORKERS = {
     "distributed.worker.profile.enabled": False,
     "distributed.nanny.pre-spawn-environ": dict(SINGLE_THREADED),
+    # Housekeeping at a pace for tasks of seconds, not milliseconds: on 2 cores the
+    # scheduler's and workers' timers take CPU from the tasks. Event-loop watchdog
+    # every 20 ms -> 1 s, host metrics every 0.5 s -> 5 s, memory check 0.1 s -> 1 s.
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
 }
 
 
