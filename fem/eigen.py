@@ -144,14 +144,16 @@ class ReducedBasis:
         partner = conjugate_partner(values)
         mirrored = ~done & (partner >= 0) & torch.gather(done, 1, partner.clamp(min=0))
         partner = partner.clamp(min=0)
-        corrected = values + torch.where(mirrored, torch.gather(delta, 1, partner).conj(), delta)
-        error = torch.where(done | mirrored, (corrected - values).abs() / values.abs(), torch.nan)
+        delta = torch.where(mirrored, torch.gather(delta, 1, partner).conj(), delta)
+        # NaN where the estimate was not computed (or failed: an exactly singular pencil)
+        error = torch.where(done | mirrored, delta.abs() / values.abs(), torch.nan)
+        corrected = values + torch.where(torch.isfinite(delta), delta, 0)
         return ReducedSolution(values, corrected, error)
 
     def _correction(self, system: ElementSystem, reduced: Matrices,
                     lam: torch.Tensor) -> torch.Tensor:
         """``delta`` (`batch x m`) for the reduced eigenvalues ``lam`` (`batch x m`);
-        zero where the pencil at ``lam`` is exactly singular."""
+        not finite where the pencil at ``lam`` is exactly singular."""
         cplx = torch.complex128
         batch, m = lam.shape
         k = self.k
@@ -161,7 +163,8 @@ class ReducedBasis:
         pencils = torch.complex(powers.real @ stacked, powers.imag @ stacked)
         pencils = pencils.reshape(batch, m, k, k)
         LU, pivots, _ = torch.linalg.lu_factor_ex(pencils)
-        start = torch.ones(batch, m, k, 1, dtype=cplx)
+        # a start vector with no symmetry, so as not to be orthogonal to a structured mode
+        start = torch.linspace(1.0, 2.0, k, dtype=DTYPE).to(cplx)[:, None].expand(batch, m, k, 1)
         y = torch.linalg.lu_solve(LU, pivots, start)[..., 0].transpose(1, 2)   # batch x k x m
         yl = torch.linalg.lu_solve(LU, pivots, start, adjoint=True)[..., 0].transpose(1, 2)
         y, yl = (v / v.abs().amax(1, keepdim=True) for v in (y, yl))
@@ -172,5 +175,4 @@ class ReducedBasis:
         D = z * (z * d.M[:, :, None] + d.C[:, :, None]) + d.K[:, :, None]  # batch x n x m
         slope = (2 * lam * (yl.conj() * (reduced.M.to(cplx) @ y)).sum(1)
                  + (yl.conj() * (reduced.C.to(cplx) @ y)).sum(1))
-        delta = (s.conj() * r / D).sum(1) / slope
-        return torch.where(torch.isfinite(delta), delta, torch.zeros_like(delta))
+        return (s.conj() * r / D).sum(1) / slope
