@@ -218,7 +218,7 @@ class ElementSystem:
 
     def rows(self, start: int, stop: int) -> "ElementSystem":
         """Batch members ``start:stop`` (views of the element matrices)."""
-        return ElementSystem(self.mesh, len(range(*slice(start, stop).indices(self.batch))),
+        return ElementSystem(self.mesh, min(stop, self.batch) - start,
                              {name: block[start:stop] for name, block in self.blocks.items()})
 
     @cached_property
