@@ -129,9 +129,7 @@ def main() -> None:
 
     def reduced(k: int, corrected: bool):
         def run():
-            first = Properties(props.EI[:1], props.rhoA[:1], props.rhoI[:1])
-            stationary = assemble(mesh, first, terms={"M_T", "M_R", "K_E"})
-            basis = ReducedBasis.stationary(stationary.M, stationary.K, k)
+            basis = ReducedBasis.of_beam(mesh, props, k)
             system = element_system(mesh, props, loads, zeta=zeta)
             if not corrected:
                 return eigenvalues(system.project(basis.Phi))

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from pydantic import Field, model_validator
 
-from fem.assembly import DTYPE, ElementSystem, Loads, Matrices, Properties, assemble, element_system
+from fem.assembly import DTYPE, ElementSystem, Loads, Matrices, Properties, element_system
 from fem.eigen import ReducedBasis, ReducedSolution, eigenvalues
 from fem.errors import InputError
 from fem.mesh import Mesh, Segment
@@ -191,9 +191,8 @@ class Case:
                              f"(the case has {self.mesh.ndof} dofs), got {k}")
         if "K_E" not in self.terms:
             raise InputError("--reduced: the stationary modes need terms.K_E on")
-        mass = [name for name in ("M_T", "M_R") if name in self.terms]
-        at_rest = assemble(self.mesh, self.properties(1), terms={*mass, "K_E"})
-        solution = ReducedBasis.stationary(at_rest.M, at_rest.K, k).solve(self.system())
+        basis = ReducedBasis.of_beam(self.mesh, self.properties(1), k, self.terms)
+        solution = basis.solve(self.system())
         return ReducedSolution(solution.values * self.scale, solution.corrected * self.scale,
                                solution.error)
 

@@ -5,13 +5,16 @@
 Shapes: ``M, C, K`` are `batch x ndof x ndof`; state quantities `batch x 2 ndof`.
 """
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import torch
 
-from fem.assembly import BLOCK_STATES, DTYPE, ElementSystem, Matrices
+from fem.assembly import BLOCK_STATES, DTYPE, ElementSystem, Matrices, Properties, assemble
 from fem.errors import NumericalError
+from fem.mesh import Mesh
 from fem.modes import cholesky, stationary_modes
+from fem.terms import ALL_TERMS
 
 
 def state_matrix(m: Matrices) -> torch.Tensor:
@@ -104,6 +107,16 @@ class ReducedBasis:
         if not 1 <= k < modes.shape[-1]:
             raise ValueError(f"k: expected 1..{modes.shape[-1] - 1}, got {k}")
         return cls(modes[0, :, :k], modes[0, :, k:])
+
+    @classmethod
+    def of_beam(cls, mesh: Mesh, props: Properties, k: int,
+                terms: Iterable[str] = ALL_TERMS) -> "ReducedBasis":
+        """The first ``k`` modes of the beam of ``props``' first member at rest: the mass
+        terms among ``terms`` and ``K_E``."""
+        first = Properties(props.EI[:1], props.rhoA[:1], props.rhoI[:1])
+        masses = [name for name in ("M_T", "M_R") if name in set(terms)]
+        at_rest = assemble(mesh, first, terms={*masses, "K_E"})
+        return cls.stationary(at_rest.M, at_rest.K, k)
 
     @property
     def k(self) -> int:

@@ -23,7 +23,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from fem.assembly import Properties, assemble
+from fem.assembly import Properties
 from fem.eigen import ReducedBasis, eigenvalues
 from fem.errors import InputError, LvstabError
 from fem.flight import flight_system, trajectories
@@ -75,9 +75,7 @@ class Solver:
             raise InputError(f"method: expected reduced | full, got {method!r}")
         self.vehicle, self.method, self.terms = vehicle, method, terms
         if method == "reduced":
-            at_rest = assemble(vehicle.mesh, Properties.of_mesh(vehicle.mesh),
-                               terms={"M_T", "M_R", "K_E"})
-            self.basis = ReducedBasis.stationary(at_rest.M, at_rest.K, k)
+            self.basis = ReducedBasis.of_beam(vehicle.mesh, Properties.of_mesh(vehicle.mesh), k)
 
     def coarse(self, system) -> np.ndarray:
         if self.method == "full":

@@ -229,7 +229,7 @@ def cmd_thrust_sweep(args: argparse.Namespace) -> None:
         modes = [j for j in np.flatnonzero(~s.rigid) if start[j].imag >= 0 and s.mode[j] <= 4]
         result[key] = {
             "critical_q_over_pi2": ts.critical, "type": ts.critical_type,
-            "modes": {int(s.mode[j]): [[float(v.real), float(v.imag)] for v in s.values[:, j]]
+            "modes": {int(s.mode[j]): _pairs(s.values[:, j])
                       for j in sorted(modes, key=lambda j: s.mode[j])}}
     if args.plot:
         from workflows.plots import thrust_locus
