@@ -73,10 +73,13 @@ class Loads:
     """Flight state of each batch member.
 
     Scalars per member (`batch`): ``speed`` c, ``acceleration`` cdot, ``dynamic_pressure``
-    q, ``thrust`` f_t (follower, tail), ``nose_force`` f_s (follower, nose). Distributions
-    at the mesh's quadrature points :attr:`Mesh.x_quad` (`batch x n_elem x n_quad`):
-    ``axial_force`` P (compressive positive) and ``normal_force_slope`` dCN/dalpha / q.
-    Any of them may be a plain number, broadcast to its shape.
+    q, ``thrust`` f_t (follower, tail), ``nose_force`` f_s (follower, nose) and
+    ``interior_follower`` (a follower pushing toward the nose at node ``interior_node``,
+    part of ``K_nc1``: the vehicle's forward-closure pressure under the consistent
+    thrust split). Distributions at the mesh's quadrature points :attr:`Mesh.x_quad`
+    (`batch x n_elem x n_quad`): ``axial_force`` P (compressive positive) and
+    ``normal_force_slope`` dCN/dalpha / q. Any of them may be a plain number,
+    broadcast to its shape.
     """
 
     speed: torch.Tensor | float = 0.0
@@ -86,15 +89,21 @@ class Loads:
     nose_force: torch.Tensor | float = 0.0
     axial_force: torch.Tensor | float = 0.0
     normal_force_slope: torch.Tensor | float = 0.0
+    interior_follower: torch.Tensor | float = 0.0
+    interior_node: int | None = None
     SCALARS: ClassVar[tuple[str, ...]] = ("speed", "acceleration", "dynamic_pressure", "thrust",
-                                          "nose_force")
+                                          "nose_force", "interior_follower")
 
     def checked(self, mesh: Mesh, batch: int) -> "Loads":
         scalars = {n: _as_batch(getattr(self, n), (batch,), n) for n in self.SCALARS}
         shape = (batch, mesh.n_elem, mesh.n_quad)
         fields = {n: _as_batch(getattr(self, n), shape, n)
                   for n in ("axial_force", "normal_force_slope")}
-        return Loads(**scalars, **fields)
+        node = self.interior_node
+        if node is not None and not (isinstance(node, int) and 0 <= node <= mesh.n_elem):
+            raise InputError(f"interior_node: expected a node index in 0..{mesh.n_elem}, "
+                             f"got {node!r}")
+        return Loads(**scalars, **fields, interior_node=node)
 
 
 @dataclass(frozen=True)
@@ -154,14 +163,17 @@ def _integrate(mesh: Mesh, groups: list[tuple[int, int, bool, torch.Tensor]]) ->
 
 
 def element_matrices(mesh: Mesh, props: Properties, loads: Loads, names: Iterable[str],
-                     damping: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+                     damping: torch.Tensor | None = None,
+                     negated: Iterable[str] = ()) -> dict[str, torch.Tensor]:
     """Signed element matrices of the given distributed terms, summed per target matrix.
 
     Returns ``{"M": ..., "C": ..., "K": ...}`` with the targets that occur, each
     `batch x n_elem x n_local x n_local`. The sign is the one with which the term
-    enters its matrix (``K_I``, ``K_A``, ``K_w`` negative). ``damping`` (`batch`), when
-    given, adds structural damping ``C_s = damping * K_E`` to ``C``.
+    enters its matrix (``K_I``, ``K_A``, ``K_w`` negative), reversed for the terms in
+    ``negated``. ``damping`` (`batch`), when given, adds structural damping
+    ``C_s = damping * K_E`` to ``C``.
     """
+    negated = frozenset(negated)
     f = _fields(props, loads)
     groups: dict[tuple[str, int, int, bool], torch.Tensor] = {}
 
@@ -171,8 +183,9 @@ def element_matrices(mesh: Mesh, props: Properties, loads: Loads, names: Iterabl
     for name in names:
         term = TERMS[name]
         for integral in term.integrals:
+            sign = -term.sign if name in negated else term.sign
             add((term.matrix, integral.a, integral.b, integral.skew),
-                term.sign * integral.coefficient(f))
+                sign * integral.coefficient(f))
     if damping is not None:
         add(("C", 2, 2, False), damping[:, None, None] * f.EI)
     by_matrix: dict[str, list[tuple[int, int, bool, torch.Tensor]]] = {}
@@ -307,23 +320,33 @@ class ElementSystem:
 
 def element_system(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
                    terms: Iterable[str] = ALL_TERMS, zeta: torch.Tensor | float = 0.0,
-                   omega1: torch.Tensor | float | None = None) -> ElementSystem:
+                   omega1: torch.Tensor | float | None = None,
+                   negated: Iterable[str] = ()) -> ElementSystem:
     """Element matrices of ``M, C, K`` (arguments as :func:`assemble`)."""
     props = props.checked(mesh)
     batch = props.EI.shape[0]
     loads = (loads or Loads()).checked(mesh, batch)
     on = check_terms(terms)
+    negated = check_terms(negated)
     zeta_t = _as_batch(zeta, (batch,), "zeta")
     damping = None
     if "C_s" in on and bool(torch.any(zeta_t != 0)):
         if omega1 is None:
             omega1 = stationary_frequency(mesh, props, on)
         damping = 2 * zeta_t / _as_batch(omega1, (batch,), "omega1")
-    blocks = element_matrices(mesh, props, loads, [n for n in TERMS if n in on], damping)
+    blocks = element_matrices(mesh, props, loads, [n for n in TERMS if n in on], damping,
+                              negated)
     # K_nc1, K_nc2: K[w, w_x] at the tail (last element, local 2, 3) and the nose
-    # (first element, local 0, 1); a constrained dof drops out on assembly
-    followers = [(-1, 2, 3, loads.thrust), (0, 0, 1, -loads.nose_force)]
-    for (element, row, col, value), name in zip(followers, ("K_nc1", "K_nc2"), strict=True):
+    # (first element, local 0, 1); an interior follower at node n sits in element n's
+    # block (local 0, 1), or the last one's at the tail; a constrained dof drops out
+    followers = [(-1, 2, 3, loads.thrust, "K_nc1"), (0, 0, 1, -loads.nose_force, "K_nc2")]
+    if loads.interior_node is not None:
+        node = loads.interior_node
+        at = (node, 0, 1) if node < mesh.n_elem else (-1, 2, 3)
+        followers.append((*at, loads.interior_follower, "K_nc1"))
+    for element, row, col, value, name in followers:
+        if name in negated:
+            value = -value
         if name in on:
             K = blocks["K"].clone() if "K" in blocks else torch.zeros(
                 batch, mesh.n_elem, mesh.n_local, mesh.n_local, dtype=DTYPE)
@@ -335,7 +358,7 @@ def element_system(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
 def assemble(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
              terms: Iterable[str] = ALL_TERMS, zeta: torch.Tensor | float = 0.0,
              omega1: torch.Tensor | float | None = None,
-             basis: torch.Tensor | None = None) -> Matrices:
+             basis: torch.Tensor | None = None, negated: Iterable[str] = ()) -> Matrices:
     """Assemble ``M, C, K`` (`batch x ndof x ndof` float64) for every batch member.
 
     Parameters
@@ -345,6 +368,7 @@ def assemble(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
     loads : flight state (`batch` scalars, `batch x n_elem x n_quad` distributions);
         ``None`` for a beam at rest.
     terms : names of the switched-on terms (:data:`fem.terms.ALL_TERMS`).
+    negated : names of terms that enter with the opposite sign (model forms).
     zeta : structural damping ratio (`batch` or scalar) of ``C_s = (2 zeta/omega_1) K_E``.
     omega1 : first elastic frequency (rad/s, `batch` or scalar) for ``C_s``; by default
         that of the undamped beam at rest (:func:`stationary_frequency`).
@@ -352,5 +376,6 @@ def assemble(mesh: Mesh, props: Properties, loads: Loads | None = None, *,
         matrices ``Phi^T X Phi`` (`batch x k x k`) are assembled element by element,
         never forming the `ndof x ndof` ones.
     """
-    system = element_system(mesh, props, loads, terms=terms, zeta=zeta, omega1=omega1)
+    system = element_system(mesh, props, loads, terms=terms, zeta=zeta, omega1=omega1,
+                            negated=negated)
     return system.matrices() if basis is None else system.project(basis)

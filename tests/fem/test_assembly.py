@@ -194,3 +194,38 @@ def test_split_rule_integrates_a_coefficient_kinked_at_element_centres():
                      normal_force_slope=dCN), terms={"M_T", "K_AR"}).K[0].numpy()
         error = np.abs(K - brute).max() / np.abs(brute).max()
         assert (error < 1e-7) == agrees, error
+
+
+@pytest.mark.parametrize("node", [0, 2, None])
+def test_interior_follower_and_negated_terms_match_the_loop(rng, node):
+    """The consistent thrust split's follower at an inner node (or at the nose, node 0)
+    and the reversed velocity terms, against the loop oracle's own implementation."""
+    mesh = random_mesh(rng, 3)
+    node = mesh.n_elem if node is None else node  # None: at the tail, beside the thrust
+    props, loads, members = random_state(rng, mesh, batch=2)
+    force = torch.as_tensor(rng.uniform(0.5, 2.0, 2))
+    loads = Loads(**{**{n: getattr(loads, n) for n in (*Loads.SCALARS, "axial_force",
+                                                       "normal_force_slope")},
+                     "interior_follower": force, "interior_node": node})
+    negated = {"C_1", "C_2", "K_a1", "K_a2"}
+    m = assemble(mesh, props, loads, negated=negated)
+    for b, (pr, ld) in enumerate(members):
+        ld = {**ld, "f_i": float(force[b]), "node_i": node}
+        M, C, K = loop_assemble(mesh, pr, ld, set(ALL_TERMS), negated=frozenset(negated))
+        assert rel_diff(m.M[b], M) < 1e-10
+        assert rel_diff(m.C[b], C) < 1e-10 and rel_diff(m.K[b], K) < 1e-10
+    # the follower is the only change in K at row w(node), column w_x(node)
+    plain = assemble(mesh, props, Loads(**{n: getattr(loads, n) for n in (
+        *Loads.SCALARS[:-1], "axial_force", "normal_force_slope")}), negated=negated)
+    row = list(mesh.free).index(2 * node)
+    diff = (m.K - plain.K)[0]
+    assert float(diff[row, row + 1]) == pytest.approx(float(force[0]), rel=1e-12)
+    diff[row, row + 1] = 0
+    assert float(diff.abs().max()) <= 1e-12 * float(plain.K.abs().max())
+
+
+def test_bad_interior_node_is_an_input_error(rng):
+    mesh = random_mesh(rng, 3)
+    props, _, _ = random_state(rng, mesh, batch=1)
+    with pytest.raises(InputError, match=r"interior_node: expected a node index in 0\.\."):
+        assemble(mesh, props, Loads(interior_follower=1.0, interior_node=mesh.n_elem + 1))
