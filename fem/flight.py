@@ -72,6 +72,8 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
 
     ``mach``: `n_mach` shared, or `n_rows x n_mach` (each sample its own).
     ``trajectory`` must come from :func:`trajectories` with the same ``params``.
+    The vehicle's model form (:mod:`fem.model_form`) decides which of ``terms`` are on,
+    which enter negated, and where the thrust acts as a follower force.
     """
     p = params.resolved(vehicle.chamber_pressure)
     if rows is not None:
@@ -86,15 +88,32 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
     dCN = normal_force_slope(x, vehicle.element_centres, vehicle.element_radii)
     dCN = np.repeat(p.normal_force_scale, m)[:, None, None] * dCN[None]
     t = lambda a: torch.as_tensor(np.asarray(a), dtype=DTYPE)  # noqa: E731
+    tail, closure = follower_split(vehicle, state)
     loads = Loads(speed=t(flat(state.speed)), acceleration=t(flat(state.acceleration)),
                   dynamic_pressure=t(flat(state.dynamic_pressure)),
-                  thrust=t(flat(state.thrust)), nose_force=t(flat(state.nose_drag)),
-                  axial_force=t(P), normal_force_slope=t(dCN))
+                  thrust=t(flat(tail)), nose_force=t(flat(state.nose_drag)),
+                  axial_force=t(P), normal_force_slope=t(dCN),
+                  interior_follower=t(flat(closure)),
+                  interior_node=vehicle.motor_front_node if vehicle.model.consistent_thrust
+                  else None)
     # omega_1 of the undamped vehicle at rest scales with sqrt(EI) (K_E linear in EI)
     omega1 = vehicle.omega1 * np.sqrt(stiffness)
-    system = element_system(vehicle.mesh, props, loads, terms=terms, zeta=vehicle.zeta,
-                            omega1=t(omega1))
+    model = vehicle.model
+    system = element_system(vehicle.mesh, props, loads, terms=model.terms(terms),
+                            zeta=vehicle.zeta, omega1=t(omega1), negated=model.negated)
     return FlightBatch(state, system, props, loads)
+
+
+def follower_split(vehicle: Vehicle, state: State) -> tuple[np.ndarray, np.ndarray]:
+    """Follower forces at the tail and at the motor front ``l_1`` (N, shaped as the state).
+
+    ``paper``: all of ``f_t`` at the tail. ``consistent``: ``f_t - p_c A_c`` at the tail
+    and the forward-closure force ``p_c A_c`` at ``l_1``, as ``P(x)`` implies.
+    """
+    closure = state.chamber_pressure * vehicle.port_area
+    if vehicle.model.consistent_thrust:
+        return state.thrust - closure, closure
+    return state.thrust, np.zeros_like(closure)
 
 
 def vehicle_summary(vehicle: Vehicle, params: Parameters | None = None) -> dict:
@@ -125,6 +144,7 @@ def vehicle_summary(vehicle: Vehicle, params: Parameters | None = None) -> dict:
         "burnout_mach": float(traj.burnout_mach[0]),
         "cone_half_angle_deg": vehicle.cone_half_angle_deg,
         "damping_ratio": vehicle.zeta,
+        "model": vehicle.model.as_dict(),
         "parameters": {k: float(np.asarray(v)[0]) for k, v in p.as_dict().items()},
         "assumptions": list(vehicle.spec.assumptions),
     }

@@ -24,16 +24,26 @@ def references() -> dict:
 
 @dataclass(frozen=True)
 class Result:
+    """One validation case. A ``value`` case passes when ``rel_error`` (relative to the
+    reference) is within the reference's tolerance; a ``bound`` case when ``computed``
+    stays below ``reference`` (its ``rel_error`` is ``None``)."""
+
     name: str
     reference: float
     computed: float
-    rel_error: float
+    rel_error: float | None
     passed: bool
+    kind: str = "value"
 
     def as_dict(self) -> dict:
         d = asdict(self)
         d["pass"] = d.pop("passed")
         return d
+
+
+def bound(name: str, limit: float, computed: float) -> Result:
+    """A case that passes when ``computed < limit``."""
+    return Result(name, float(limit), float(computed), None, bool(computed < limit), "bound")
 
 
 def unit_beam(elements: int = 40, p: int = 3, nose: str = "free", tail: str = "free",
@@ -142,15 +152,14 @@ def h_rate() -> Result:
 def p_versus_h() -> Result:
     """Error per dof: p-refinement on 2 elements against h-refinement with p = 3.
 
-    Reference: the h-refined error at the dof count of the p = 8 mesh (interpolated
-    on the log-log line); computed: the p = 8 error there. Passes if p is smaller.
+    Bound: the h-refined error at the dof count of the p = 8 mesh (interpolated on the
+    log-log line); computed: the p = 8 error there. Passes if p is smaller.
     """
     hd, he = convergence_errors([2, 4, 8, 16, 32], [3])
     pd, pe = convergence_errors([2], [3, 4, 5, 6, 7, 8])
     fit = np.polyfit(np.log(hd), np.log(he), 1)
     h_error = float(np.exp(np.polyval(fit, np.log(pd[-1]))))
-    return Result("p- vs h-refinement error at equal dofs", h_error, float(pe[-1]),
-                  float(pe[-1] / h_error), bool(pe[-1] < h_error))
+    return bound("p-refined error below h-refined at equal dofs", h_error, float(pe[-1]))
 
 
 def run_all() -> list[Result]:

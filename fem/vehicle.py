@@ -21,6 +21,7 @@ from fem.assembly import DTYPE, Properties, stationary_frequency
 from fem.atmosphere import air
 from fem.errors import InputError
 from fem.mesh import Mesh, Segment
+from fem.model_form import ModelForm, model_form
 from fem.propulsion import Nozzle
 from fem.schema import Strict, load_model, validate
 
@@ -98,6 +99,7 @@ class VehicleSpec(Strict):
     motor: MotorSpec
     damping: DampingSpec = DampingSpec(energy_loss_per_cycle=0.05)
     flight: FlightSpec = FlightSpec()
+    model: ModelForm = ModelForm()
 
     @model_validator(mode="after")
     def _burning_exist(self) -> "VehicleSpec":
@@ -168,7 +170,23 @@ class Vehicle:
     @property
     def motor_front(self) -> float:
         """``l_1``: distance from the nose to the front of the motor (m)."""
-        return float(self.mesh.x_nodes[:-1][self.burning].min())
+        return float(self.mesh.x_nodes[self.motor_front_node])
+
+    @property
+    def motor_front_node(self) -> int:
+        """Index of the node at ``l_1`` (the first burning element's first node)."""
+        return int(np.flatnonzero(self.burning)[0])
+
+    @property
+    def model(self) -> ModelForm:
+        """The model form (spec section 4) this vehicle's analyses use."""
+        return self.spec.model
+
+    def with_model(self, model: "ModelForm | str | dict | None") -> "Vehicle":
+        """The same vehicle analysed under another model form (``None``: unchanged)."""
+        if model is None:
+            return self
+        return Vehicle(self.spec.model_copy(update={"model": model_form(model)}))
 
     @property
     def mass(self) -> float:

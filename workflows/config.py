@@ -12,6 +12,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from fem.model_form import ModelForm
 from fem.parameters import NAMES
 from fem.schema import Strict, load_model, require_below, validate
 from uq.distributions import Distribution, check_correlation
@@ -35,7 +36,7 @@ class MachRange(Strict):
 
 class Solver(Strict):
     method: Literal["reduced", "full"] = "reduced"
-    modes: int = Field(24, ge=4, le=100)
+    modes: int = Field(16, ge=4, le=100)
     chunk: int = Field(16, ge=1, le=4096)  # samples per task
 
 
@@ -47,6 +48,7 @@ class CampaignConfig(Strict):
     mach: MachRange = MachRange()
     m_req: float = Field(0.9, gt=0)
     solver: Solver = Solver()
+    model: ModelForm | None = None  # the model form; None: the vehicle file's own
 
     @field_validator("parameters")
     @classmethod

@@ -15,6 +15,7 @@ assumptions:
   - "motor: p_c = 7 MPa, T_c = 3300 K, gamma = 1.18, 26 kg/kmol, eps = 8; throat sized for 5140 kN at sea level; port area 0.5 m^2"
   - "structural damping: 5 % of the strain energy dissipated per cycle, stiffness-proportional at omega_1"
   - "gravity off (eq 59); Mach number on the sea-level speed of sound"
+  - "model form paper: the spec's equations as written (thrust follower at the tail, the paper's velocity-induced terms, C_rho)"
 p: 3
 segments:
   - {name: nose cone tip, length: 0.4, elements: 1, E_over_rho: 2.5e7, I2_over_A: 0.0625, mass_per_length: 138.281478302}
@@ -42,3 +43,4 @@ damping:
 flight:
   gravity: false             # eq 59; true: vertical ascent
   mach_reference: sea_level  # M = c / c_0 (the paper); or local
+model: paper                 # the model form (docs/model.md): paper | consistent-loads | body-frame

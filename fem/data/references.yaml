@@ -31,3 +31,15 @@ h_convergence:
   source: "Hermite cubic eigenvalue error falls as h^4"
   rate: 4.0
   tolerance: 0.1
+rigid_consistent:
+  source: "consistent follower loads are in equilibrium with P(x) for a rigid rotation: the four rigid-body eigenvalues stay at zero up to the round-off scatter of their nilpotent block (spec section 4: O(1e-2..1e-1)); solved in the first 24 stationary modes, which hold the rigid-body modes exactly and keep the scatter at 0.013 (the full model's highest modes raise it to 0.037)"
+  bound: 0.05
+  modes: 24
+rigid_paper:
+  source: "the review's measurement of the paper's loads at lift-off: rigid pitch pair near +-4.6i rad/s (2 digits)"
+  value: 4.6
+  tolerance: 1.1e-2
+rigid_limit:
+  source: "rigid-body limit of the paper's loads: the follower p_c A_c at the tail instead of l_1 is a couple p_c A_c (l - l_1) theta, restoring: omega^2 = p_c A_c (l - l_1) / J_cg; the elastic coupling falls as 1/EI (2.4 % at EI x 1), so at EI x 1000 it is 2.4e-5"
+  stiffness_scale: 1000.0
+  tolerance: 1.0e-4
