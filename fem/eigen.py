@@ -7,6 +7,7 @@ Shapes: ``M, C, K`` are `batch x ndof x ndof`; state quantities `batch x 2 ndof`
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Protocol
 
 import torch
 
@@ -189,3 +190,74 @@ class ReducedBasis:
         slope = (2 * lam * (yl.conj() * (reduced.M.to(cplx) @ y)).sum(1)
                  + (yl.conj() * (reduced.C.to(cplx) @ y)).sum(1))
         return (s.conj() * r / D).sum(1) / slope
+
+
+class Coupling(Protocol):
+    """How a batch's matrices couple the basis ``Phi`` with its complement ``Psi``.
+
+    ``residual(rows, y, z)``: ``Psi^T P(z) Phi y`` with ``P(z) = z^2 M + z C + K`` of
+    batch members ``rows`` (`n`), ``y``: `n x k` complex, ``z``: `n` complex; with
+    ``transpose=True`` the same with ``P(z)^T``: `n x (ndof - k)` complex.
+    ``diagonal(rows)``: the diagonals of ``Psi^T X Psi``, each `n x (ndof - k)`.
+    """
+
+    def residual(self, rows: torch.Tensor, y: torch.Tensor, z: torch.Tensor, *,
+                 transpose: bool = False) -> torch.Tensor: ...
+
+    def diagonal(self, rows: torch.Tensor) -> Matrices: ...
+
+
+def _inverse_vectors(M: torch.Tensor, C: torch.Tensor, K: torch.Tensor, lam: torch.Tensor
+                     ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Right and left null vectors of ``lam^2 M + lam C + K`` by one inverse-iteration
+    step (`n x k` complex each, largest entry 1): ``M, C, K`` `n x k x k`, ``lam`` `n`."""
+    z = lam[:, None, None]
+    pencils = z * (z * M.to(lam.dtype) + C.to(lam.dtype)) + K.to(lam.dtype)
+    LU, pivots, _ = torch.linalg.lu_factor_ex(pencils)
+    k = M.shape[-1]
+    # a start vector with no symmetry, so as not to be orthogonal to a structured mode
+    start = torch.linspace(1.0, 2.0, k, dtype=DTYPE).to(lam.dtype)[:, None].expand(lam.shape[0],
+                                                                                 k, 1)
+    y = torch.linalg.lu_solve(LU, pivots, start)[..., 0]
+    yl = torch.linalg.lu_solve(LU, pivots, start, adjoint=True)[..., 0]
+    return tuple(v / v.abs().amax(1, keepdim=True) for v in (y, yl))
+
+
+def near_axis_correction(reduced: Matrices, coupling: Coupling, values: torch.Tensor, *,
+                         n_rigid: int, band: float) -> ReducedSolution:
+    """Reduced eigenvalues with the truncation correction of those near the imaginary axis.
+
+    ``values`` (`batch x 2k`, sorted by modulus) are the plain Galerkin eigenvalues of
+    ``reduced``. After the ``2 n_rigid`` nearest zero, every eigenvalue with
+    ``Re lambda > -band |lambda|`` and ``Im >= 0`` gets the leading Schur-complement
+    correction of :meth:`ReducedBasis.solve` (its conjugate the conjugate one): those
+    are the only ones whose stability a correction of relative size below ``band``
+    could change. Returns plain, corrected and the estimate ``|delta| / |lambda|``
+    (NaN where not computed).
+    """
+    cplx = torch.complex128
+    skip = 2 * n_rigid
+    pick = (values.real > -band * values.abs()) & (values.imag >= 0)
+    pick[:, :skip] = False
+    rows, cols = torch.nonzero(pick, as_tuple=True)
+    delta = torch.zeros_like(values)
+    if rows.numel():
+        lam = values[rows, cols]
+        M, C, K = (X[rows] for X in (reduced.M, reduced.C, reduced.K))
+        y, yl = _inverse_vectors(M, C, K, lam)
+        r = coupling.residual(rows, y, lam)
+        s = coupling.residual(rows, yl, lam.conj(), transpose=True)
+        d = coupling.diagonal(rows)
+        z = lam[:, None]
+        D = z * (z * d.M + d.C) + d.K
+        slope = (2 * lam * (yl.conj() * (M.to(cplx) @ y[..., None])[..., 0]).sum(1)
+                 + (yl.conj() * (C.to(cplx) @ y[..., None])[..., 0]).sum(1))
+        delta[rows, cols] = (s.conj() * r / D).sum(1) / slope
+    done = torch.zeros(values.shape, dtype=torch.bool)
+    done[rows, cols] = True
+    partner = conjugate_partner(values)
+    mirrored = ~done & (partner >= 0) & torch.gather(done, 1, partner.clamp(min=0))
+    delta = torch.where(mirrored, torch.gather(delta, 1, partner.clamp(min=0)).conj(), delta)
+    error = torch.where(done | mirrored, delta.abs() / values.abs(), torch.nan)
+    corrected = values + torch.where(torch.isfinite(delta), delta, 0)
+    return ReducedSolution(values, corrected, error)

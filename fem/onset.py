@@ -1,19 +1,28 @@
 """The batched onset kernel: the elastic onset Mach of many parameter sets at once.
 
 For every sample (spec section 4): sweep the trajectory from ``mach_min`` to
-``min(mach_max, burnout)``; the onset is the lowest Mach at which an elastic branch
-that is stable at the start crosses ``sigma = 0`` (``sigma_tol = 1e-6 omega_1``),
+``min(mach_max, burnout)``. The onset is the lowest Mach at which an elastic branch
+is unstable (``sigma > sigma_tol = 1e-6 omega_1``): the sweep start itself, flagged
+``at_start``, when a branch is unstable there already; otherwise the first crossing,
 located to ``tol`` Mach or better; no crossing: censored at the sweep's end.
+
+**What the search is sure to find.** Each sample's sweep is a grid with spacing at
+most ``w_min`` (default 0.01 Mach), plus the knots of a tabulated chamber pressure
+profile (where a growth rate can peak). An elastic instability interval at least
+``w_min`` wide, or one containing a knot, contains a grid point, and every grid point
+is evaluated and tracked until the sample's first instability: no such interval is
+skipped. (Narrower ones may be.)
 
 Stages, each batched over samples:
 
 1. one trajectory integration for all samples (:mod:`fem.trajectory`);
-2. a coarse sweep on ``n_grid`` points per sample, eigenvalues in the stationary
-   modal basis (plain Galerkin, eigenvalues only), branches tracked by continuity;
-3. bisection of the first bracket of every sample with the accurate solver (the
-   modal basis with its truncation correction, or the full model), each midpoint
-   matched to the left end of its bracket so the watched branches keep their
-   identity, then a secant step on ``sigma`` inside the final bracket.
+2. a march through the grid in blocks of Mach numbers, all samples still searching
+   together; eigenvalues from :class:`Solver` (the stationary modal basis with the
+   truncation correction of the eigenvalues near the imaginary axis, or the full
+   model), branches followed by :func:`fem.stability.follow_refined`; a sample stops
+   when its elastic and rigid-body onsets are both found;
+3. batched bisection of each sample's bracket (:func:`fem.stability.bisect`) with the
+   same solver, then a secant step (:func:`fem.stability.locate`).
 
 The rigid-body onset (the lowest grid Mach at which a rigid-body branch has
 ``sigma > 1e-3 omega_1``, far above round-off) is reported beside it.
@@ -22,24 +31,42 @@ The rigid-body onset (the lowest grid Mach at which a rigid-body branch has
 from dataclasses import dataclass, fields
 
 import numpy as np
+import torch
 
 from fem.assembly import Properties
-from fem.eigen import ReducedBasis, eigenvalues
+from fem.eigen import ReducedBasis, eigenvalues, near_axis_correction, sort_by_modulus, state_matrix
 from fem.errors import InputError, LvstabError
 from fem.flight import flight_system, trajectories
 from fem.parameters import Parameters
-from fem.stability import OMEGA_TOL, SIGMA_TOL, label_branches, match, reported_mode
+from fem.reduced_flight import ReducedFlight
+from fem.stability import (
+    SIGMA_TOL,
+    Bracket,
+    Tracker,
+    bisect,
+    first_unstable,
+    instability_type,
+    label_branches,
+    locate,
+    lowest_elastic,
+)
 from fem.terms import ALL_TERMS
-from fem.trajectory import PressureProfile, constant_pressure
+from fem.trajectory import PressureProfile, Trajectories, constant_pressure
 from fem.vehicle import Vehicle
 
 RIGID_SIGMA_TOL = 1e-3  # relative to omega_1: rigid-body scatter stays far below it
+W_MIN = 0.01  # Mach: the narrowest unstable window the search is sure to find
+BAND = 1e-2  # near-axis band of the truncation correction, relative to |lambda|
+MODES = 16  # stationary modes of the reduced basis (onsets within 3e-5 Mach of the full model)
+WATCH = 6  # elastic modes whose identity the tracking keeps (and refines steps for)
+BLOCK = 12  # Mach numbers per march step
 
 
 @dataclass(frozen=True)
 class Onset:
     """Per sample (`n_samples` arrays): onset Mach, type (``flutter``, ``divergence`` or
-    ``""`` if censored), bending branch, frequency (rad/s), censored flag, sweep end,
+    ``""`` if censored), bending branch, frequency (rad/s), censored flag, ``at_start``
+    (an elastic branch unstable at the sweep start: onset = start), sweep end,
     rigid-body onset Mach and type, status (``ok`` or ``failed``) and message."""
 
     mach: np.ndarray
@@ -47,6 +74,7 @@ class Onset:
     branch: np.ndarray
     frequency: np.ndarray
     censored: np.ndarray
+    at_start: np.ndarray
     end_mach: np.ndarray
     rigid_mach: np.ndarray
     rigid_type: np.ndarray
@@ -61,61 +89,78 @@ class Onset:
 
 
 class Solver:
-    """Eigenvalues of flight states: a coarse (fast) and an accurate evaluation.
+    """Eigenvalues of flight states of one vehicle.
 
     ``method="reduced"``: the first ``k`` stationary modes of the vehicle at lift-off
-    (shared by every sample: scaling ``EI`` leaves the modes unchanged); coarse =
-    plain Galerkin, accurate = with the modal truncation correction.
-    ``method="full"``: the full model for both.
+    (shared by every sample: scaling ``EI`` leaves the modes unchanged), the states'
+    matrices summed from fixed parts (:class:`fem.reduced_flight.ReducedFlight`), and
+    the truncation correction of every eigenvalue within ``band |lambda|`` of the
+    imaginary axis (:func:`fem.eigen.near_axis_correction`). Only those can change
+    their stability by the correction: with ``k = 16`` its estimate of the plain
+    Galerkin error stays below 2.2e-3 |lambda| for the eight lowest elastic modes
+    along the default vehicle's whole trajectory (7.7e-4 with ``k = 24``), so the band
+    ``1e-2`` has a margin of more than four. ``method="full"``: the full model.
     """
 
-    def __init__(self, vehicle: Vehicle, method: str = "reduced", k: int = 24,
-                 terms=ALL_TERMS):
+    def __init__(self, vehicle: Vehicle, method: str = "reduced", k: int = MODES,
+                 terms=ALL_TERMS, band: float = BAND):
         if method not in ("reduced", "full"):
             raise InputError(f"method: expected reduced | full, got {method!r}")
-        self.vehicle, self.method, self.terms = vehicle, method, terms
+        self.vehicle, self.method, self.terms, self.band = vehicle, method, terms, band
         if method == "reduced":
-            self.basis = ReducedBasis.of_beam(vehicle.mesh, Properties.of_mesh(vehicle.mesh), k)
+            basis = ReducedBasis.of_beam(vehicle.mesh, Properties.of_mesh(vehicle.mesh), k)
+            self.flight = ReducedFlight(vehicle, basis, terms)
 
-    def coarse(self, system) -> np.ndarray:
+    def __call__(self, params: Parameters, trajectory: Trajectories, rows: np.ndarray,
+                 mach: np.ndarray, chunk: int = 2048) -> np.ndarray:
+        """Eigenvalues of sample ``rows[i]`` at ``mach[i]`` (both `n`): `n x n_eig`,
+        sorted by modulus; ``params`` resolved, ``trajectory`` of the same samples."""
+        out = [self._solve(params, trajectory, rows[a : a + chunk], mach[a : a + chunk])
+               for a in range(0, rows.size, chunk)]
+        return np.concatenate(out) if out else np.zeros((0, 0), dtype=complex)
+
+    def _solve(self, p: Parameters, trajectory: Trajectories, rows: np.ndarray,
+               mach: np.ndarray) -> np.ndarray:
         if self.method == "full":
-            return eigenvalues(system.matrices()).numpy()
-        return eigenvalues(system.project(self.basis.Phi)).numpy()
+            batch = flight_system(self.vehicle, p, mach[:, None], trajectory, rows=rows,
+                                  terms=self.terms)
+            return eigenvalues(batch.system.matrices()).numpy()
+        state = trajectory.at_mach(mach[:, None], rows)
+        w = self.flight.weights(state, p.stiffness_scale[rows], p.normal_force_scale[rows])
+        reduced = self.flight.matrices(w)
+        values = sort_by_modulus(torch.linalg.eigvals(state_matrix(reduced)))
+        solution = near_axis_correction(reduced, self.flight.coupling(w), values,
+                                        n_rigid=self.vehicle.mesh.n_rigid, band=self.band)
+        return sort_by_modulus(solution.corrected).numpy()
 
-    def accurate(self, system) -> np.ndarray:
-        if self.method == "full":
-            return eigenvalues(system.matrices()).numpy()
-        return self.basis.solve(system).corrected.numpy()
 
-
-def _evaluate(solver: Solver, vehicle: Vehicle, params: Parameters, trajectory, mach: np.ndarray,
-              rows: np.ndarray, accurate: bool, chunk: int) -> np.ndarray:
-    """Eigenvalues of samples ``rows`` at ``mach`` (`n_rows x m`): `n_rows x m x n_eig`,
-    evaluated in chunks of at most ``chunk`` states."""
-    m = mach.shape[1]
-    per = max(1, chunk // m)
-    out = []
-    for start in range(0, rows.size, per):
-        part = slice(start, min(rows.size, start + per))
-        batch = flight_system(vehicle, params, mach[part], trajectory, rows=rows[part],
-                              terms=solver.terms)
-        values = solver.accurate(batch.system) if accurate else solver.coarse(batch.system)
-        out.append(values.reshape(mach[part].shape[0], m, -1))
-    return np.concatenate(out)
+def sweep_grid(mach_min: float, end: np.ndarray, w_min: float,
+               knots: np.ndarray | None = None) -> np.ndarray:
+    """Each sample's Mach grid (`n_samples x n_points`): ``mach_min`` to its ``end``
+    with spacing at most ``w_min``, plus the ``knots`` inside, padded with the end."""
+    n_base = int(np.ceil((float(np.max(end)) - mach_min) / w_min - 1e-9)) + 1
+    knots = np.array([]) if knots is None else np.asarray(knots, dtype=float)
+    rows = []
+    for e in np.atleast_1d(end):
+        inner = knots[(knots > mach_min) & (knots < e)]
+        rows.append(np.unique(np.concatenate([np.linspace(mach_min, e, n_base), inner])))
+    width = max(r.size for r in rows)
+    return np.stack([np.pad(r, (0, width - r.size), mode="edge") for r in rows])
 
 
 def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
-               mach_max: float = 2.8, n_grid: int = 56, tol: float = 1e-3,
-               method: str = "reduced", k: int = 24,
+               mach_max: float = 2.8, w_min: float = W_MIN, tol: float = 1e-3,
+               method: str = "reduced", k: int = MODES,
                profile: PressureProfile = constant_pressure, terms=ALL_TERMS,
                chunk: int = 2048) -> Onset:
     """Elastic and rigid-body onset Mach of every sample of ``params``.
 
     Parameters
     ----------
-    vehicle : the vehicle; ``params``: the uncertain parameters, `n_samples` each.
+    vehicle : the vehicle (its model form decides the terms); ``params``: the
+        uncertain parameters, `n_samples` each.
     mach_min, mach_max : sweep range; each sample's sweep ends at its burnout if earlier.
-    n_grid : points of the coarse sweep of each sample.
+    w_min : the grid spacing bound, the narrowest unstable window sure to be found.
     tol : bracket width (Mach) the bisection narrows to before the secant step.
     method, k : ``reduced`` (stationary modal basis of ``k`` modes) or ``full``.
     profile : chamber pressure ratio ``p_c(M) / p_c``.
@@ -123,152 +168,134 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
     """
     if not (0 <= mach_min < mach_max):
         raise InputError(f"mach: expected 0 <= min < max, got {mach_min}:{mach_max}")
+    if not (0 < w_min <= 0.1):
+        raise InputError(f"w_min: expected a Mach step in (0, 0.1], got {w_min}")
     p = params.resolved(vehicle.chamber_pressure)
-    n = p.size
     solver = Solver(vehicle, method, k, terms)
     traj = trajectories(vehicle, p, profile=profile, max_mach=mach_max)
     end = np.minimum(mach_max, traj.burnout_mach)
     if np.any(end <= mach_min):
         raise InputError(f"mach.min: expected below every sample's burnout Mach "
                          f"({end.min():.3f}), got {mach_min}")
-    grid = mach_min + (end - mach_min)[:, None] * np.linspace(0, 1, n_grid)[None]
-    omega1 = vehicle.omega1 * np.sqrt(p.stiffness_scale)
-
-    status = np.full(n, "ok", dtype=object)
-    message = np.full(n, "", dtype=object)
-    try:
-        values = _evaluate(solver, vehicle, p, traj, grid, np.arange(n), False, chunk)
-    except LvstabError:
-        values = None
-    if values is None or not np.all(np.isfinite(values)):
-        values = _evaluate_one_by_one(solver, vehicle, p, traj, grid, status, message, chunk)
-
-    result = {name: np.empty(n, dtype=dt) for name, dt in
-              (("mach", float), ("type", object), ("branch", int), ("frequency", float),
-               ("censored", bool), ("rigid_mach", float), ("rigid_type", object))}
-    brackets = []
-    for i in range(n):
-        if status[i] != "ok":
-            for name in result:
-                result[name][i] = {"mach": np.nan, "type": "", "branch": -1,
-                                   "frequency": np.nan, "censored": False,
-                                   "rigid_mach": np.nan, "rigid_type": ""}[name]
-            continue
-        brackets.append(_scan(i, grid[i], values[i], vehicle.mesh.n_rigid, result))
-    pending = [b for b in brackets if b is not None]
-    if pending:
-        _bisect(solver, vehicle, p, traj, pending, tol, chunk, result, omega1)
-    return Onset(result["mach"], result["type"], result["branch"], result["frequency"],
-                 result["censored"], end, result["rigid_mach"], result["rigid_type"],
-                 status, message)
-
-
-def _evaluate_one_by_one(solver, vehicle, p, traj, grid, status, message, chunk):
-    """Fallback when a batch fails: each sample alone, failures recorded, not raised."""
-    out = None
-    for i in range(grid.shape[0]):
-        try:
-            values = _evaluate(solver, vehicle, p, traj, grid[i : i + 1], np.array([i]),
-                               False, chunk)[0]
-            if not np.all(np.isfinite(values)):
-                raise LvstabError("non-finite eigenvalues")
-        except (LvstabError, RuntimeError, ValueError) as exc:
-            status[i], message[i] = "failed", str(exc).splitlines()[0][:200]
-            continue
-        if out is None:
-            out = np.full((grid.shape[0], *values.shape), np.nan + 0j)
-        out[i] = values
-    return out if out is not None else np.full((grid.shape[0], grid.shape[1], 1), np.nan + 0j)
-
-
-@dataclass
-class _Bracket:
-    sample: int
-    left: float
-    right: float
-    left_values: np.ndarray  # tracked, at `left`
-    right_values: np.ndarray
-    watched: np.ndarray  # elastic and stable at the start
-    mode: np.ndarray
-    omega1: float
-
-
-def _scan(i: int, grid: np.ndarray, values: np.ndarray, n_rigid: int, result: dict):
-    """Track one sample's coarse sweep; record the rigid onset; return its bracket."""
-    ordered = np.empty_like(values)
-    ordered[0] = values[0]
-    rigid, mode, omega1 = label_branches(values[0], n_rigid)
-    for j in range(1, grid.size):
-        order, _ = match(ordered[j - 1], values[j], ~rigid)
-        ordered[j] = values[j][order]
-    sigma = ordered.real
-    rigid_bad = (sigma[:, rigid] > RIGID_SIGMA_TOL * omega1).any(axis=1)
-    if rigid_bad.any():
-        j = int(np.argmax(rigid_bad))
-        cols = np.flatnonzero(rigid)
-        worst = cols[np.argmax(sigma[j, cols])]
-        result["rigid_mach"][i] = grid[j]
-        result["rigid_type"][i] = ("flutter" if abs(ordered[j, worst].imag) > OMEGA_TOL * omega1
-                                   else "divergence")
-    else:
-        result["rigid_mach"][i], result["rigid_type"][i] = grid[-1], ""
-    tol = SIGMA_TOL * omega1
-    watched = ~rigid & (sigma[0] <= tol)
-    hits = (sigma[:, watched] > tol).any(axis=1)
-    if not hits.any():
-        result["mach"][i], result["type"][i], result["branch"][i] = grid[-1], "", -1
-        result["frequency"][i], result["censored"][i] = np.nan, True
-        return None
-    j = int(np.argmax(hits))
-    # the coarse solver may misplace a crossing by a fraction of a step: widen the
-    # bracket one step to the left; the accurate bisection decides
-    left = max(j - 2, 0)
-    return _Bracket(i, float(grid[left]), float(grid[j]), ordered[left], ordered[j], watched,
-                    mode, omega1)
-
-
-def _bisect(solver, vehicle, p, traj, brackets: list[_Bracket], tol: float, chunk: int,
-            result: dict, omega1_all: np.ndarray) -> None:
-    """Batched bisection of every bracket with the accurate solver, then a secant step."""
-    def accurate_at(mach: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        return _evaluate(solver, vehicle, p, traj, mach[:, None], rows, True, chunk)[:, 0]
-
-    rows = np.array([b.sample for b in brackets])
-    # re-evaluate both ends accurately and re-match them to the coarse tracks
-    for b, lv, rv in zip(brackets, accurate_at(np.array([b.left for b in brackets]), rows),
-                         accurate_at(np.array([b.right for b in brackets]), rows), strict=True):
-        b.left_values = lv[match(b.left_values, lv)[0]]
-        b.right_values = rv[match(b.right_values, rv)[0]]
-    active = list(brackets)
-    while active:
-        widths = np.array([b.right - b.left for b in active])
-        active = [b for b, w in zip(active, widths, strict=True) if w > tol]
-        if not active:
-            break
-        mids = np.array([(b.left + b.right) / 2 for b in active])
-        values = accurate_at(mids, np.array([b.sample for b in active]))
-        for b, mid, v in zip(active, mids, values, strict=True):
-            v = v[match(b.left_values, v)[0]]
-            if (v.real[b.watched] > SIGMA_TOL * b.omega1).any():
-                b.right, b.right_values = float(mid), v
-            else:
-                b.left, b.left_values = float(mid), v
+    grid = sweep_grid(mach_min, end, w_min, getattr(profile, "knots", None))
+    march = _March(solver, p, traj, grid, vehicle.mesh.n_rigid, chunk)
+    march.run()
+    result = march.result
+    brackets = [b for b in march.brackets if b is not None]
+    bisect(march.evaluate, brackets, tol)
     for b in brackets:
-        tol_sigma = SIGMA_TOL * b.omega1
-        cols = np.flatnonzero(b.watched & (b.right_values.real > tol_sigma))
-        if cols.size == 0:  # the accurate solver finds the right end stable: no crossing
-            cols = np.flatnonzero(b.watched)
-        col = cols[np.argmax(b.right_values.real[cols])]
-        s0, s1 = b.left_values[col].real - tol_sigma, b.right_values[col].real - tol_sigma
-        onset = b.left + (b.right - b.left) * (-s0 / (s1 - s0)) if s1 > s0 else b.right
-        onset = float(np.clip(onset, b.left, b.right))
-        value = b.right_values[col]
-        i = b.sample
-        result["mach"][i] = onset
-        result["type"][i] = "flutter" if abs(value.imag) > OMEGA_TOL * b.omega1 else "divergence"
-        upper = b.watched & (b.right_values.imag > 0)
-        result["branch"][i] = reported_mode(b.right_values, col, b.mode, upper)
-        result["frequency"][i] = float(abs(value.imag))
+        c = locate(b)
+        i = b.row
+        result["mach"][i], result["type"][i], result["branch"][i] = c.value, c.type, c.branch
+        result["frequency"][i], result["at_start"][i] = c.frequency, c.at_start
         result["censored"][i] = False
+    failed = march.status != "ok"
+    for name, value in (("mach", np.nan), ("censored", False), ("rigid_mach", np.nan)):
+        result[name][failed] = value
+    return Onset(result["mach"], result["type"], result["branch"], result["frequency"],
+                 result["censored"], result["at_start"], end, result["rigid_mach"],
+                 result["rigid_type"], march.status, march.message)
 
 
+class _March:
+    """The march of stage 2: per sample its tracked branches, found onsets, bracket."""
+
+    def __init__(self, solver: Solver, p: Parameters, trajectory: Trajectories,
+                 grid: np.ndarray, n_rigid: int, chunk: int):
+        self.solver, self.p, self.trajectory, self.grid = solver, p, trajectory, grid
+        self.n_rigid, self.chunk = n_rigid, chunk
+        n = grid.shape[0]
+        self.status = np.full(n, "ok", dtype=object)
+        self.message = np.full(n, "", dtype=object)
+        self.result = {
+            "mach": grid[:, -1].copy(), "type": np.full(n, "", dtype=object),
+            "branch": np.full(n, -1), "frequency": np.full(n, np.nan),
+            "censored": np.ones(n, dtype=bool), "at_start": np.zeros(n, dtype=bool),
+            "rigid_mach": grid[:, -1].copy(), "rigid_type": np.full(n, "", dtype=object)}
+        self.brackets: list[Bracket | None] = [None] * n
+
+    def evaluate(self, rows: np.ndarray, mach: np.ndarray) -> np.ndarray:
+        return self.solver(self.p, self.trajectory, np.asarray(rows), np.asarray(mach),
+                           self.chunk)
+
+    def _block(self, rows: np.ndarray, cols: slice) -> tuple[np.ndarray, np.ndarray]:
+        """Eigenvalues of ``rows`` at grid columns ``cols``: `n x B x n_eig`; samples
+        whose solve fails are marked failed and left out (returns the rows kept)."""
+        mach = self.grid[rows, cols]
+        try:
+            values = self.evaluate(np.repeat(rows, mach.shape[1]), mach.reshape(-1))
+            values = values.reshape(rows.size, mach.shape[1], -1)
+            if np.all(np.isfinite(values)):
+                return rows, values
+        except LvstabError:
+            pass
+        kept, out = [], []
+        for i, row in enumerate(rows):  # one at a time: record the failures, go on
+            try:
+                v = self.evaluate(np.full(mach.shape[1], row), mach[i])
+                if not np.all(np.isfinite(v)):
+                    raise LvstabError("non-finite eigenvalues")
+            except (LvstabError, RuntimeError, ValueError) as exc:
+                self.status[row], self.message[row] = "failed", str(exc).splitlines()[0][:200]
+                continue
+            kept.append(row)
+            out.append(v)
+        if not kept:
+            return np.array([], dtype=int), np.zeros((0, mach.shape[1], 1), dtype=complex)
+        return np.array(kept), np.stack(out)
+
+    def run(self) -> None:
+        n, n_points = self.grid.shape
+        active = np.arange(n)
+        tracker = None
+        for start in range(0, n_points, BLOCK):
+            if active.size == 0:
+                break
+            cols = slice(start, min(n_points, start + BLOCK))
+            active, values = self._block(active, cols)
+            if active.size == 0:
+                break
+            if tracker is None:  # the first block: label the branches at the sweep start
+                first = np.zeros((n, values.shape[2]), dtype=complex)
+                first[active] = values[:, 0]
+                self.rigid = np.zeros(first.shape, dtype=bool)
+                self.mode = np.zeros(first.shape, dtype=int)
+                self.omega1 = np.ones(n)
+                for row in active:
+                    self.rigid[row], self.mode[row], self.omega1[row] = label_branches(
+                        first[row], self.n_rigid)
+                tracker = Tracker(first, self.grid[:, 0], lowest_elastic(self.mode, self.rigid,
+                                                                          WATCH),
+                                  evaluate=self.evaluate, rows=np.arange(n))
+            previous = tracker.values[active].copy()
+            ordered = np.empty_like(values)
+            for j in range(values.shape[1]):
+                ordered[:, j], _ = tracker.step(self.grid[active, start + j], values[:, j],
+                                                active)
+            self._record(active, start, ordered, previous)
+            active = np.array([r for r in active if self._searching(r)], dtype=int)
+
+    def _searching(self, row: int) -> bool:
+        return self.status[row] == "ok" and (self.brackets[row] is None
+                                             or self.result["rigid_type"][row] == "")
+
+    def _record(self, rows: np.ndarray, start: int, ordered: np.ndarray,
+                previous: np.ndarray) -> None:
+        """Note each row's first elastic and rigid-body instabilities in this block."""
+        rigid, mode, omega1 = self.rigid[rows], self.mode[rows], self.omega1[rows]
+        sigma = ordered.real
+        point, _ = first_unstable(sigma, ~rigid, SIGMA_TOL * omega1)
+        rigid_point, rigid_branch = first_unstable(sigma, rigid, RIGID_SIGMA_TOL * omega1)
+        for i, row in enumerate(rows):
+            if self.result["rigid_type"][row] == "" and rigid_point[i] >= 0:
+                j = int(rigid_point[i])
+                value = ordered[i, j, rigid_branch[i]]
+                self.result["rigid_mach"][row] = self.grid[row, start + j]
+                self.result["rigid_type"][row] = instability_type(complex(value), omega1[i])
+            if self.brackets[row] is None and point[i] >= 0:
+                j = int(point[i])
+                g = start + j
+                left = ordered[i, j - 1] if j > 0 else previous[i]
+                self.brackets[row] = Bracket(
+                    int(row), float(self.grid[row, max(g - 1, 0)]), float(self.grid[row, g]),
+                    left, ordered[i, j], ~rigid[i], mode[i], float(omega1[i]), at_start=g == 0)

@@ -48,9 +48,9 @@ class Parameters:
         return int(np.atleast_1d(np.asarray(self.stiffness_scale)).size)
 
     def take(self, index) -> "Parameters":
-        """The samples at ``index``; single values (shared by all samples) stay as they are."""
+        """The samples at ``index``; scalars (shared by all samples) stay as they are."""
         def pick(value):
-            if value is None or np.size(value) == 1:
+            if value is None or np.ndim(value) == 0:
                 return value
             return np.asarray(value)[index]
         return Parameters(**{f.name: pick(getattr(self, f.name)) for f in fields(self)})

@@ -1,14 +1,24 @@
-"""Stability classification, eigenvalue branch tracking and critical-parameter search.
+"""Stability classification, branch tracking, and the search for the first instability.
 
 Conventions (spec section 4): ``lambda = sigma + i omega``; an eigenvalue is unstable
 when ``sigma > sigma_tol = 1e-6 omega_1`` (``omega_1`` the first elastic frequency at the
-start of a sweep), flutter when also ``|omega| > omega_tol``, divergence otherwise. The
-``2 n_rigid`` eigenvalues nearest zero at the start of a sweep are the rigid-body
-branches; they are tracked but never reported as elastic instabilities.
+start of a sweep), flutter when also ``|omega| > omega_tol``, divergence otherwise
+(:func:`classify`, the one place that decides). The ``2 n_rigid`` eigenvalues nearest
+zero at the start of a sweep are the rigid-body branches; they are tracked but never
+reported as elastic instabilities.
+
+One engine serves the critical-parameter search of case files
+(:func:`critical_parameter`) and the onset kernel of the vehicle
+(:func:`fem.onset.onset_mach`): branches are labelled at the start
+(:func:`label_branches`), followed point to point (:func:`match_batch`, batched over
+samples), the first unstable point found (:func:`first_unstable`; an elastic branch
+already unstable at the start gives the start itself, flagged ``at_start``), and the
+bracket around it narrowed by batched bisection (:func:`bisect`) and a secant step
+(:func:`locate`).
 """
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -16,16 +26,28 @@ from scipy.optimize import linear_sum_assignment
 SIGMA_TOL = 1e-6  # relative to omega_1
 OMEGA_TOL = 1e-6  # relative to omega_1: below it an unstable eigenvalue is a divergence
 AMBIGUITY = 0.5  # a match is ambiguous if its distance exceeds this share of the runner-up's
+COALESCENCE = 0.01  # frequency distance (relative to |lambda|) of a coalesced pair
 
 Evaluate = Callable[[np.ndarray], np.ndarray]
 """Maps parameter values (`n_points`) to eigenvalues (`n_points x n_eig` complex)."""
+BatchEvaluate = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""Maps sample rows and parameter values (both `n`) to eigenvalues (`n x n_eig`)."""
+
+
+def classify(values: np.ndarray, omega1: np.ndarray | float) -> np.ndarray:
+    """``"stable"``, ``"flutter"`` or ``"divergence"`` of each eigenvalue (any shape;
+    ``omega1`` broadcasts against it): object array of the shape of ``values``."""
+    values = np.asarray(values)
+    omega1 = np.asarray(omega1, dtype=float)
+    unstable = values.real > SIGMA_TOL * omega1
+    oscillating = np.abs(values.imag) > OMEGA_TOL * omega1
+    kind = np.where(oscillating, "flutter", "divergence")
+    return np.where(unstable, kind, "stable").astype(object)
 
 
 def instability_type(value: complex, omega1: float) -> str:
-    """``"stable"``, ``"flutter"`` or ``"divergence"`` of one eigenvalue."""
-    if value.real <= SIGMA_TOL * omega1:
-        return "stable"
-    return "flutter" if abs(value.imag) > OMEGA_TOL * omega1 else "divergence"
+    """:func:`classify` of one eigenvalue."""
+    return str(classify(np.array([value]), omega1)[0])
 
 
 def rigid_mask(values: np.ndarray, n_rigid: int) -> np.ndarray:
@@ -35,26 +57,84 @@ def rigid_mask(values: np.ndarray, n_rigid: int) -> np.ndarray:
     return mask
 
 
-def match(previous: np.ndarray, current: np.ndarray,
-          watched: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
-    """Order ``current`` (`n_eig`) so that entry ``j`` continues ``previous[j]``.
+def label_branches(values: np.ndarray, n_rigid: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """Rigid mask, bending mode number (0 for rigid) and ``omega_1`` of the eigenvalues
+    (`n_eig`) at the start of a sweep: elastic pairs numbered by modulus."""
+    rigid = rigid_mask(values, n_rigid)
+    elastic = np.flatnonzero(~rigid)
+    mode = np.zeros(values.size, dtype=int)
+    ranked = elastic[np.argsort(np.abs(values[elastic]), kind="stable")]
+    mode[ranked] = np.arange(ranked.size) // 2 + 1
+    omega1 = float(np.abs(values[ranked[0]])) if ranked.size else 1.0
+    return rigid, mode, omega1
 
-    Returns the permutation and whether any match of a ``watched`` branch (default:
-    all) was ambiguous: its distance more than :data:`AMBIGUITY` times the distance
-    to the next-nearest candidate.
+
+def lowest_elastic(mode: np.ndarray, rigid: np.ndarray, watch: int | None) -> np.ndarray:
+    """Mask of the elastic branches of mode number ``<= watch`` (all with ``None``): the
+    branches whose identity a sweep must keep. (Among the rigid branches, which
+    scatter around zero, an exchange does not matter; a rigid-elastic one shows as an
+    ambiguous match of the elastic branch.)"""
+    return ~rigid & ((watch is None) | (mode <= (watch or 0)))
+
+
+def match_batch(previous: np.ndarray, current: np.ndarray,
+                watched: np.ndarray | None = None, *, scale: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Order each row of ``current`` (`n x n_eig`) so that entry ``j`` continues
+    ``previous[:, j]`` (a branch's last or predicted value): the minimum-distance
+    assignment.
+
+    Returns the permutations (`n x n_eig` int) and, per row, whether any match of a
+    ``watched`` branch (`n x n_eig` or `n_eig` mask; default all) was ambiguous: its
+    distance more than :data:`AMBIGUITY` times that to the next-nearest candidate.
+    Where every branch's nearest candidate is a different one, that is the optimal
+    assignment (the sum of row minima bounds every assignment from below); the
+    Hungarian algorithm settles the other rows.
     """
-    distance = np.abs(previous[:, None] - current[None, :])
-    rows, cols = linear_sum_assignment(distance)
-    order = cols[np.argsort(rows)]
-    chosen = distance[np.arange(previous.size), order]
-    others = distance.copy()
-    others[np.arange(previous.size), order] = np.inf
-    runner_up = others.min(axis=1) if previous.size > 1 else np.full(previous.size, np.inf)
-    scale = np.abs(previous).max() * 1e-12
+    n, e = current.shape
+    distance = np.abs(previous[:, :, None] - current[:, None, :])
+    order = distance.argmin(axis=2)
+    clash = ~(np.sort(order, axis=1) == np.arange(e)).all(axis=1)
+    for r in np.flatnonzero(clash):
+        rows, cols = linear_sum_assignment(distance[r])
+        order[r] = cols[np.argsort(rows)]
+    chosen = np.take_along_axis(distance, order[:, :, None], axis=2)[:, :, 0]
+    if e > 1:
+        np.put_along_axis(distance, order[:, :, None], np.inf, axis=2)
+        runner_up = distance.min(axis=2)
+    else:
+        runner_up = np.full((n, e), np.inf)
+    scale = np.abs(previous if scale is None else scale).max(axis=1, keepdims=True) * 1e-12
     doubtful = (chosen > AMBIGUITY * runner_up) & (chosen > scale)
     if watched is not None:
         doubtful &= watched
-    return order, bool(np.any(doubtful))
+    return order, doubtful.any(axis=1)
+
+
+def match(previous: np.ndarray, current: np.ndarray,
+          watched: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
+    """:func:`match_batch` of one branch set (`n_eig`)."""
+    order, ambiguous = match_batch(previous[None], current[None],
+                                   None if watched is None else watched[None])
+    return order[0], bool(ambiguous[0])
+
+
+def first_unstable(sigma: np.ndarray, elastic: np.ndarray, sigma_tol: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """First point and branch at which an elastic branch is unstable, per sample.
+
+    ``sigma``: `n x n_points x n_eig` real parts of tracked branches; ``elastic``:
+    `n x n_eig`; ``sigma_tol``: `n`. Returns ``(point, branch)``, both `n` int, -1
+    where none is (the branch: the most unstable one at that point).
+    """
+    unstable = elastic[:, None, :] & (sigma > np.asarray(sigma_tol)[:, None, None])
+    anywhere = unstable.any(axis=2)
+    found = anywhere.any(axis=1)
+    point = np.where(found, anywhere.argmax(axis=1), -1)
+    at = np.clip(point, 0, None)
+    worst = np.where(unstable[np.arange(len(point)), at], sigma[np.arange(len(point)), at],
+                     -np.inf).argmax(axis=1)
+    return point, np.where(found, worst, -1)
 
 
 @dataclass(frozen=True)
@@ -85,8 +165,7 @@ class Sweep:
     def intervals(self, branch: int) -> list[tuple[float, float, str]]:
         """Grid intervals ``(start, end, type)`` where ``branch`` is unstable."""
         out: list[tuple[float, float, str]] = []
-        col = self.values[:, branch]
-        kinds = [instability_type(v, self.omega1) for v in col]
+        kinds = list(classify(self.values[:, branch], self.omega1))
         start = None
         for i, kind in enumerate([*kinds, "stable"]):
             if start is not None and kind != kinds[start]:
@@ -97,66 +176,133 @@ class Sweep:
         return out
 
 
-def label_branches(values: np.ndarray, n_rigid: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """Rigid mask, bending mode number (0 for rigid) and ``omega_1`` of the eigenvalues
-    (`n_eig`) at the start of a sweep: elastic pairs numbered by modulus."""
-    rigid = rigid_mask(values, n_rigid)
-    elastic = np.flatnonzero(~rigid)
-    mode = np.zeros(values.size, dtype=int)
-    ranked = elastic[np.argsort(np.abs(values[elastic]), kind="stable")]
-    mode[ranked] = np.arange(ranked.size) // 2 + 1
-    omega1 = float(np.abs(values[ranked[0]])) if ranked.size else 1.0
-    return rigid, mode, omega1
-
-
 def track(evaluate: Evaluate, grid: np.ndarray, *, n_rigid: int, max_refine: int = 4,
           watch: int | None = None) -> Sweep:
     """Evaluate ``grid`` (batched) and follow every branch by continuity.
 
     Steps where a match of a watched branch is ambiguous are halved, up to
     ``max_refine`` times, with all new points of one level evaluated in one batch.
-    Watched: the elastic branches, or with ``watch`` only the ``watch`` of them
-    nearest zero at the start (the high-frequency ones crowd together and would
+    Watched: the elastic branches, or with ``watch`` only the ``watch`` lowest elastic
+    modes (the high-frequency ones crowd together and would
     refine the step for nothing).
     """
     params = np.asarray(grid, dtype=float)
     values = np.asarray(evaluate(params))
-    elastic = ~rigid_mask(values[0], n_rigid)
-    if watch is not None:
-        rank = np.argsort(np.argsort(np.where(elastic, np.abs(values[0]), np.inf)))
-        elastic &= rank < watch
+    rigid, mode, _ = label_branches(values[0], n_rigid)
+    watched = lowest_elastic(mode, rigid, watch)
     for _ in range(max_refine):
-        ordered, ambiguous = _follow(values, elastic)
+        _, ambiguous = follow(values[0], values[1:], watched, params=params)
         bad = np.flatnonzero(ambiguous)
         if bad.size == 0:
             break
         mids = (params[bad] + params[bad + 1]) / 2
-        new = np.asarray(evaluate(mids))
         params = np.concatenate([params, mids])
-        values = np.concatenate([values, new])
+        values = np.concatenate([values, np.asarray(evaluate(mids))])
         order = np.argsort(params, kind="stable")
         params, values = params[order], values[order]
-    ordered, ambiguous = _follow(values, elastic)
+    ordered, ambiguous = follow(values[0], values[1:], watched, params=params)
+    ordered = np.concatenate([values[:1], ordered])
     rigid, mode, omega1 = label_branches(ordered[0], n_rigid)
     return Sweep(params, ordered, rigid, mode, omega1, int(np.sum(ambiguous)))
 
 
-def _follow(values: np.ndarray, watched: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+class Tracker:
+    """Branches of ``n`` samples followed point by point with a linear predictor.
+
+    Each new point's eigenvalues are matched (:func:`match_batch`) to the branches'
+    predicted values, ``lambda + (d lambda / d p) dp`` from the last step, so that
+    branches that cross keep their identity across a coarse step (or to their last
+    values, where that assignment is the closer one). With ``evaluate``, a
+    step whose match of a ``watched`` branch is ambiguous is followed through
+    midpoints evaluated for that sample alone, halving up to ``depth`` times.
+
+    ``start``: `n x n_eig` values at ``start_params`` (`n`); ``watched``: `n x n_eig`.
+    """
+
+    def __init__(self, start: np.ndarray, start_params: np.ndarray,
+                 watched: np.ndarray | None = None, *, evaluate: BatchEvaluate | None = None,
+                 rows: np.ndarray | None = None, depth: int = 3):
+        self.values = np.array(start)
+        self.params = np.array(start_params, dtype=float)
+        self.slope = np.zeros_like(self.values)
+        self.watched = np.ones(self.values.shape, dtype=bool) if watched is None else watched
+        self.evaluate, self.depth = evaluate, depth
+        self.rows = np.arange(len(self.values)) if rows is None else np.asarray(rows)
+
+    def step(self, params: np.ndarray, raw: np.ndarray, index: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """Order ``raw`` (`m x n_eig` at ``params`` `m`) to continue the branches of the
+        samples ``index`` (`m` positions among the ``n``; default all): the ordered
+        values and whether each sample's match was ambiguous (`m`)."""
+        index = np.arange(len(self.values)) if index is None else np.asarray(index)
+        params = np.asarray(params, dtype=float)
+        values, slope, last = self.values[index], self.slope[index], self.params[index]
+        order, ambiguous = _predicted_match(values, values + slope * (params - last)[:, None],
+                                            raw, self.watched[index])
+        current = np.take_along_axis(raw, order, axis=1)
+        if self.evaluate is not None:
+            for i in np.flatnonzero(ambiguous):
+                current[i] = self._refined(int(index[i]), float(last[i]), values[i], slope[i],
+                                           float(params[i]), raw[i], self.depth)
+        moved = params != last
+        slope[moved] = (current[moved] - values[moved]) / (params[moved] - last[moved])[:, None]
+        self.values[index], self.slope[index], self.params[index] = current, slope, params
+        return current, ambiguous
+
+    def _refined(self, i: int, p0: float, v0: np.ndarray, slope: np.ndarray, p1: float,
+                 raw: np.ndarray, depth: int) -> np.ndarray:
+        """``raw`` (at ``p1``) ordered to continue ``v0`` (at ``p0``), through the midpoint
+        where the direct match is ambiguous."""
+        order, ambiguous = _predicted_match(v0[None], (v0 + slope * (p1 - p0))[None], raw[None],
+                                            self.watched[i][None])
+        if not ambiguous[0] or depth == 0 or p1 == p0:
+            return raw[order[0]]
+        mid = (p0 + p1) / 2
+        raw_mid = np.asarray(self.evaluate(self.rows[i : i + 1], np.array([mid])))[0]
+        v_mid = self._refined(i, p0, v0, slope, mid, raw_mid, depth - 1)
+        return self._refined(i, mid, v_mid, (v_mid - v0) / (mid - p0), p1, raw, depth - 1)
+
+
+def _predicted_match(last: np.ndarray, predicted: np.ndarray, raw: np.ndarray,
+                     watched: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`match_batch` of ``raw`` against the predicted values, or against the last
+    ones where that assignment is closer in total (a kink in the parameter path, such
+    as a chamber pressure profile's, makes the linear predictor overshoot)."""
+    by_prediction, ambiguous_p = match_batch(predicted, raw, watched, scale=last)
+    by_last, ambiguous_l = match_batch(last, raw, watched)
+
+    def cost(reference: np.ndarray, order: np.ndarray) -> np.ndarray:
+        return np.abs(np.take_along_axis(raw, order, axis=1) - reference).sum(axis=1)
+
+    use_last = cost(last, by_last) < cost(predicted, by_prediction)
+    order = np.where(use_last[:, None], by_last, by_prediction)
+    return order, np.where(use_last, ambiguous_l, ambiguous_p)
+
+
+def follow(start: np.ndarray, values: np.ndarray, watched: np.ndarray | None = None, *,
+           params: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Continue the branches ``start`` (`n_eig`, at ``params[0]``) through ``values``
+    (`n_points x n_eig`, at ``params[1:]``; default equally spaced): the ordered values
+    and, per step, whether a watched match was ambiguous (`n_points`)."""
+    params = np.arange(values.shape[0] + 1, dtype=float) if params is None else params
+    tracker = Tracker(start[None], params[:1], None if watched is None else watched[None])
     ordered = np.empty_like(values)
-    ordered[0] = values[0]
-    ambiguous = np.zeros(values.shape[0] - 1, dtype=bool)
-    for i in range(1, values.shape[0]):
-        order, ambiguous[i - 1] = match(ordered[i - 1], values[i], watched)
-        ordered[i] = values[i][order]
+    ambiguous = np.zeros(values.shape[0], dtype=bool)
+    for j in range(values.shape[0]):
+        out, amb = tracker.step(params[j + 1 : j + 2], values[j][None])
+        ordered[j], ambiguous[j] = out[0], amb[0]
     return ordered, ambiguous
 
 
 @dataclass(frozen=True)
 class Critical:
-    """Lowest parameter at which an elastic branch stable at the start goes unstable.
+    """The first elastic instability in a parameter range.
 
-    ``value`` is the centre of the final bisection bracket (``censored``: the range end,
-    no crossing found); ``frequency`` is ``|omega|`` of the branch at the crossing.
+    ``value``: where an elastic branch first goes unstable: the secant estimate inside
+    the final bisection bracket; the range start with ``at_start`` (a branch unstable
+    there already); the range end with ``censored`` (none in range). ``type``
+    (``flutter`` or ``divergence``), ``branch`` (bending mode) and ``frequency``
+    (``|omega|`` at the crossing) are ``None`` when censored.
     """
 
     value: float
@@ -165,31 +311,74 @@ class Critical:
     frequency: float | None
     censored: bool
     bracket: tuple[float, float]
+    at_start: bool = False
 
     def as_dict(self) -> dict:
         return {"critical": self.value, "type": self.type, "branch": self.branch,
                 "frequency": self.frequency, "censored": self.censored,
-                "bracket": list(self.bracket)}
+                "at_start": self.at_start, "bracket": list(self.bracket)}
 
 
-def first_crossing(sweep: Sweep) -> tuple[int, int] | None:
-    """``(point, branch)`` of the first grid point where a watched branch is unstable.
+@dataclass
+class Bracket:
+    """A parameter interval of one sample: stable at ``left``, unstable at ``right``.
 
-    Watched: elastic branches that are stable at the start of the sweep.
+    ``left_values``, ``right_values``: tracked eigenvalues (`n_eig`) at the ends;
+    ``elastic``: `n_eig` mask; ``mode``: bending mode numbers; ``omega1``: the sample's
+    first elastic frequency at the start of its sweep.
     """
-    unstable = sweep.unstable()
-    watched = ~sweep.rigid & ~unstable[0]
-    hits = unstable[:, watched]
-    rows = np.flatnonzero(hits.any(axis=1))
-    if rows.size == 0:
-        return None
-    point = int(rows[0])
-    candidates = np.flatnonzero(watched)[hits[point]]
-    branch = int(candidates[np.argmax(sweep.values[point, candidates].real)])
-    return point, branch
+
+    row: int
+    left: float
+    right: float
+    left_values: np.ndarray
+    right_values: np.ndarray
+    elastic: np.ndarray
+    mode: np.ndarray
+    omega1: float
+    at_start: bool = field(default=False)
+
+    @property
+    def sigma_tol(self) -> float:
+        return SIGMA_TOL * self.omega1
 
 
-COALESCENCE = 0.01  # frequency distance (relative to |lambda|) of a coalesced pair
+def bisect(evaluate: BatchEvaluate, brackets: list[Bracket], xtol: float) -> None:
+    """Halve every bracket until narrower than ``xtol`` (in place), all brackets'
+    midpoints evaluated in one batch per step, each midpoint's branches matched to
+    the bracket's left end so the tracked identities carry over."""
+    active = [b for b in brackets if not b.at_start]
+    while active := [b for b in active if b.right - b.left > xtol]:
+        mids = np.array([(b.left + b.right) / 2 for b in active])
+        values = np.asarray(evaluate(np.array([b.row for b in active]), mids))
+        order, _ = match_batch(np.stack([b.left_values for b in active]), values)
+        values = np.take_along_axis(values, order, axis=1)
+        for b, mid, v in zip(active, mids, values, strict=True):
+            if (b.elastic & (v.real > b.sigma_tol)).any():
+                b.right, b.right_values = float(mid), v
+            else:
+                b.left, b.left_values = float(mid), v
+
+
+def locate(b: Bracket) -> Critical:
+    """The crossing in a bracket: a secant step on ``sigma - sigma_tol`` of the most
+    unstable elastic branch at the right end, its type, mode and frequency (at the start
+    with ``at_start``)."""
+    tol = b.sigma_tol
+    unstable = b.elastic & (b.right_values.real > tol)
+    cols = np.flatnonzero(unstable if unstable.any() else b.elastic)
+    col = int(cols[np.argmax(b.right_values.real[cols])])
+    value = b.right_values[col]
+    if b.at_start:
+        where = b.left
+    else:
+        s0, s1 = b.left_values[col].real - tol, value.real - tol
+        where = b.left + (b.right - b.left) * (-s0 / (s1 - s0)) if s1 > s0 else b.right
+        where = float(np.clip(where, b.left, b.right))
+    upper = b.elastic & (b.right_values.imag > 0)
+    kind = instability_type(complex(value), b.omega1)
+    return Critical(float(where), kind, reported_mode(b.right_values, col, b.mode, upper),
+                    float(abs(value.imag)), False, (b.left, b.right), b.at_start)
 
 
 def reported_mode(values: np.ndarray, branch: int, mode: np.ndarray,
@@ -207,43 +396,33 @@ def reported_mode(values: np.ndarray, branch: int, mode: np.ndarray,
     return int(mode[near].min())
 
 
+def bracket_of(sweep: Sweep, row: int = 0) -> Bracket | None:
+    """The bracket around a tracked sweep's first elastic instability (``None``: none;
+    ``at_start`` when an elastic branch is unstable at the first point)."""
+    elastic = ~sweep.rigid
+    point, _ = first_unstable(sweep.values.real[None], elastic[None],
+                              np.array([sweep.sigma_tol]))
+    j = int(point[0])
+    if j < 0:
+        return None
+    left = max(j - 1, 0)
+    return Bracket(row, float(sweep.params[left]), float(sweep.params[j]), sweep.values[left],
+                   sweep.values[j], elastic, sweep.mode, sweep.omega1, at_start=j == 0)
+
+
 def critical_parameter(evaluate: Evaluate, lo: float, hi: float, *, n_rigid: int,
                        n_grid: int = 41, xtol: float | None = None,
                        watch: int | None = None) -> tuple[Critical, Sweep]:
-    """Critical parameter in ``[lo, hi]``: tracked coarse sweep, then bisection.
+    """The first elastic instability in ``[lo, hi]``: tracked coarse sweep, then bisection.
 
-    Each bisection point is matched to the left end of the bracket, so the watched
-    branches keep their identity; ``xtol`` defaults to ``1e-6 (hi - lo)``; ``watch``
-    as in :func:`track`.
+    ``xtol`` defaults to ``1e-6 (hi - lo)``; ``watch`` as in :func:`track`.
     """
     if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
         raise ValueError(f"range: expected A:B with A < B, got {lo}:{hi}")
     xtol = 1e-6 * (hi - lo) if xtol is None else xtol
     sweep = track(evaluate, np.linspace(lo, hi, n_grid), n_rigid=n_rigid, watch=watch)
-    found = first_crossing(sweep)
-    if found is None:
+    bracket = bracket_of(sweep)
+    if bracket is None:
         return Critical(hi, None, None, None, True, (hi, hi)), sweep
-    point, branch = found
-    watched = ~sweep.rigid & ~sweep.unstable()[0]
-    left, right = float(sweep.params[point - 1]), float(sweep.params[point])
-    left_values, right_values = sweep.values[point - 1], sweep.values[point]
-    while right - left > xtol:
-        mid = (left + right) / 2
-        values = _reordered(evaluate, mid, left_values)
-        bad = watched & (values.real > sweep.sigma_tol)
-        if bad.any():
-            right, right_values = mid, values
-            branch = int(np.flatnonzero(bad)[np.argmax(values[bad].real)])
-        else:
-            left, left_values = mid, values
-    right_value = right_values[branch]
-    kind = instability_type(complex(right_value), sweep.omega1)
-    label = reported_mode(right_values, branch, sweep.mode, watched & (right_values.imag > 0))
-    return Critical((left + right) / 2, kind, label, float(abs(right_value.imag)),
-                    False, (left, right)), sweep
-
-
-def _reordered(evaluate: Evaluate, param: float, reference: np.ndarray) -> np.ndarray:
-    values = np.asarray(evaluate(np.array([param])))[0]
-    order, _ = match(reference, values)
-    return values[order]
+    bisect(lambda rows, params: evaluate(params), [bracket], xtol)
+    return locate(bracket), sweep

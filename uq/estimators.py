@@ -75,11 +75,15 @@ class Summary:
 
 
 def summarise(onset: np.ndarray, kind: np.ndarray, censored: np.ndarray, ok: np.ndarray,
-              m_req: float, *, seed: int = 0, resamples: int = 2000) -> Summary:
+              m_req: float, *, at_start: np.ndarray | None = None, seed: int = 0,
+              resamples: int = 2000) -> Summary:
     """Estimates from per-sample ``onset`` Mach, ``kind`` (flutter/divergence/""),
-    ``censored`` and ``ok`` (the solve succeeded): all `n_samples`."""
+    ``censored``, ``ok`` (the solve succeeded) and ``at_start`` (unstable where the
+    sweep starts; its onset is the start, a failure below ``M_req``): all `n_samples`."""
     onset, kind = np.asarray(onset, dtype=float), np.asarray(kind, dtype=object)
     censored, ok = np.asarray(censored, dtype=bool), np.asarray(ok, dtype=bool)
+    at_start = np.zeros(onset.shape, dtype=bool) if at_start is None else np.asarray(
+        at_start, dtype=bool)
     x, c, t = onset[ok], censored[ok], kind[ok]
     n = int(ok.sum())
     k = int(failures(x, c, m_req).sum())
@@ -95,6 +99,7 @@ def summarise(onset: np.ndarray, kind: np.ndarray, censored: np.ndarray, ok: np.
     shares = {name: float(np.mean(t == name)) if n else float("nan")
               for name in ("flutter", "divergence")}
     shares["censored"] = float(np.mean(c)) if n else float("nan")
+    shares["at_start"] = float(np.mean(at_start[ok])) if n else float("nan")
     return Summary(
         n=n, failed=k, m_req=m_req, p_failure=k / n if n else float("nan"),
         p_failure_ci=clopper_pearson(k, n), onset_mean=mean,

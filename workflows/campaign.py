@@ -40,7 +40,7 @@ from workflows.config import CampaignConfig
 from workflows.evaluate import RESULT_COLUMNS, evaluate_chunk
 from workflows.storage import atomic_path, write_json
 
-FORMAT = 1
+FORMAT = 2  # 2: results carry at_start; the onset search of the model-form release
 PACKAGES = ("lvstab", "torch", "numpy", "scipy", "pandas", "pyarrow", "dask", "distributed")
 
 
@@ -193,7 +193,8 @@ def open_campaign(path: str | Path) -> Campaign:
                            f"{str(exc).splitlines()[0]})") from None
     if manifest.get("format") != FORMAT:
         raise StorageError(f"{path}: campaign format {manifest.get('format')!r}, expected "
-                           f"{FORMAT}")
+                           f"{FORMAT} (made by another lvstab version; run the campaign "
+                           "again in a new directory)")
     if config.digest(vehicle) != manifest["config_hash"]:
         raise StorageError(f"{path}: config.yaml or vehicle.yaml changed since the campaign "
                            "was created; start a new campaign in another directory")
@@ -219,6 +220,7 @@ def execute(campaign: Campaign, client, *, progress: bool = True,
     todo = campaign.missing()
     config = campaign.config
     solver, mach = config.solver.model_dump(), config.mach.model_dump()
+    solver["model"] = None if config.model is None else config.model.model_dump()
     done_samples = len(campaign.samples) - sum(
         campaign.chunk_rows(i).stop - campaign.chunk_rows(i).start for i in todo)
     _update_manifest(campaign, status="running")
@@ -296,7 +298,8 @@ def summary(path: str | Path, *, seed: int = 0) -> dict:
         raise InputError(f"{path}: no results yet; run or resume the campaign first")
     ok = results["status"].eq("ok").to_numpy()
     s = summarise(results["onset_mach"].to_numpy(), results["onset_type"].to_numpy(),
-                  results["censored"].to_numpy(), ok, campaign.config.m_req, seed=seed)
+                  results["censored"].to_numpy(), ok, campaign.config.m_req,
+                  at_start=results["at_start"].to_numpy(), seed=seed)
     out = s.as_dict()
     out["convergence"] = convergence(results["onset_mach"].to_numpy(),
                                      results["censored"].to_numpy(), ok, campaign.config.m_req)

@@ -13,8 +13,9 @@ from fem.onset import onset_mach
 from fem.parameters import NAMES, Parameters
 from fem.vehicle import Vehicle, VehicleSpec
 
-RESULT_COLUMNS = ("sample", *NAMES, "onset_mach", "onset_type", "censored", "branch",
-                  "frequency", "end_mach", "rigid_mach", "rigid_type", "status", "message")
+RESULT_COLUMNS = ("sample", *NAMES, "onset_mach", "onset_type", "censored", "at_start",
+                  "branch", "frequency", "end_mach", "rigid_mach", "rigid_type", "status",
+                  "message")
 
 
 def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.DataFrame
@@ -22,14 +23,15 @@ def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.Dat
     """One row per sample with the columns :data:`RESULT_COLUMNS`.
 
     ``samples`` has the column ``sample`` and one column per uncertain parameter (the
-    others stay nominal). A chunk that fails as a whole is retried sample by sample,
+    others stay nominal); ``solver`` may name a model form (``model``) that replaces
+    the vehicle's own. A chunk that fails as a whole is retried sample by sample,
     so one bad sample is stored with ``status = "failed"`` and its message while the
     others are computed.
     """
     import torch
 
     torch.set_num_threads(1)
-    vehicle = Vehicle(VehicleSpec.model_validate(vehicle_spec))
+    vehicle = Vehicle(VehicleSpec.model_validate(vehicle_spec)).with_model(solver.get("model"))
     params = Parameters(**{n: samples[n].to_numpy() for n in NAMES if n in samples})
     kwargs = {"mach_min": mach["min"], "mach_max": mach["max"], "method": solver["method"],
               "k": solver["modes"]}
@@ -50,7 +52,8 @@ def _frame(samples: pd.DataFrame, onset) -> pd.DataFrame:
     return pd.DataFrame({
         "sample": samples["sample"].to_numpy(), "onset_mach": onset.mach,
         "onset_type": onset.type.astype(str), "censored": onset.censored,
-        "branch": onset.branch, "frequency": onset.frequency, "end_mach": onset.end_mach,
+        "at_start": onset.at_start, "branch": onset.branch, "frequency": onset.frequency,
+        "end_mach": onset.end_mach,
         "rigid_mach": onset.rigid_mach, "rigid_type": onset.rigid_type.astype(str),
         "status": onset.status.astype(str), "message": onset.message.astype(str)})
 
@@ -60,7 +63,8 @@ def _failed(samples: pd.DataFrame, exc: Exception) -> pd.DataFrame:
     return pd.DataFrame({
         "sample": samples["sample"].to_numpy(), "onset_mach": np.full(n, np.nan),
         "onset_type": [""] * n, "censored": np.zeros(n, dtype=bool),
-        "branch": np.full(n, -1), "frequency": np.full(n, np.nan),
+        "at_start": np.zeros(n, dtype=bool), "branch": np.full(n, -1),
+        "frequency": np.full(n, np.nan),
         "end_mach": np.full(n, np.nan), "rigid_mach": np.full(n, np.nan),
         "rigid_type": [""] * n, "status": ["failed"] * n,
         "message": [f"{type(exc).__name__}: {str(exc).splitlines()[0][:300]}"] * n})

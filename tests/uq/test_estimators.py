@@ -62,3 +62,13 @@ def test_summary_on_known_data():
     assert s.shares["flutter"] == pytest.approx(1 - 100 / (n - 10))
     rows = convergence(onset, censored, ok, 0.9)
     assert [r["n"] for r in rows][:3] == [8, 16, 32] and rows[-1]["n"] == n - 10
+
+
+def test_at_start_samples_are_failures_and_counted():
+    """An onset at the sweep start (mach.min < M_req) fails like any early onset."""
+    onset = np.array([0.05, 1.1, 0.8, 2.8])
+    censored = np.array([False, False, False, True])
+    at_start = np.array([True, False, False, False])
+    s = summarise(onset, np.array(["flutter", "flutter", "divergence", ""], dtype=object),
+                  censored, np.ones(4, dtype=bool), 0.9, at_start=at_start, resamples=50)
+    assert s.failed == 2 and s.shares["at_start"] == 0.25

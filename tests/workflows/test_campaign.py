@@ -178,6 +178,10 @@ def test_summary_of_a_directory_that_is_not_a_campaign(tmp_path):
                                      [0, 0, 0, 1]]), "correlation: matrix is not positive"),
     (lambda d: d.update(mach={"min": 2.8, "max": 0.05}), "mach: min must be below max"),
     (lambda d: d["design"].update(samples=0), "design.samples: Input should be greater than"),
+    (lambda d: d.update(model="newton"), "model.preset: Input should be 'paper', "
+                                         "'consistent-loads' or 'body-frame'"),
+    (lambda d: d.update(model={"velocity_terms": "sideways"}),
+     "model.velocity_terms: Input should be 'paper', 'reversed' or 'off'"),
 ])
 def test_bad_configs_get_one_line_exit_2_and_no_directory(tmp_path, edit, message):
     data = yaml.safe_load(SECTION_11)
@@ -207,3 +211,29 @@ def test_local_cluster_listens_on_loopback_dashboard_only_when_asked(dashboard):
         except urllib.error.HTTPError as exc:
             code = exc.code
         assert (code == 200) == dashboard
+
+
+def test_a_chunk_runs_under_the_campaign_model_form_and_flags_at_start():
+    """The task itself (no cluster): the campaign's model form replaces the vehicle's
+    (body frame: no elastic onset), and a sample unstable at the sweep start carries
+    at_start with its onset at mach.min."""
+    from fem.vehicle import default_vehicle
+    from workflows.evaluate import RESULT_COLUMNS, evaluate_chunk
+
+    spec = default_vehicle().spec.model_dump(mode="json")
+    samples = pd.DataFrame({"sample": [0, 1], "stiffness_scale": [1.0, 0.1]})
+    mach = {"min": 0.05, "max": 2.8}
+    paper = evaluate_chunk(spec, {"method": "reduced", "modes": 16}, mach, samples)
+    assert list(paper.columns) == list(RESULT_COLUMNS)
+    assert paper["at_start"].tolist() == [False, True]
+    assert paper["onset_mach"][1] == 0.05 and not paper["censored"][1]
+    body = evaluate_chunk(spec, {"method": "reduced", "modes": 16, "model": "body-frame"}, mach,
+                          samples.iloc[:1])
+    assert bool(body["censored"][0]) and body["onset_mach"][0] == 2.8
+
+
+def test_campaign_config_carries_the_model_form():
+    config = small(model="consistent-loads")
+    assert config.model.preset == "consistent-loads"
+    assert config.normalised()["model"]["preset"] == "consistent-loads"
+    assert small().model is None  # the vehicle file's own
