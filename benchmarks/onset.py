@@ -1,14 +1,21 @@
-"""Onset kernel benchmark (issue 3 target), one thread, one run.
+"""Onset kernel benchmark, one thread, one run.
 
-The batched kernel (`fem.onset.onset_mach`: coarse tracked sweep in the stationary
-modal basis, bisection with its truncation correction) against the plain baseline
-(`fem.reference.loop_onset`: loop assembly, full model, SciPy eigenvalues on a
-uniform 0.01 Mach grid from 0.05 to 2.8, linear interpolation of sigma), on the
-default vehicle and perturbed ones drawn from the default campaign's distributions.
-The baseline is timed on a subset of the vehicles (it takes seconds each) and its
-rate is per vehicle; the onset difference is over that subset.
+The batched kernel (`fem.onset.onset_mach`: a march on a grid no coarser than 0.01
+Mach in the stationary modal basis with the near-axis truncation correction, batched
+bisection) against a plain baseline with the same definition on a dense grid
+(`fem.reference.loop_onset`: loop assembly, full model, SciPy eigenvalues at every
+point of a uniform 0.01 Mach grid from 0.05 to 2.8, an elastic branch unstable at the
+start gives the start, else linear interpolation of sigma at the first crossing), on
+the default vehicle and perturbed ones drawn from the default campaign's
+distributions. The baseline is timed on a subset of the vehicles (it takes seconds
+each) and its rate is per vehicle; the onset difference is over that subset.
 
-Target: >= 100x more onset evaluations per second per core, onsets within 0.003 Mach.
+Also timed, taking turns with the kernel: the same kernel on a 0.05 grid (the density
+of the search before it was made to find narrow windows), to show what the robust
+search costs.
+
+Targets: speedup >= 100, onsets within 0.003 Mach, >= 25 onsets per second per core
+(on the machine of the issue; absolute rates vary with the machine).
 Usage: python benchmarks/onset.py [--json] [--vehicles N] [--baseline N]
 """
 
@@ -43,6 +50,15 @@ def perturbed(n: int, seed: int = 2026) -> Parameters:
                       chamber_pressure=draw(7.0e6, 0.245e6))
 
 
+def timed(func, rounds: int = 3) -> tuple[object, float]:
+    best, out = np.inf, None
+    for _ in range(rounds):
+        start = time.perf_counter()
+        out = func()
+        best = min(best, time.perf_counter() - start)
+    return out, best
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
@@ -52,10 +68,14 @@ def main() -> None:
     vehicle = default_vehicle()
     params = perturbed(args.vehicles)
     n = params.size
+    onset_mach(vehicle, params.take([0]))  # warm up (imports, caches)
 
-    start = time.perf_counter()
-    fast = onset_mach(vehicle, params)
-    t_fast = time.perf_counter() - start
+    t_fast = t_coarse = np.inf
+    for _ in range(3):  # the two kernels take turns, best of three each
+        fast, t = timed(lambda: onset_mach(vehicle, params), rounds=1)
+        t_fast = min(t_fast, t)
+        _, t = timed(lambda: onset_mach(vehicle, params, w_min=0.05), rounds=1)
+        t_coarse = min(t_coarse, t)
 
     grid = np.round(np.arange(0.05, 2.8 + 1e-9, 0.01), 10)
     picks = np.linspace(0, n - 1, args.baseline).round().astype(int)
@@ -65,22 +85,26 @@ def main() -> None:
 
     rate_fast, rate_slow = n / t_fast, len(picks) / t_slow
     diff = max(abs(fast.mach[i] - s["mach"]) for i, s in zip(picks, slow, strict=True))
-    same_type = all(fast.type[i] == s["type"] for i, s in zip(picks, slow, strict=True))
+    same = all(fast.type[i] == s["type"] and bool(fast.at_start[i]) == s["at_start"]
+               for i, s in zip(picks, slow, strict=True))
     result = {"speedup": rate_fast / rate_slow, "max_onset_difference": float(diff),
-              "kernel_per_second": rate_fast, "baseline_per_second": rate_slow,
-              "vehicles": n, "baseline_vehicles": len(picks), "types_agree": same_type,
+              "onsets_per_second": rate_fast, "baseline_per_second": rate_slow,
+              "coarse_grid_per_second": n / t_coarse,
+              "robust_search_cost": t_fast / t_coarse,
+              "vehicles": n, "baseline_vehicles": len(picks), "types_agree": same,
               "default_onset": float(fast.mach[0]),
               "onset_range": [float(fast.mach.min()), float(fast.mach.max())]}
     if args.json:
         print(json.dumps(result))
         return
     print(f"default vehicle and {args.vehicles} perturbed ones, one thread")
-    print(f"{'measure':<44} {'result':>14}  target")
-    print(f"{'batched kernel, onsets per second':<44} {rate_fast:>14.2f}")
-    print(f"{'plain baseline, onsets per second':<44} {rate_slow:>14.3f}")
-    print(f"{'speed-up':<44} {result['speedup']:>13.0f}x  >= 100x")
-    print(f"{'largest onset difference (Mach)':<44} {diff:>14.1e}  <= 0.003")
-    print(f"{'default vehicle onset (Mach)':<44} {fast.mach[0]:>14.4f}")
+    print(f"{'measure':<52} {'result':>14}  target")
+    print(f"{'kernel (0.01 grid), onsets per second':<52} {rate_fast:>14.2f}  >= 25")
+    print(f"{'kernel on a 0.05 grid, onsets per second':<52} {n / t_coarse:>14.2f}")
+    print(f"{'plain baseline (0.01 grid), onsets per second':<52} {rate_slow:>14.3f}")
+    print(f"{'speed-up over the baseline':<52} {result['speedup']:>13.0f}x  >= 100x")
+    print(f"{'largest onset difference (Mach)':<52} {diff:>14.1e}  <= 0.003")
+    print(f"{'default vehicle onset (Mach)':<52} {fast.mach[0]:>14.4f}")
     print(json.dumps(result))
 
 

@@ -8,22 +8,22 @@
   element of the first stage (Table 3, eq 61).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
 
 from fem.assembly import DTYPE, Loads, Properties, element_matrices, element_system
 from fem.eigen import eigenvalues
+from fem.errors import InputError
 from fem.flight import flight_system, mass_ahead, trajectories
+from fem.model_form import PRESET_NAMES, VELOCITY_TERMS
 from fem.onset import Onset, onset_mach
 from fem.parameters import Parameters
 from fem.stability import Sweep, critical_parameter, track
 from fem.terms import ALL_TERMS, TERMS
 from fem.trajectory import PressureProfile, constant_pressure
 from fem.vehicle import Vehicle
-
-VELOCITY_TERMS = ("K_I", "K_A", "K_a1", "K_a2", "C_1", "C_2")
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class MachSweep:
             "onset": {"mach": o["mach"], "type": o["type"] or None,
                       "branch": o["branch"] if o["branch"] >= 0 else None,
                       "frequency": None if o["censored"] else o["frequency"],
-                      "censored": o["censored"]},
+                      "censored": o["censored"], "at_start": o["at_start"]},
             "rigid_onset": {"mach": o["rigid_mach"], "type": o["rigid_type"] or None},
             "mach_range": [float(s.params[0]), float(s.params[-1])],
             "burnout_mach": self.burnout_mach,
@@ -92,21 +92,27 @@ class ThrustSweep:
 
 def thrust_sweep(vehicle: Vehicle, speed: float, q_range: tuple[float, float] = (0.0, 12.0), *,
                  velocity_terms: bool = True, n_points: int = 61,
-                 stiffness_scale: float = 1.0) -> ThrustSweep:
+                 stiffness_scale: float = 1.0, damping: bool = True) -> ThrustSweep:
     """Eigenvalues against ``Q/pi^2`` (``Q = f_t l^2 / EI`` of the stage) at speed ``speed``.
 
     As the paper's section 5.2: lift-off mass held constant, aerodynamics off,
     ``cdot = f_t / M``, inertia relief ``P(x) = f_t m(x) / M`` with ``m(x)`` the mass
     ahead of ``x``; eigenvalues non-dimensional, ``lambda (rhoA l^4 / EI)^(1/2)`` of the
     stage (nominal ``EI``; ``stiffness_scale`` scales the vehicle's, not the reference).
+    "With" the velocity terms means as the vehicle's model form has them (reversed, or
+    none when it switches them off). ``damping=False`` drops the structural damping.
     """
     mesh = vehicle.mesh
     EI, rhoA = mesh.element_values("EI")[-1], vehicle.rhoA0[-1]
     length = mesh.length
     scale = float(np.sqrt(rhoA * length**4 / EI))
     share = mass_ahead(mesh, vehicle.rhoA0, mesh.x_quad) / vehicle.mass
-    terms = [t for t in ALL_TERMS if t not in ("K_AR", "C_AR", "C_rho", "K_nc2")
+    # the model form's velocity-term switch decides what "with" means; its thrust split
+    # and mass rate do not apply (no chamber pressure in P(x), constant mass)
+    terms = [t for t in vehicle.model.terms(ALL_TERMS) if t not in ("K_AR", "C_AR", "C_rho",
+                                                                    "K_nc2")
              and (velocity_terms or t not in VELOCITY_TERMS)]
+    negated = vehicle.model.negated
 
     def evaluate(q: np.ndarray) -> np.ndarray:
         f_t = torch.as_tensor(np.asarray(q) * np.pi**2 * EI / length**2, dtype=DTYPE)
@@ -114,8 +120,10 @@ def thrust_sweep(vehicle: Vehicle, speed: float, q_range: tuple[float, float] = 
                       axial_force=f_t[:, None, None] * torch.as_tensor(share)[None])
         base = Properties.of_mesh(mesh, f_t.numel())
         props = Properties(base.EI * stiffness_scale, base.rhoA, base.rhoI)
-        system = element_system(mesh, props, loads, terms=terms, zeta=vehicle.zeta,
-                                omega1=vehicle.omega1 * np.sqrt(stiffness_scale))
+        system = element_system(mesh, props, loads, terms=terms,
+                                zeta=vehicle.zeta if damping else 0.0,
+                                omega1=vehicle.omega1 * np.sqrt(stiffness_scale),
+                                negated=negated)
         return eigenvalues(system.matrices()).numpy() * scale
 
     grid = np.linspace(*q_range, n_points)
@@ -126,29 +134,91 @@ def thrust_sweep(vehicle: Vehicle, speed: float, q_range: tuple[float, float] = 
                        crit.type, velocity_terms)
 
 
-def term_table(vehicle: Vehicle, mach: float, params: Parameters | None = None) -> list[dict]:
+@dataclass(frozen=True)
+class TermTable:
+    """Non-dimensional matrix term sizes at one flight state (the paper's Table 3).
+
+    ``rows``: per term ``{"term", "element", "entry", "value", "on"}``; ``held``: the
+    note when the Mach number lies past burnout (the state held at burnout), else
+    ``None``.
+    """
+
+    mach: float
+    rows: list[dict]
+    held: str | None
+
+    def as_dict(self) -> dict:
+        return {"mach": self.mach, "terms": self.rows, "held": self.held}
+
+
+def held_state(vehicle: Vehicle, mach: float, params: Parameters | None = None
+               ) -> tuple[Properties, Loads, str | None]:
+    """Element properties and loads of the flight state at ``mach`` (one sample).
+
+    Past burnout the state is held at burnout (mass, thrust, acceleration, axial force,
+    altitude) and only the speed and the dynamic pressure at the held altitude follow
+    the Mach number; the third value says so (``None`` before burnout).
+    """
+    from fem.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as c0
+    from fem.atmosphere import air
+
+    if not mach >= 0:
+        raise InputError(f"--mach: expected a Mach number >= 0, got {mach}")
+    p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
+    traj = trajectories(vehicle, p)
+    burnout = float(traj.burnout_mach[0])
+    batch = flight_system(vehicle, p, np.array([min(mach, burnout)]), traj)
+    if mach <= burnout:
+        return batch.props, batch.loads, None
+    speed = mach * c0
+    h = float(batch.state.altitude[0, 0])
+    q = 0.5 * float(air(h).density) * speed**2
+    loads = replace(batch.loads, speed=torch.full_like(batch.loads.speed, speed),
+                    dynamic_pressure=torch.full_like(batch.loads.dynamic_pressure, q))
+    note = (f"Mach {mach:g} is past burnout (Mach {burnout:.4f}): the state is held at burnout "
+            f"(mass, thrust, acceleration, axial force, altitude {h:.0f} m); speed and "
+            "dynamic pressure follow the Mach number")
+    return batch.props, loads, note
+
+
+def term_divisors(vehicle: Vehicle) -> dict[str, float]:
+    """Eq 61's scales for the first stage-1 element: ``M / (rhoA l)``, ``C / (rhoA c_0)``,
+    ``K / (rhoA c_0^2 / l)``, with its lift-off ``rhoA``."""
+    from fem.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as c0
+
+    rhoA, length = vehicle.rhoA0[stage1_element(vehicle)], vehicle.mesh.length
+    return {"M": rhoA * length, "C": rhoA * c0, "K": rhoA * c0**2 / length}
+
+
+def stage1_element(vehicle: Vehicle) -> int:
+    """The first element of the burning stage (the paper's 'first stage')."""
+    return int(np.flatnonzero(vehicle.burning)[0])
+
+
+def term_table(vehicle: Vehicle, mach: float, params: Parameters | None = None) -> TermTable:
     """Non-dimensional first entries of each term (eq 61) for the first stage-1 element.
 
     ``K`` entries are divided by ``rhoA c_0^2 / l``, ``C`` entries by ``rhoA c_0``, ``M``
     entries by ``rhoA l``; rows name the term, the 1-based local entry and its value,
-    with the sign with which the term enters its matrix.
+    with the sign with which the term enters its matrix under the vehicle's model form
+    (0 and ``on: false`` for terms it switches off). Past burnout (the paper's Table 3
+    is at Mach 3.0, the default vehicle burns out at 2.90) the state is held at burnout
+    (:func:`held_state`).
     """
-    from fem.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as c0
-
-    p = (params or Parameters()).resolved(vehicle.chamber_pressure)
-    traj = trajectories(vehicle, p)
-    batch = flight_system(vehicle, p, np.array([mach]), traj)
-    element = int(np.flatnonzero(vehicle.burning)[0])
-    rhoA, length = vehicle.rhoA0[element], vehicle.mesh.length
-    divisors = {"M": rhoA * length, "C": rhoA * c0, "K": rhoA * c0**2 / length}
+    props, loads, held = held_state(vehicle, mach, params)
+    element = stage1_element(vehicle)
+    divisors = term_divisors(vehicle)
+    on = set(vehicle.model.terms())
     rows = []
     for name in TERMS:
         matrix = TERMS[name].matrix
-        E = element_matrices(vehicle.mesh, batch.props, batch.loads, [name])[matrix][0, element]
-        rows.append(_first_entry(name, E.numpy(), divisors[matrix], "first stage-1 element"))
+        E = element_matrices(vehicle.mesh, props, loads, [name],
+                             negated=vehicle.model.negated)[matrix][0, element]
+        row = _first_entry(name, E.numpy(), divisors[matrix], "first stage-1 element")
+        rows.append({**row, "value": row["value"] if name in on else 0.0, "on": name in on})
     rows.append({"term": "K_nc1", "element": "tail element", "entry": [3, 4],
-                 "value": float(batch.loads.thrust[0]) / float(divisors["K"])})
-    return rows
+                 "value": float(loads.thrust[0]) / float(divisors["K"]), "on": True})
+    return TermTable(float(mach), rows, held)
 
 
 def _first_entry(name: str, E: np.ndarray, divisor: float, where: str) -> dict:
@@ -180,3 +250,54 @@ def mode_shape(vehicle: Vehicle, params: Parameters | None, mach: float, frequen
     nodal = w[0 : 2 * (vehicle.mesh.n_elem + 1) : 2]
     nodal = nodal / nodal[np.argmax(np.abs(nodal))]
     return vehicle.mesh.x_nodes, nodal, complex(values[j])
+
+
+@dataclass(frozen=True)
+class ModelFormRow:
+    """One model form's results for one vehicle: its switches, elastic onset
+    (:class:`fem.onset.Onset` of the one sample), rigid-body onset, and the rigid pitch
+    eigenvalue at lift-off (rest, full thrust; the rigid-body eigenvalue of largest
+    modulus, with every term of the form on)."""
+
+    model: dict
+    onset: dict
+    rigid_pitch: complex
+
+    def as_dict(self) -> dict:
+        o = self.onset
+        return {"model": self.model["name"], "switches": {k: v for k, v in self.model.items()
+                                                          if k not in ("name", "preset")},
+                "onset": {"mach": o["mach"], "type": o["type"] or None,
+                          "branch": o["branch"] if o["branch"] >= 0 else None,
+                          "frequency": None if o["censored"] else o["frequency"],
+                          "censored": o["censored"], "at_start": o["at_start"]},
+                "rigid_onset": {"mach": o["rigid_mach"], "type": o["rigid_type"] or None},
+                "rigid_pitch_at_rest": [self.rigid_pitch.real, self.rigid_pitch.imag]}
+
+
+def rigid_pitch_at_rest(vehicle: Vehicle, params: Parameters | None = None,
+                        terms=ALL_TERMS) -> complex:
+    """The rigid-body eigenvalue of largest modulus at lift-off (Mach 0, full thrust),
+    full model, the vehicle's model form applied to ``terms``; ``Im >= 0``."""
+    from fem.stability import rigid_mask
+
+    p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
+    batch = flight_system(vehicle, p, np.array([0.0]), trajectories(vehicle, p), terms=terms)
+    values = eigenvalues(batch.system.matrices()).numpy()[0]
+    rigid = values[rigid_mask(values, vehicle.mesh.n_rigid)]
+    value = rigid[np.argmax(np.abs(rigid))]
+    return complex(value.real, abs(value.imag))
+
+
+def model_form_table(vehicle: Vehicle, params: Parameters | None = None, *,
+                     mach_min: float = 0.05, mach_max: float = 2.8, method: str = "reduced",
+                     profile: PressureProfile = constant_pressure) -> list[ModelFormRow]:
+    """One row per preset (:data:`fem.model_form.PRESET_NAMES`) for the vehicle."""
+    rows = []
+    for name in PRESET_NAMES:
+        v = vehicle.with_model(name)
+        p = (params or Parameters()).resolved(v.chamber_pressure).take([0])
+        onset = onset_mach(v, p, mach_min=mach_min, mach_max=mach_max, method=method,
+                           profile=profile).as_dict()
+        rows.append(ModelFormRow(v.model.as_dict(), onset, rigid_pitch_at_rest(v, p)))
+    return rows

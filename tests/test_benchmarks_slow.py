@@ -31,7 +31,7 @@ def test_surrogate_targets(tmp_path):
 @pytest.mark.slow
 def test_onset_kernel_targets():
     r = bench("onset.py")
-    assert r["speedup"] >= 100 and r["max_onset_difference"] <= 0.003
+    assert r["speedup"] >= 100 and r["max_onset_difference"] <= 0.003 and r["types_agree"]
 
 
 @pytest.mark.slow

@@ -37,7 +37,7 @@ def test_case_format_claims_hold():
 
 
 def test_validation_page_is_the_computed_table():
-    from fem.validation import run_all
+    from fem.vehicle_checks import run_all
 
     rows = {}
     for line in (ROOT / "docs/validation.md").read_text().splitlines():
@@ -47,10 +47,14 @@ def test_validation_page_is_the_computed_table():
     results = run_all()
     assert set(rows) == {r.name for r in results}
     for r in results:
-        _, reference, computed, _, passed = rows[r.name]
+        _, reference, computed, error, passed = rows[r.name]
         assert float(reference) == pytest.approx(r.reference, rel=1e-9)
-        assert float(computed) == pytest.approx(r.computed, rel=1e-6)
         assert passed == ("yes" if r.passed else "NO")
+        assert (error == "bound") == (r.kind == "bound")
+        if r.kind == "bound":  # the rigid block's round-off scatter: below the bound, any
+            assert float(computed) < float(reference)  # digits (MKL's varies by process)
+        else:  # eigenvalue round-off differs between CPUs (MKL code paths): 1e-6 absorbs it
+            assert float(computed) == pytest.approx(r.computed, rel=1e-6)
 
 
 def test_readme_starts_with_the_two_commands():
@@ -95,12 +99,31 @@ def test_figures_script_runs_and_the_pages_quote_its_numbers(tmp_path):
     sweep_page = (ROOT / "docs/analysis-mach-sweep.md").read_text()
     assert f"**Mach {numbers['onset']['mach']:.3f}**" in sweep_page
     assert f"Mach {numbers['onset_pc_profile']['mach']:.3f}" in sweep_page
+    assert f"the onset is Mach {numbers['onset_narrow_profile']['mach']:.3f}" in sweep_page
+    growth = numbers["rigid_growth_mach_0_05"]
+    assert (f"{growth['all terms on']:.3f} 1/s with every term on, "
+            f"{growth['aerodynamics off (K_AR, C_AR)']:.3f} with the aerodynamic terms off, "
+            f"{growth['C_1 off']:.3f} with `C_1` off, {growth['K_a1 off']:.3f} with `K_a1` off "
+            f"and {growth['C_1 and K_a1 off']:.3f} with both off") in " ".join(sweep_page.split())
+    forms = {r["model"]: r for r in numbers["model_forms"]}
+    assert f"onset moves to Mach {forms['consistent-loads']['onset']['mach']:.4f}" in " ".join(
+        sweep_page.split())
     thrust_page = (ROOT / "docs/analysis-thrust-sweep.md").read_text()
-    assert f"`Q/pi^2 = {numbers['thrust_critical']['without']:.2f}`" in thrust_page
-    assert f"`Q/pi^2 = {numbers['thrust_critical']['with']:.3f}`" in thrust_page
+    critical = numbers["thrust_critical"]
+    assert f"`Q/pi^2 = {critical['without']:.2f}`" in thrust_page
+    assert f"`Q/pi^2 = {critical['with']:.3f}`" in thrust_page
+    assert f"`Q/pi^2 = {critical['without_undamped']:.2f}`" in thrust_page
     terms_page = (ROOT / "docs/analysis-terms.md").read_text()
-    for row in numbers["terms_mach_2_5"]:
-        assert f"| `{row['term']}` | {tuple(row['entry'])} | {row['value']:.6g} |" in terms_page
+    for key in ("terms_mach_2_5", "terms_mach_3_0"):
+        for row in numbers[key]:
+            assert f"| `{row['term']}` | {tuple(row['entry'])} | {row['value']:.6g} |" \
+                in terms_page
+    validation_page = (ROOT / "docs/validation.md").read_text()
+    for row in numbers["paper"]:  # the side-by-side table, formatted here independently
+        ours = "—" if row["product"] is None else f"{row['product']:.6g}"
+        diff = "—" if row["rel_diff"] is None else f"{row['rel_diff']:.2e}"
+        assert (f"| {row['item']} | {row['paper']:g} | {ours} | {diff} | {row['verdict']} | "
+                f"{row['note']} |") in validation_page, row["item"]
 
 
 @pytest.mark.parametrize("block", yaml_blocks("docs/campaign-format.md"))
@@ -109,3 +132,39 @@ def test_campaign_format_examples_validate(block):
 
     config = CampaignConfig.model_validate(yaml.safe_load(block))
     assert config.names
+
+
+def table_rows(text: str, columns: int) -> dict[str, list[str]]:
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("|") and len(cells) == columns and not set(cells[0]) <= {"-"}:
+            rows[cells[0]] = cells
+    return rows
+
+
+def test_readme_validation_table_is_the_docs_one():
+    readme = (ROOT / "README.md").read_text()
+    page = (ROOT / "docs/validation.md").read_text()
+    section = readme[readme.index("## Validation"):readme.index("## Benchmarks")]
+    assert table_rows(section, 5) == {k: v for k, v in table_rows(page, 5).items()
+                                      if k in table_rows(section, 5)}
+    assert len(table_rows(section, 5)) == len(table_rows(page[:page.index("Notes on")], 5))
+
+
+def test_readme_model_form_table_quotes_the_computed_numbers():
+    import json
+
+    numbers = json.loads((ROOT / "docs/figures/numbers.json").read_text())
+    rows = table_rows((ROOT / "README.md").read_text(), 3)
+    for r in numbers["model_forms"]:
+        cells = next(v for k, v in rows.items() if k.startswith(f"`{r['model']}`"))
+        o, pitch = r["onset"], r["rigid_pitch_at_rest"]
+        if o["censored"]:
+            assert cells[1].startswith(f"none up to burnout (Mach {o['mach']:g})")
+        else:
+            assert cells[1] == f"Mach {o['mach']:.4f}, {o['type']} of bending mode {o['branch']}"
+        if pitch[1] > 0:
+            assert cells[2] == f"{pitch[0]:.3f} ± {pitch[1]:.3f}i 1/s"
+        else:
+            assert cells[2].startswith(f"{pitch[0]:.3f}")

@@ -91,20 +91,21 @@ def cmd_critical(args: argparse.Namespace) -> None:
     lo, hi = parse_range(args.range)
     case = Case.load(args.case)
     crit, _ = critical_parameter(case.evaluator(args.vary), lo, hi, n_rigid=case.mesh.n_rigid)
-    result = {"critical": crit.value, "type": crit.type, "frequency": crit.frequency,
-              "branch": crit.branch, "censored": crit.censored}
     if args.json:
-        _print_json(result)
+        _print_json(crit.as_dict())
         return
     if crit.censored:
         print(f"no elastic instability for {args.vary} in {lo:g}..{hi:g} (censored at {hi:g})")
+    elif crit.at_start:
+        print(f"unstable at the range start: {args.vary} {crit.value:.8g}  ({crit.type}, "
+              f"branch {crit.branch}, frequency {crit.frequency:.6g}); lower the range start")
     else:
         print(f"critical {args.vary}: {crit.value:.8g}  ({crit.type}, branch {crit.branch}, "
               f"frequency {crit.frequency:.6g})")
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from fem.validation import run_all
+    from fem.vehicle_checks import run_all
 
     results = run_all()
     if args.json:
@@ -116,15 +117,19 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def format_validation(results: Sequence, *, markdown: bool = False) -> str:
     """The validation table as fixed-width text, or as a Markdown table."""
+    def error(r) -> str:  # a bound case compares, it has no relative error
+        return "bound" if r.rel_error is None else f"{r.rel_error:.2e}"
+
     if markdown:
         lines = ["| case | reference | computed | rel. error | pass |", "|---|---|---|---|---|"]
-        lines += [f"| {r.name} | {r.reference:.10g} | {r.computed:.10g} | {r.rel_error:.2e} | "
+        lines += [f"| {r.name} | {r.reference:.10g} | {r.computed:.10g} | {error(r)} | "
                   f"{'yes' if r.passed else 'NO'} |" for r in results]
         return "\n".join(lines)
-    lines = [f"{'case':<40} {'reference':>14} {'computed':>14} {'rel. error':>11}  pass"]
+    width = max(len(r.name) for r in results)
+    lines = [f"{'case':<{width}} {'reference':>14} {'computed':>14} {'rel. error':>11}  pass"]
     for r in results:
-        lines.append(f"{r.name:<40} {r.reference:>14.8g} {r.computed:>14.8g} "
-                     f"{r.rel_error:>11.2e}  {'yes' if r.passed else 'NO'}")
+        lines.append(f"{r.name:<{width}} {r.reference:>14.8g} {r.computed:>14.8g} "
+                     f"{error(r):>11}  {'yes' if r.passed else 'NO'}")
     return "\n".join(lines)
 
 
@@ -132,7 +137,7 @@ def _vehicle_and_params(args: argparse.Namespace):
     from fem.parameters import parse_set
     from fem.vehicle import load_vehicle
 
-    return load_vehicle(args.vehicle), parse_set(args.set)
+    return load_vehicle(args.vehicle).with_model(args.model), parse_set(args.set)
 
 
 def parse_profile(text: str | None):
@@ -169,7 +174,8 @@ def cmd_vehicle_show(args: argparse.Namespace) -> None:
              + " rad/s (at rest, undamped)"),
             ("burnout", f"t = {summary['burnout_time']:.3f} s, Mach {summary['burnout_mach']:.3f}"),
             ("cone half angle", f"{summary['cone_half_angle_deg']:.2f} deg"),
-            ("damping ratio", f"{summary['damping_ratio']:.5f}")]
+            ("damping ratio", f"{summary['damping_ratio']:.5f}"),
+            ("model form", summary["model"]["name"])]
     for name, value in rows:
         print(f"{name:<20} {value}")
     if summary["assumptions"]:
@@ -195,11 +201,8 @@ def cmd_sweep(args: argparse.Namespace) -> None:
         _print_json(result)
         return
     o, r = result["onset"], result["rigid_onset"]
-    if o["censored"]:
-        print(f"elastic onset: none up to Mach {o['mach']:.4f} (censored)")
-    else:
-        print(f"elastic onset: Mach {o['mach']:.4f}, {o['type']} of bending mode {o['branch']}, "
-              f"frequency {o['frequency']:.3f} rad/s")
+    print(f"model form: {vehicle.model.name}")
+    print(f"elastic onset: {format_onset(o)}")
     print(f"rigid-body onset: Mach {r['mach']:.4f} ({r['type'] or 'none in range'})")
     print(f"sweep Mach {result['mach_range'][0]:g}..{result['mach_range'][1]:.4f} "
           f"(burnout at Mach {result['burnout_mach']:.4f})")
@@ -209,6 +212,35 @@ def cmd_sweep(args: argparse.Namespace) -> None:
         print(f"  {name:<16} {spans or 'stable'}")
     if args.plot:
         print(f"plot: {args.plot}")
+
+
+def format_onset(o: dict) -> str:
+    """An onset dict (``mach, type, branch, frequency, censored, at_start``) in words."""
+    if o["censored"]:
+        return f"none up to Mach {o['mach']:.4f} (censored)"
+    where = (f"Mach {o['mach']:.4f} (unstable at the sweep start)" if o["at_start"]
+             else f"Mach {o['mach']:.4f}")
+    return (f"{where}, {o['type']} of bending mode {o['branch']}, frequency "
+            f"{o['frequency']:.3f} rad/s")
+
+
+def cmd_model_form(args: argparse.Namespace) -> None:
+    from fem.sweep import model_form_table
+
+    lo, hi = parse_range(args.mach, "--mach")
+    vehicle, params = _vehicle_and_params(args)
+    rows = [r.as_dict() for r in model_form_table(vehicle, params, mach_min=lo, mach_max=hi,
+                                                  profile=parse_profile(args.pc_profile))]
+    if args.json:
+        _print_json({"vehicle": vehicle.spec.name, "mach_range": [lo, hi], "presets": rows})
+        return
+    print(f"model forms of {vehicle.spec.name} (docs/model.md, 'Model form')")
+    print(f"{'preset':<18} {'elastic onset':<58} {'rigid-body onset':<22} rigid pitch at rest")
+    for r in rows:
+        ro, pitch = r["rigid_onset"], r["rigid_pitch_at_rest"]
+        rigid = f"Mach {ro['mach']:.4f} {ro['type'] or 'none'}"
+        print(f"{r['model']:<18} {format_onset(r['onset']):<58} {rigid:<22} "
+              f"{pitch[0]:+.4f} {pitch[1]:+.4f}i rad/s")
 
 
 def cmd_thrust_sweep(args: argparse.Namespace) -> None:
@@ -252,14 +284,18 @@ def cmd_terms(args: argparse.Namespace) -> None:
     from fem.sweep import term_table
 
     vehicle, params = _vehicle_and_params(args)
-    rows = term_table(vehicle, args.mach, params)
+    table = term_table(vehicle, args.mach, params)
     if args.json:
-        _print_json({"mach": args.mach, "terms": rows})
+        _print_json({**table.as_dict(), "model": vehicle.model.as_dict()})
         return
     print(f"non-dimensional first entries at Mach {args.mach:g} (K / (rhoA c0^2 / l), "
-          "C / (rhoA c0), M / (rhoA l)), signed as they enter:")
-    for r in rows:
-        print(f"  {r['term'] + str(tuple(r['entry'])):<14} {r['value']:>14.6g}   {r['element']}")
+          f"C / (rhoA c0), M / (rhoA l)), signed as they enter; model form "
+          f"{vehicle.model.name}:")
+    if table.held:
+        print(f"  note: {table.held}")
+    for r in table.rows:
+        value = f"{r['value']:>14.6g}" if r["on"] else f"{'off':>14}"
+        print(f"  {r['term'] + str(tuple(r['entry'])):<14} {value}   {r['element']}")
 
 
 def _campaign_runtime(args: argparse.Namespace) -> dict:
@@ -308,7 +344,8 @@ def format_summary(s: dict, path=None) -> str:
         lines.append(f"  onset {name:<12} {q['value']:.4f} [{q['ci'][0]:.4f}, {q['ci'][1]:.4f}]")
     sh = s["shares"]
     lines.append(f"  shares             flutter {sh['flutter']:.3f}, divergence "
-                 f"{sh['divergence']:.3f}, censored {sh['censored']:.3f}")
+                 f"{sh['divergence']:.3f}, censored {sh['censored']:.3f}, unstable at the "
+                 f"sweep start {sh['at_start']:.3f}")
     lines.append("  convergence        " + "  ".join(
         f"N={r['n']}: {r['p_failure']:.3f}" for r in s["convergence"]))
     if not s["complete"]:
@@ -505,7 +542,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         _print_json({"report": str(page), "p_failure": mc["p_failure"],
                      "p_failure_ci": mc["p_failure_ci"], "p_failure_surrogate": rel["p_failure"],
                      "p_failure_surrogate_ci": rel["p_failure_ci"],
-                     "nominal_onset": nominal["onset_mach"], "surrogate_rmse": metrics["rmse"]})
+                     "nominal_onset": nominal["onset_mach"], "surrogate_rmse": metrics["rmse"],
+                     "model": s["model"], "model_forms": s["model_forms"]})
         return 0
     print(f"report: {page}")
     print(f"  P(onset < {mc['m_req']:g})  Monte Carlo {mc['p_failure']:.4f} "
@@ -517,7 +555,21 @@ def cmd_demo(args: argparse.Namespace) -> int:
           f"{nominal['onset_mach']:.4f} ({nominal['type']})")
     print(f"  surrogate test RMSE {metrics['rmse']:.2e} Mach, coverage "
           f"{metrics['coverage95']:.3f}; most influential: {s['sobol_ranking'][0]}")
+    forms = "; ".join(f"{r['model']} " + ("none" if r["onset"]["censored"] else
+                                          f"{r['onset']['mach']:.4f}")
+                      for r in s["model_forms"])
+    print(f"  model form {s['model']['name']}; nominal onset under each preset: {forms}")
     return 0
+
+
+def _model_name(text: str) -> str:
+    """``--model``: a preset name (the allowed ones in the message otherwise)."""
+    from fem.model_form import PRESET_NAMES
+
+    if text not in PRESET_NAMES:
+        raise argparse.ArgumentTypeError(f"expected one of {', '.join(PRESET_NAMES)}, "
+                                         f"got {text!r}")
+    return text
 
 
 class Parser(argparse.ArgumentParser):
@@ -562,6 +614,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="uncertain parameter: stiffness_scale, normal_force_scale, "
                             "nose_drag_scale, friction_scale, chamber_pressure (Pa)")
+        p.add_argument("--model", metavar="NAME", type=_model_name,
+                       help="model form: paper (default), consistent-loads or body-frame "
+                            "(docs/model.md); default: the vehicle file's own")
         p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("vehicle", help="vehicle definitions")
@@ -580,6 +635,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="chamber pressure ratio p_c(M)/p_c, piecewise linear")
     p.add_argument("--plot", metavar="FILE.png")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("model-form", help="the elastic onset, rigid-body onset and rigid "
+                                          "pitch eigenvalue under each model-form preset")
+    vehicle_options(p)
+    p.add_argument("--mach", default="0.05:2.8", metavar="A:B")
+    p.add_argument("--pc-profile", metavar="M:RATIO,...",
+                   help="chamber pressure ratio p_c(M)/p_c, piecewise linear")
+    p.set_defaults(func=cmd_model_form)
 
     p = sub.add_parser("thrust-sweep", help="eigenvalues against thrust at a fixed speed, "
                                             "with and without the velocity terms")

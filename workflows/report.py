@@ -15,7 +15,7 @@ import pandas as pd
 
 from fem.errors import InputError
 from fem.parameters import Parameters
-from fem.sweep import mach_sweep, mode_shape
+from fem.sweep import mach_sweep, mode_shape, model_form_table
 from fem.vehicle import Vehicle, VehicleSpec
 from surrogates.jobs import model_path, reliability, train_campaign
 from surrogates.model import OnsetSurrogate
@@ -47,12 +47,28 @@ def conclusions(s: dict) -> list[dict]:
                  f"{s['sobol_ranking'][0]} (total Sobol index "},
         {"key": f"sobol.{s['sobol_ranking'][0]}.ST"}, {"text": ")."},
     ]
+    parts += model_form_sentence(s)
     if mc["p_failure_ci"][1] < rel["p_failure_ci"][0] or rel["p_failure_ci"][1] < \
             mc["p_failure_ci"][0]:
         parts.append({"text": " The two estimates disagree beyond their intervals: check the "
                               "surrogate's domain and training runs."})
     else:
         parts.append({"text": " The two estimates agree within their intervals."})
+    return parts
+
+
+def model_form_sentence(s: dict) -> list[dict]:
+    """The model form the probabilities rest on, and the nominal onset under the others."""
+    parts = [{"text": f" These probabilities are computed under the model form "
+                      f"'{s['model']['name']}'; the nominal vehicle's elastic onset under each "
+                      "preset: "}]
+    for i, row in enumerate(s["model_forms"]):
+        parts.append({"text": ("" if i == 0 else ", ") + f"{row['model']} "})
+        if row["onset"]["censored"]:
+            parts += [{"text": "none up to Mach "}, {"key": f"model_forms.{i}.onset.mach"}]
+        else:
+            parts += [{"text": "Mach "}, {"key": f"model_forms.{i}.onset.mach"}]
+    parts.append({"text": " (section 'Model form')."})
     return parts
 
 
@@ -89,7 +105,12 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
     pred = model.predict(test)
     plots.parity(test["onset_mach"].to_numpy(), pred["onset_mean"].to_numpy(),
                  pred["onset_std"].to_numpy(), out / "parity.png")
-    vehicle = Vehicle(VehicleSpec.model_validate(campaign.vehicle))
+    vehicle = Vehicle(VehicleSpec.model_validate(campaign.vehicle)).with_model(
+        campaign.config.model)
+    s["model"] = vehicle.model.as_dict()
+    s["model_forms"] = [row.as_dict() for row in model_form_table(
+        vehicle, Parameters(), mach_min=campaign.config.mach.min,
+        mach_max=campaign.config.mach.max)]
     sweep = mach_sweep(vehicle, Parameters(), mach_min=campaign.config.mach.min,
                        mach_max=campaign.config.mach.max, n_points=sweep_points)
     plots.root_locus(sweep, out / "root-locus.png", title="nominal vehicle")

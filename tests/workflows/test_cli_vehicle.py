@@ -91,7 +91,10 @@ def test_terms_table():
     (("sweep", "--mach", "2:1"), "--mach: expected A:B with numbers A < B"),
     (("sweep", "--pc-profile", "0:1,x"), "--pc-profile: expected MACH:RATIO pairs"),
     (("vehicle", "show", "--vehicle", "missing.yaml"), "missing.yaml: no such file"),
-    (("terms", "--mach", "3.5"), "mach: expected 0..burnout"),
+    (("terms", "--mach=-1"), "--mach: expected a Mach number >= 0"),
+    (("sweep", "--model", "newton"), "--model: expected one of paper, consistent-loads, "
+                                     "body-frame, got 'newton'"),
+    (("model-form", "--mach", "0:x"), "--mach: expected A:B with numbers A < B"),
     (("thrust-sweep", "--speed", "-1"), "--speed: expected a speed >= 0"),
 ])
 def test_bad_vehicle_input(args, message):
@@ -99,6 +102,50 @@ def test_bad_vehicle_input(args, message):
     assert out.returncode == 2 and out.stdout == ""
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], out.stderr
+
+
+def test_terms_past_burnout_hold_the_state_and_say_so():
+    """The paper's Table 3 is at Mach 3.0, past the default vehicle's burnout at 2.90."""
+    data = json.loads(lvstab("terms", "--mach", "3.0", "--json").stdout)
+    assert "past burnout" in data["held"] and "held at burnout" in data["held"]
+    text = lvstab("terms", "--mach", "3.0").stdout
+    assert "note: Mach 3 is past burnout" in text
+    assert json.loads(lvstab("terms", "--mach", "2.5", "--json").stdout)["held"] is None
+
+
+def test_model_form_table():
+    """One row per preset; the review's numbers (docs/model.md): onset 1.05 under the
+    paper's form, about 1.25 with consistent loads, none in the body frame."""
+    out = lvstab("model-form", "--json")
+    assert out.returncode == 0, out.stderr
+    rows = {r["model"]: r for r in json.loads(out.stdout)["presets"]}
+    assert list(rows) == ["paper", "consistent-loads", "body-frame"]
+    assert set(rows["paper"]["onset"]) == {"mach", "type", "branch", "frequency", "censored",
+                                           "at_start"}
+    assert rows["paper"]["onset"]["mach"] == pytest.approx(1.0525, abs=5e-4)
+    assert rows["consistent-loads"]["onset"]["mach"] == pytest.approx(1.25, abs=0.01)
+    assert rows["body-frame"]["onset"]["censored"] and rows["body-frame"]["onset"]["type"] is None
+    assert abs(rows["paper"]["rigid_pitch_at_rest"][1]) == pytest.approx(4.6, rel=0.01)
+    assert rows["body-frame"]["switches"] == {"thrust_split": "consistent",
+                                              "velocity_terms": "off",
+                                              "mass_rate_damping": "off"}
+    table = lvstab("model-form").stdout
+    assert "consistent-loads" in table and "none up to Mach 2.8000 (censored)" in table
+
+
+def test_sweep_flags_an_onset_at_the_start():
+    data = json.loads(lvstab("sweep", "--json", "--points", "20", "--mach", "1.2:2.8").stdout)
+    assert data["onset"]["at_start"] is True and data["onset"]["mach"] == 1.2
+    assert data["onset"]["branch"] == 1 and not data["onset"]["censored"]
+    first = next(b for b in data["branches"] if b["branch"] == 1)
+    assert first["intervals"][0]["start"] == 1.2  # what the table lists, the onset says
+
+
+def test_model_option_changes_the_analysis():
+    nominal = json.loads(lvstab("sweep", "--json", "--points", "20").stdout)["onset"]
+    body = json.loads(lvstab("sweep", "--json", "--points", "20", "--model", "body-frame")
+                      .stdout)["onset"]
+    assert not nominal["censored"] and body["censored"]
 
 
 def test_bad_vehicle_file_through_the_cli(tmp_path):

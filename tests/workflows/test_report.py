@@ -92,6 +92,20 @@ def test_every_number_on_the_page_is_the_summary_number(report):
     assert re.findall(r"\d+\.\d+", rest) == []
 
 
+def test_model_form_section_and_conclusions_name_the_form(report):
+    """Issue 10: the page says which model form the probabilities rest on and shows the
+    nominal vehicle under every preset."""
+    page, s = report
+    assert s["model"]["name"] == "paper"
+    assert [r["model"] for r in s["model_forms"]] == ["paper", "consistent-loads", "body-frame"]
+    text = page.read_text()
+    assert "<h2>Model form</h2>" in text
+    keys = {k for k, _, _ in parse(page).numbers}
+    assert {f"model_forms.{i}.onset.mach" for i in range(3)} <= keys
+    conclusion = "".join(part.get("text", "") for part in s["conclusions"])
+    assert "computed under the model form 'paper'" in conclusion
+
+
 def test_summary_numbers_are_consistent(report):
     _, s = report
     assert s["campaign"]["n"] == 64
