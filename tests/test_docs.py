@@ -53,8 +53,10 @@ def test_validation_page_is_the_computed_table():
         assert (error == "bound") == (r.kind == "bound")
         if r.kind == "bound":  # the rigid block's round-off scatter: below the bound, any
             assert float(computed) < float(reference)  # digits (MKL's varies by process)
-        else:  # eigenvalue round-off differs between CPUs (MKL code paths): 1e-6 absorbs it
-            assert float(computed) == pytest.approx(r.computed, rel=1e-6)
+        else:  # eigenvalue round-off differs between CPUs and processes (MKL code paths):
+            # about eps ||A|| / |lambda|, a few 1e-6 for the EI x 1000 row (its ||A|| is
+            # 1000 times the vehicle's), below 1e-9 for the others
+            assert float(computed) == pytest.approx(r.computed, rel=1e-5)
 
 
 def test_readme_starts_with_the_two_commands():
