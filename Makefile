@@ -2,7 +2,7 @@
 PY      := .venv/bin/python
 VENV_OK := .venv/.installed
 
-.PHONY: demo test test-slow lint bench browser clean-venv
+.PHONY: demo test test-slow mutate lint bench browser clean-venv
 
 $(VENV_OK): pyproject.toml
 	test -x $(PY) || python3 -m venv .venv
@@ -27,6 +27,10 @@ browser:
 
 test-slow: $(VENV_OK)
 	$(PY) -m pytest -q -m slow
+
+# Plausible bugs put in one at a time; every one must fail a test (scripts/mutate.py).
+mutate: $(VENV_OK)
+	$(PY) scripts/mutate.py
 
 bench: $(VENV_OK)
 	$(PY) benchmarks/assembly.py

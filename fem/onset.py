@@ -66,8 +66,10 @@ BLOCK = 12  # Mach numbers per march step
 class Onset:
     """Per sample (`n_samples` arrays): onset Mach, type (``flutter``, ``divergence`` or
     ``""`` if censored), bending branch, frequency (rad/s), censored flag, ``at_start``
-    (an elastic branch unstable at the sweep start: onset = start), sweep end,
-    rigid-body onset Mach and type, status (``ok`` or ``failed``) and message."""
+    (an elastic branch unstable at the sweep start: onset = start), ``width`` (of the
+    final bracket the onset was located in: at most ``tol``; 0 at the start or
+    censored), sweep end, rigid-body onset Mach and type, status (``ok`` or ``failed``)
+    and message."""
 
     mach: np.ndarray
     type: np.ndarray
@@ -75,6 +77,7 @@ class Onset:
     frequency: np.ndarray
     censored: np.ndarray
     at_start: np.ndarray
+    width: np.ndarray
     end_mach: np.ndarray
     rigid_mach: np.ndarray
     rigid_type: np.ndarray
@@ -189,11 +192,13 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
         result["mach"][i], result["type"][i], result["branch"][i] = c.value, c.type, c.branch
         result["frequency"][i], result["at_start"][i] = c.frequency, c.at_start
         result["censored"][i] = False
+        result["width"][i] = 0.0 if c.at_start else c.bracket[1] - c.bracket[0]
     failed = march.status != "ok"
     for name, value in (("mach", np.nan), ("censored", False), ("rigid_mach", np.nan)):
         result[name][failed] = value
     return Onset(result["mach"], result["type"], result["branch"], result["frequency"],
-                 result["censored"], result["at_start"], end, result["rigid_mach"],
+                 result["censored"], result["at_start"], result["width"], end,
+                 result["rigid_mach"],
                  result["rigid_type"], march.status, march.message)
 
 
@@ -211,6 +216,7 @@ class _March:
             "mach": grid[:, -1].copy(), "type": np.full(n, "", dtype=object),
             "branch": np.full(n, -1), "frequency": np.full(n, np.nan),
             "censored": np.ones(n, dtype=bool), "at_start": np.zeros(n, dtype=bool),
+            "width": np.zeros(n),
             "rigid_mach": grid[:, -1].copy(), "rigid_type": np.full(n, "", dtype=object)}
         self.brackets: list[Bracket | None] = [None] * n
 

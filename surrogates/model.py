@@ -37,6 +37,7 @@ class Settings:
     seed: int = 0
     validation: float = 0.15
     test: float = 0.15
+    baselines: bool = True  # fit the quadratic surface and the GP for comparison
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -230,10 +231,12 @@ def train(results: pd.DataFrame, config, settings: Settings | None = None, *,
     report["test"] = metrics(y[tk], pred["onset_mean"].to_numpy(), pred["onset_std"].to_numpy())
     known = np.concatenate([fit, val])
     known = known[~c[known]]
-    quad = QuadraticSurface().fit(z[known], y[known])
-    report["rmse_quadratic"] = float(np.sqrt(np.mean((quad.predict(z[tk]) - y[tk]) ** 2)))
-    gp = gaussian_process(z[known], y[known], seed=settings.seed)
-    report["rmse_gp"] = float(np.sqrt(np.mean((gp.predict(z[tk]) - y[tk]) ** 2)))
+    report["rmse_quadratic"] = report["rmse_gp"] = float("nan")
+    if settings.baselines:
+        quad = QuadraticSurface().fit(z[known], y[known])
+        report["rmse_quadratic"] = float(np.sqrt(np.mean((quad.predict(z[tk]) - y[tk]) ** 2)))
+        gp = gaussian_process(z[known], y[known], seed=settings.seed)
+        report["rmse_gp"] = float(np.sqrt(np.mean((gp.predict(z[tk]) - y[tk]) ** 2)))
     report["splits"] = {"train": int(fit.size), "validation": int(val.size),
                         "test": int(test.size)}
     samples = results[results["status"] == "ok"].sort_values("sample")["sample"].to_numpy()

@@ -33,7 +33,7 @@ def test_case_format_claims_hold():
               (moving, "speed", 1, 5, np.pi)]
     for case, vary, lo, hi, stated in claims:
         crit, _ = critical_parameter(case.evaluator(vary), lo, hi, n_rigid=case.mesh.n_rigid)
-        assert crit.value == pytest.approx(stated, abs=5e-3)
+        assert crit.value == pytest.approx(stated, abs=5e-3)  # the page's digits (109.69 ...)
 
 
 def test_validation_page_is_the_computed_table():

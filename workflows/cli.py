@@ -526,15 +526,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
             campaign = open_campaign(out)
             if campaign.config.normalised() != config.normalised():
                 raise InputError(f"--out: {out} holds another campaign; choose another --out")
-            print(f"lvstab demo: continuing the campaign in {out}")
+            print(f"lvstab demo: continuing the campaign in {out}", file=sys.stderr)
         else:
             print(f"lvstab demo: default campaign ({config.design.samples} samples, "
-                  f"{args.workers} local dask workers) -> {out}")
+                  f"{args.workers} local dask workers) -> {out}", file=sys.stderr)
             campaign = create(config, out)
         execute(campaign, client)
-        print("lvstab demo: training the surrogate")
+        print("lvstab demo: training the surrogate", file=sys.stderr)
         metrics = train_campaign(out)
-        print("lvstab demo: reliability report (10^6 surrogate samples, FE-verified band)")
+        print("lvstab demo: reliability report (10^6 surrogate samples, FE-verified band)",
+              file=sys.stderr)
         page = build(out, client)
     s = json.loads((page.parent / "summary.json").read_text())
     mc, rel, nominal = s["campaign"], s["reliability"], s["nominal"]

@@ -57,6 +57,7 @@ def test_batch_members_are_independent(rng):
                          Loads(*(pick(getattr(loads, n)) for n in
                                  ("speed", "acceleration", "dynamic_pressure", "thrust",
                                   "nose_force", "axial_force", "normal_force_slope"))))
+        # the same element integrals in another batch: round-off of the contraction only
         torch.testing.assert_close(together.K[b : b + 1], alone.K, rtol=1e-13, atol=0)
         torch.testing.assert_close(together.C[b : b + 1], alone.C, rtol=1e-13, atol=0)
 
@@ -65,6 +66,7 @@ def test_elastic_stiffness_is_symmetric_psd_with_two_free_free_zero_modes(rng):
     mesh = random_mesh(rng, 5)
     props, _, _ = random_state(rng, mesh, batch=2)
     K = assemble(mesh, props, terms={"M_T", "K_E"}).K
+    # symmetric by construction up to the round-off of sums of products (a few eps)
     torch.testing.assert_close(K, K.transpose(-1, -2), rtol=0, atol=1e-12 * float(K.abs().max()))
     eig = torch.linalg.eigvalsh(K)
     scale = float(eig.abs().max())
@@ -144,6 +146,7 @@ def test_direct_modal_assembly_equals_projection(rng, nose, tail, shared):
     reduced = assemble(mesh, props, loads, zeta=0.01, basis=basis)
     for X, Xr in ((full.M, reduced.M), (full.C, reduced.C), (full.K, reduced.K)):
         expected = basis.transpose(-1, -2) @ X @ basis
+        # the same sums in another order (element by element vs the global product)
         torch.testing.assert_close(Xr, expected, rtol=1e-11, atol=1e-11 * float(X.abs().max()))
 
 
@@ -166,7 +169,7 @@ def test_element_system_products_equal_matrix_products(rng, nose, tail):
             expected = test.T.to(P.dtype) @ P @ (basis.to(P.dtype) @ y[:, :, j, None])
             scale = float(P.abs().max() * basis.abs().max() * test.abs().max())
             torch.testing.assert_close(got[:, :, j], expected[..., 0], rtol=1e-12,
-                                       atol=1e-12 * scale)
+                                       atol=1e-12 * scale)  # round-off of the products
     for basis in (torch.as_tensor(rng.normal(size=(mesh.ndof, 4))),
                   torch.as_tensor(rng.normal(size=(2, mesh.ndof, 4)))):
         diag = system.diagonal(basis)

@@ -38,6 +38,8 @@ def test_reduced_case_corrects_towards_the_full_model():
     actual = np.abs(plain[elastic] - nearest) / np.abs(nearest)
     after = np.abs(corrected[elastic] - nearest) / np.abs(nearest)
     assert actual.min() > 1e-9  # a truncation error well above round-off to correct
+    # as tests/fem/test_eigen.py: the estimate within 4 % measured, the correction removing
+    # >= 96 %; required 25 % and 75 %
     np.testing.assert_allclose(error[elastic], actual, rtol=0.25)
     assert np.all(after <= 0.25 * actual)
 

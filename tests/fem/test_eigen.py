@@ -23,6 +23,8 @@ def test_batched_eigenvalues_match_scipy_loop(rng):
         # compare as sets: sort both by (real, imag) after rounding ties away
         got = np.sort_complex(values[b])
         want = np.sort_complex(ref)
+        # both are LAPACK geev of the same matrix assembled two ways (1e-10 apart); the
+        # near-defective rigid block scatters by up to sqrt(eps ||A||), ~1e-8 ||A||: atol
         np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-8 * np.abs(want).max())
 
 
@@ -33,6 +35,8 @@ def test_eigenvectors_solve_the_state_problem(rng):
     values, vectors = eigenvalues(m, vectors=True)
     A = state_matrix(m).to(torch.complex128)
     residual = A @ vectors - vectors * values[:, None, :]
+    # a backward-stable eigen-solver leaves residuals of a few eps ||A|| ||v||; 1e-9 is
+    # far above that and far below any wrong eigenpair
     assert float(residual.abs().max()) < 1e-9 * float(A.abs().max())
 
 
@@ -41,11 +45,12 @@ def test_free_free_frequencies():
     mesh = Mesh((Segment(1.0, 30, 1.0, 1.0),), p=5)
     omega2, Phi = stationary_modes(*(lambda m: (m.M, m.K))(
         assemble(mesh, Properties.of_mesh(mesh), terms={"M_T", "K_E"})))
+    # 30 elements of p = 5: the discretisation error of mode 4 is below 1e-9 (h^8 rate)
     np.testing.assert_allclose(np.sqrt(omega2[0, 2:6].numpy()), exact, rtol=1e-7)
     M = assemble(mesh, Properties.of_mesh(mesh), terms={"M_T"}).M
     torch.testing.assert_close(Phi.transpose(-1, -2) @ M @ Phi,
                                torch.eye(mesh.ndof, dtype=torch.float64).expand_as(M),
-                               rtol=0, atol=1e-10)
+                               rtol=0, atol=1e-10)  # Cholesky-based: a few eps cond(M)
 
 
 def test_rigid_modes_under_thrust_scatter_but_stay_near_zero():
@@ -108,8 +113,10 @@ def test_reduced_basis_error_estimate_and_correction(rng):
         rows = np.arange(full.shape[0])[:, None]
         actual = np.abs(plain[rows, picks] - nearest) / np.abs(nearest)
         after = np.abs(corrected[rows, picks] - nearest) / np.abs(nearest)
+        # docs/model.md: the estimate lands within 4 % of the true error on such beams;
+        # 25 % leaves room for other random beams without admitting a wrong estimate
         np.testing.assert_allclose(estimate[rows, picks], actual, rtol=0.25)
-        assert np.all(after <= 0.25 * actual)
+        assert np.all(after <= 0.25 * actual)  # it removes >= 96 % measured; 75 % required
         worst.append(actual.max())
     assert worst[0] > worst[1] > worst[2]
 

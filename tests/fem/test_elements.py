@@ -13,6 +13,7 @@ def test_nodal_interpolation(p):
     expected_value[0, 0] = expected_value[1, 2] = 1.0
     expected_slope = np.zeros((2, n_local(p)))
     expected_slope[0, 1] = expected_slope[1, 3] = 1.0
+    # polynomials of degree <= 8 on [0, 1] evaluated in double precision: round-off only
     np.testing.assert_allclose(value, expected_value, atol=1e-14)
     np.testing.assert_allclose(slope, expected_slope, atol=1e-14)
 

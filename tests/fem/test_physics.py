@@ -24,6 +24,7 @@ def test_tabulated_atmosphere_matches_ambiance(rng):
     for want, have in ((ref.density, got.density), (ref.pressure, got.pressure),
                        (ref.speed_of_sound, got.speed_of_sound),
                        (ref.dynamic_viscosity, got.viscosity)):
+        # fem/atmosphere.py: linear interpolation on a 10 m grid is within 1.3e-5
         np.testing.assert_allclose(have, want, rtol=2e-5)
     with pytest.raises(InputError, match="altitude: expected"):
         air(90000.0)
@@ -36,6 +37,7 @@ def test_sutton_example_3_3():
     eps = area_ratio_for_pressure_ratio(p2 / p1, 1.30)
     nozzle = Nozzle(2800.0, 1.30, 355.4, 1.0, eps).sized_for(5000.0, p1, p2)
     perf = nozzle.performance(p1, p2)
+    # Sutton's figures have 3-4 digits: half a unit of the last is about 5e-4 relative
     assert eps == pytest.approx(44.2, rel=5e-4)
     assert nozzle.A_t * 1e4 == pytest.approx(13.88, rel=5e-4)
     assert float(perf.exit_velocity) == pytest.approx(2605, rel=5e-4)
@@ -46,7 +48,7 @@ def test_sutton_example_3_3():
 
 def test_default_motor_gives_5140_kN_at_7_MPa_sea_level():
     v = default_vehicle()
-    assert v.liftoff_thrust(7e6) == pytest.approx(5.14e6, rel=1e-12)
+    assert v.liftoff_thrust(7e6) == pytest.approx(5.14e6, rel=1e-12)  # sized for it: exact
     perf = v.nozzle.performance(7e6, 101325.0)
     assert v.nozzle.A_t == pytest.approx(0.4566, rel=2e-4)  # spec: about 0.4566 m^2
     assert float(perf.mass_flow) == pytest.approx(2006, rel=5e-4)  # about 2006 kg/s

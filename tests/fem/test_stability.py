@@ -39,7 +39,9 @@ def test_divergence_when_the_flutter_branch_is_absent():
         return synthetic(params)[:, [0, 1, 4]]
     crit, _ = critical_parameter(only_real, 0.0, 1.0, n_rigid=1)
     assert crit.type == "divergence"
-    assert crit.value == pytest.approx(0.7, abs=2e-6)
+    # sigma = 2 (x - 0.7) crosses sigma_tol = 1e-6 omega_1 (omega_1 = 1.4, the lowest
+    # elastic |lambda| at the start) at 0.7 + 0.7e-6, which the secant finds exactly
+    assert crit.value == pytest.approx(0.7 + 0.7e-6, abs=1e-12)
 
 
 def test_censored_when_nothing_crosses():
@@ -61,7 +63,7 @@ def test_rigid_branches_unstable_at_the_start_are_not_an_onset():
     """The two rigid-like eigenvalues at +-1e-3 are unstable (sigma > sigma_tol) from the
     start, yet only the elastic crossing at 0.3 counts."""
     crit, _ = critical_parameter(synthetic, 0.0, 1.0, n_rigid=1)
-    assert not crit.at_start and crit.value == pytest.approx(0.3, abs=2e-6)
+    assert not crit.at_start and crit.value == pytest.approx(0.3 + 1.4e-6, abs=1e-12)
 
 
 def test_match_follows_crossing_branches():

@@ -14,6 +14,7 @@ from fem.vehicle import default_vehicle, load_vehicle
 def test_default_vehicle_follows_the_spec_assumptions():
     v = default_vehicle()
     spec = v.spec
+    # the spec's figures are stated to 3-4 digits; each tolerance is half their last digit
     assert v.mesh.n_elem == 56 and v.mesh.length == pytest.approx(40.0)
     for s in spec.segments:  # equal-wall rule for the nose, 546 kg/m for the stages
         assert s.mass_per_length == pytest.approx(546 * np.sqrt(s.I2_over_A / 0.9744), rel=1e-9)
@@ -21,7 +22,7 @@ def test_default_vehicle_follows_the_spec_assumptions():
     stage = v.mesh.element_values("EI")[-1]
     assert stage == pytest.approx(1.364e10, rel=1e-3)  # EI about 1.364e10 N m^2
     assert v.propellant_mass == pytest.approx(0.85 * 546 * 18)
-    assert v.cone_half_angle_deg == pytest.approx(34, abs=0.5)
+    assert v.cone_half_angle_deg == pytest.approx(34, abs=0.5)  # "about 34 degrees"
     assert v.omega1 == pytest.approx(72, rel=0.02)  # about 72 rad/s
     assert v.zeta == pytest.approx(0.05 / (4 * np.pi))
     assert v.motor_front == pytest.approx(22.0)
@@ -92,6 +93,8 @@ def test_batched_trajectories_equal_the_time_domain_reference(rng):
     for i in range(n):
         ref = time_domain(v, p.chamber_pressure[i], p.nose_drag_scale[i], p.friction_scale[i])
         t_burn = ref.t_events[0][0]
+        # both integrators run at rtol 1e-10..1e-11; event location and dense output keep
+        # about 1e-8; 1e-7 (1e-6 for the altitude, an integral of the speed) is their sum
         assert traj.burnout_time[i] == pytest.approx(t_burn, rel=1e-7)
         c_burn = ref.y_events[0][0][0]
         assert traj.burnout_mach[i] == pytest.approx(c_burn / SEA_LEVEL_SPEED_OF_SOUND, rel=1e-7)
@@ -110,6 +113,7 @@ def test_mass_bookkeeping_along_the_trajectory():
     state = batch.state
     # element masses add up to M0 - burned, and the burn rate is the nozzle's flow
     element_mass = (batch.props.rhoA.numpy() * v.mesh.lengths).sum(axis=1)
+    # sums of 56 element masses: round-off only
     np.testing.assert_allclose(element_mass, (v.mass - state.burned).reshape(-1), rtol=1e-12)
     rate = (batch.props.rhoA_dot.numpy() * v.mesh.lengths).sum(axis=1)
     np.testing.assert_allclose(-rate, state.mass_flow.reshape(-1), rtol=1e-12)
@@ -120,7 +124,7 @@ def test_mass_bookkeeping_along_the_trajectory():
                                * np.ones((mach.size, 1)))
     np.testing.assert_allclose(batch.props.rhoI.numpy(), batch.props.rhoA.numpy() * v.I2_over_A)
     # burnout near Mach 2.9 (spec section 7)
-    assert traj.burnout_mach[0] == pytest.approx(2.9, abs=0.05)
+    assert traj.burnout_mach[0] == pytest.approx(2.9, abs=0.05)  # spec: "near Mach 2.9"
 
 
 def test_axial_force_ends():
@@ -130,6 +134,8 @@ def test_axial_force_ends():
     state = traj.at_mach(np.array([0.3, 1.0, 2.5]))
     x = np.array([0.0, v.motor_front - 1e-9, v.motor_front + 1e-9, v.mesh.length])
     P = axial_force(v, state, x)[0]
+    # P is a sum of four terms of the same size: round-off; the jump at l_1 is taken
+    # 2e-9 m apart, where the inertia relief changes P by 1e-6 of p_c A_c
     np.testing.assert_allclose(P[:, 0], state.nose_drag[0], rtol=1e-12)
     np.testing.assert_allclose(P[:, 3], state.thrust[0] - state.chamber_pressure[0] * v.port_area,
                                rtol=1e-9)

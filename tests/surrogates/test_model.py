@@ -51,19 +51,30 @@ def test_ensemble_is_accurate_and_beats_the_quadratic(trained):
     pred = model.predict(test)["onset_mean"].to_numpy()
     rmse = float(np.sqrt(np.mean((pred - test["onset_mach"]) ** 2)))
     spread = float(test["onset_mach"].std())
-    assert rmse < 0.02 * spread  # R^2 > 0.9996
+    # the issue's targets (R^2 >= 0.999, no worse than the quadratic surface), here on a
+    # smooth synthetic function: rmse < 0.02 spread is R^2 > 0.9996
+    assert rmse < 0.02 * spread
     assert report["test"]["rmse"] <= report["rmse_quadratic"]
     assert report["test"]["r2"] > 0.999
 
 
-def test_interval_is_calibrated_on_the_validation_split(trained):
-    """95 % intervals: coverage on fresh data between 85 % and 100 % (the calibration
-    quantile from 60 validation points has a standard error of about 3 %)."""
-    model, _ = trained
-    test = synthetic(1000, 3)
+def test_interval_is_calibrated_with_a_real_upper_bound():
+    """95 % intervals, calibrated on a validation split of 600 runs, on 2000 fresh ones.
+
+    The coverage varies with the calibration quantile (the 95 % point of 600 ratios:
+    standard error sqrt(0.95 * 0.05 / 600) = 0.0089 in coverage) and the test's own
+    binomial spread (sqrt(0.95 * 0.05 / 2000) = 0.0049): 0.0102 together. 3.5 of that
+    gives 0.914..0.986; an interval too wide (a 99.5 % quantile, or 10 times the spread)
+    covers more than 0.99 and fails, one too narrow covers less than 0.91.
+    """
+    model, report = train(synthetic(4000, 6), CONFIG,
+                          Settings(epochs=400, patience=100, baselines=False))
+    assert report["splits"]["validation"] == 600
+    test = synthetic(2000, 7)
     pred = model.predict(test)
     covered = np.abs(pred["onset_mean"] - test["onset_mach"]) <= 1.96 * pred["onset_std"]
-    assert 0.85 <= covered.mean() <= 1.0
+    band = 3.5 * np.hypot(np.sqrt(0.95 * 0.05 / 600), np.sqrt(0.95 * 0.05 / 2000))
+    assert abs(covered.mean() - 0.95) <= band
 
 
 def test_censored_runs_are_not_ordinary_values():
@@ -72,7 +83,9 @@ def test_censored_runs_are_not_ordinary_values():
     truth = synthetic(2000, 5)
     pred = model.predict(truth)
     high = truth["onset_mach"] > cut + 0.03
-    # beyond the censoring Mach the model knows the onset is higher, and says it is censored
+    # beyond the censoring Mach the model knows the onset is higher, and says it is censored;
+    # the thresholds are design targets of the censored loss (one-sided squared error and
+    # the censoring head), with margins of several of the model's test errors (~0.002)
     assert (pred.loc[high, "onset_mean"] > cut - 0.01).mean() > 0.95
     assert pred.loc[high, "p_censored"].mean() > 0.8
     assert pred.loc[truth["onset_mach"] < cut - 0.05, "p_censored"].mean() < 0.1

@@ -72,3 +72,82 @@ def test_at_start_samples_are_failures_and_counted():
     s = summarise(onset, np.array(["flutter", "flutter", "divergence", ""], dtype=object),
                   censored, np.ones(4, dtype=bool), 0.9, at_start=at_start, resamples=50)
     assert s.failed == 2 and s.shares["at_start"] == 0.25
+
+
+def test_clopper_pearson_coverage_is_exact_and_two_sided():
+    """Exact coverage from the binomial pmf (no simulation): for every p on a fine grid
+    the true p lies below the interval with probability <= 2.5 % and above it with
+    probability <= 2.5 %."""
+    for n in (10, 64, 512):
+        k = np.arange(n + 1)
+        limits = np.array([clopper_pearson(int(i), n) for i in k])
+        for p in np.linspace(0.001, 0.999, 250):
+            pmf = stats.binom.pmf(k, n, p)
+            assert pmf[limits[:, 0] > p].sum() <= 0.025 + 1e-12
+            assert pmf[limits[:, 1] < p].sum() <= 0.025 + 1e-12
+
+
+def _campaign_like(seed: int, n: int = 400):
+    """Onsets with censored runs (at 2.8) and failed solves (NaN), as a campaign holds."""
+    rng = np.random.default_rng(seed)
+    onset = rng.normal(1.0, 0.08, n)
+    censored = rng.random(n) < 0.05
+    onset[censored] = 2.8
+    ok = rng.random(n) > 0.04
+    onset[~ok] = np.nan
+    kind = np.where(censored, "", np.where(rng.random(n) < 0.9, "flutter", "divergence"))
+    return onset, kind.astype(object), censored, ok
+
+
+def test_summary_against_an_independent_computation():
+    """Every number of the summary recomputed here with plain NumPy/SciPy: the point
+    estimates exactly; the bootstrap intervals against scipy.stats.bootstrap (percentile,
+    its own resampling), within a tenth of the interval's width (the Monte Carlo error
+    of 2000 resamples at the 2.5 % and 97.5 % points is about 3 % of the width)."""
+    onset, kind, censored, ok = _campaign_like(11)
+    s = summarise(onset, kind, censored, ok, 0.9, seed=3)
+    x, c = onset[ok], censored[ok]
+    n = int(ok.sum())
+    k = int(((x < 0.9) & ~c).sum())
+    assert s.n == n and s.errors == int((~ok).sum()) and s.failed == k
+    assert s.p_failure == k / n  # failed solves are not in the denominator
+    ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
+    assert s.p_failure_ci == pytest.approx((ci.low, ci.high), rel=1e-10)
+    observed = x[~c]
+    assert s.onset_mean == pytest.approx(observed.mean(), rel=1e-14)
+    assert s.onset_std == pytest.approx(observed.std(ddof=1), rel=1e-14)
+    rng = np.random.default_rng(0)
+
+    def scipy_interval(data, statistic):
+        r = stats.bootstrap((data,), statistic, n_resamples=4000, method="percentile",
+                            random_state=rng, vectorized=True)
+        return r.confidence_interval.low, r.confidence_interval.high
+
+    checks = [(s.onset_mean_ci, scipy_interval(observed, lambda a, axis: a.mean(axis=axis))),
+              (s.onset_std_ci, scipy_interval(observed, lambda a, axis: a.std(axis=axis,
+                                                                               ddof=1)))]
+    for name, q in (("q05", 0.05), ("q50", 0.5), ("q95", 0.95)):
+        assert s.quantiles[name]["value"] == pytest.approx(np.quantile(x, q), rel=1e-14)
+        checks.append((s.quantiles[name]["ci"], scipy_interval(
+            x, lambda a, axis, q=q: np.quantile(a, q, axis=axis))))
+    for ours, theirs in checks:
+        width = theirs[1] - theirs[0]
+        assert abs(ours[0] - theirs[0]) <= 0.1 * width and abs(ours[1] - theirs[1]) <= 0.1 * width
+    # the 5 % quantile lies below the median below the 95 % one (q read as 1 - q fails)
+    assert s.quantiles["q05"]["value"] < s.quantiles["q50"]["value"] < s.quantiles["q95"]["value"]
+    assert s.shares["flutter"] == pytest.approx(np.mean(kind[ok] == "flutter"))
+    assert s.shares["censored"] == pytest.approx(np.mean(c))
+
+
+def test_convergence_table_against_prefixes():
+    onset, _, censored, ok = _campaign_like(12, 300)
+    rows = convergence(onset, censored, ok, 0.9)
+    assert [r["n"] for r in rows] == [int(ok[:m].sum()) for m in (8, 16, 32, 64, 128, 256, 300)]
+    for r, m in zip(rows, (8, 16, 32, 64, 128, 256, 300), strict=True):
+        keep = ok[:m]
+        x, c = onset[:m][keep], censored[:m][keep]
+        k = int(((x < 0.9) & ~c).sum())
+        assert r["p_failure"] == k / keep.sum()
+        ci = stats.binomtest(k, int(keep.sum())).proportion_ci(method="exact")
+        assert r["p_failure_ci"] == pytest.approx([ci.low, ci.high], rel=1e-10)
+        assert r["onset_mean"] == pytest.approx(x[~c].mean(), rel=1e-14)

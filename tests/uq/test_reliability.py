@@ -27,8 +27,13 @@ def truth(frame: pd.DataFrame) -> np.ndarray:
             - 0.1 * (frame["chamber_pressure"] - 7e6) / 2.45e5).to_numpy()
 
 
-SIGMA = np.sqrt(0.06**2 + 0.03**2 + 0.1**2)
-P_TRUE = stats.norm.cdf(0.9, 1.05, SIGMA)
+SIGMA = np.sqrt(0.06**2 + 0.03**2 + 0.1**2)  # 0.1204
+P_TRUE = stats.norm.cdf(0.9, 1.05, SIGMA)  # 0.1064
+
+
+def binomial_se(p: float, n: int) -> float:
+    """Standard error of a Monte Carlo fraction of ``n`` samples."""
+    return float(np.sqrt(p * (1 - p) / n))
 
 
 class Biased:
@@ -46,12 +51,14 @@ class Biased:
 def test_verification_removes_the_surrogate_bias():
     """A surrogate 0.004 Mach too high underestimates P; the FE-verified band
     restores it. With every band sample verified the estimate is exact up to the
-    binomial error of 1e6 samples (std ~2e-4 at P ~ 0.07)."""
+    binomial error of 1e6 samples: P = 0.1064, standard error 3.1e-4."""
     model = Biased(0.004, 0.003)
+    se = binomial_se(P_TRUE, 10**6)
     r = surrogate_failure_probability(model, CONFIG, n=10**6, seed=4, verify=truth,
                                       max_verify=10**6)
-    assert r["p_surrogate"] < P_TRUE - 5 * 2.6e-4  # the biased surrogate alone is off
-    assert r["p_failure"] == pytest.approx(P_TRUE, abs=4 * 2.6e-4)
+    # the bias shifts P by about phi(1.246) 0.004 / 0.1204 = 0.0061, twenty standard errors
+    assert r["p_surrogate"] < P_TRUE - 5 * se  # the biased surrogate alone is off
+    assert r["p_failure"] == pytest.approx(P_TRUE, abs=4 * se)  # 4 sigma: 6e-5 false alarms
     assert r["p_failure_ci"][0] <= P_TRUE <= r["p_failure_ci"][1]
 
 
@@ -79,5 +86,7 @@ def test_sobol_indices_of_a_linear_model():
                 "chamber_pressure": 0.1**2}
     for name, v in expected.items():
         share = v / SIGMA**2
+        # S1_conf, ST_conf: SALib's 95 % bootstrap half-widths (1.96 sigma), so 3 of them
+        # are about 6 sigma; the floor 0.01 covers the Saltelli estimators' bias at n = 4096
         assert s[name]["S1"] == pytest.approx(share, abs=max(3 * s[name]["S1_conf"], 0.01))
         assert s[name]["ST"] == pytest.approx(share, abs=max(3 * s[name]["ST_conf"], 0.01))

@@ -13,6 +13,7 @@ def marginal(**kw):
 
 def test_lognormal_has_the_stated_mean_and_std():
     d = marginal(dist="lognormal", mean=7.0e6, std=2.45e5).frozen()
+    # closed-form moments of scipy's lognorm: round-off only
     assert d.mean() == pytest.approx(7.0e6, rel=1e-12)
     assert d.std() == pytest.approx(2.45e5, rel=1e-12)
 
@@ -22,6 +23,7 @@ def test_truncnormal_stays_in_bounds_and_uniform_moments():
     x = t.ppf(np.linspace(1e-9, 1 - 1e-9, 1001))
     assert x.min() >= 0.7 and x.max() <= 1.3
     u = marginal(dist="uniform", low=0.8, high=1.2).frozen()
+    # closed-form moments (pytest's default 1e-6 relative: round-off far below)
     assert u.mean() == pytest.approx(1.0) and u.var() == pytest.approx(0.4**2 / 12)
 
 
@@ -59,6 +61,7 @@ def test_gaussian_copula_gives_the_correlation():
     r = np.corrcoef(x.T)[0, 1]
     # the sample correlation's std is (1 - r^2)/sqrt(n) ~ 0.0045
     assert r == pytest.approx(0.6, abs=4 * (1 - 0.36) / np.sqrt(n))
+    # a correct marginal fails this Kolmogorov-Smirnov test with probability 1e-3
     assert stats.kstest(x[:, 1], stats.norm(5, 2).cdf).pvalue > 1e-3
 
 

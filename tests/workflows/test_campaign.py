@@ -237,3 +237,49 @@ def test_campaign_config_carries_the_model_form():
     assert config.model.preset == "consistent-loads"
     assert config.normalised()["model"]["preset"] == "consistent-loads"
     assert small().model is None  # the vehicle file's own
+
+
+@pytest.mark.parametrize(("samples", "chunk"), [(17, 4), (1, 4), (5, 4)])
+def test_campaigns_of_awkward_sizes_hold_every_sample_once(tmp_path, client, samples, chunk):
+    """Sample counts that do not divide by the chunk (a last short chunk), one sample,
+    chunk + 1: every sample once, and each chunk's rows what the task computes for its
+    samples, row for row."""
+    from workflows.evaluate import evaluate_chunk
+
+    campaign = execute(create(small(samples, chunk), tmp_path / "c"), client, progress=False)
+    assert campaign.manifest["n_chunks"] == -(-samples // chunk)
+    assert status(campaign.path)["status"] == "complete" and not campaign.missing()
+    results = campaign.results()
+    assert results["sample"].tolist() == list(range(samples))
+    solver = campaign.config.solver.model_dump() | {"model": None}
+    for i in range(campaign.manifest["n_chunks"]):
+        rows = campaign.samples.iloc[campaign.chunk_rows(i)].reset_index(drop=True)
+        expected = evaluate_chunk(campaign.vehicle, solver, campaign.config.mach.model_dump(),
+                                  rows)
+        stored = pd.read_parquet(campaign.part_path(i))
+        pd.testing.assert_frame_equal(stored, expected)
+
+
+def test_integrity_checks_refuse_changed_inputs_and_mixed_parts(tmp_path, client):
+    campaign = execute(create(small(8, 4), tmp_path / "c"), client, progress=False)
+    path = campaign.path
+    # a changed vehicle.yaml
+    original = (path / "vehicle.yaml").read_text()
+    (path / "vehicle.yaml").write_text(original.replace("port_area: 0.5", "port_area: 0.6"))
+    with pytest.raises(StorageError, match=r"config\.yaml or vehicle\.yaml changed"):
+        open_campaign(path)
+    (path / "vehicle.yaml").write_text(original)
+    # a changed samples.parquet (one value)
+    original = (path / "samples.parquet").read_bytes()
+    samples = pd.read_parquet(path / "samples.parquet")
+    samples.loc[3, "stiffness_scale"] *= 1.01
+    samples.to_parquet(path / "samples.parquet", index=False)
+    with pytest.raises(StorageError, match=r"samples\.parquet is missing or changed"):
+        open_campaign(path)
+    (path / "samples.parquet").write_bytes(original)
+    assert open_campaign(path).results()["sample"].tolist() == list(range(8))
+    # mixed parts: chunk 1's rows stored as chunk 0
+    (path / "results" / "part-00000.parquet").write_bytes(
+        (path / "results" / "part-00001.parquet").read_bytes())
+    with pytest.raises(StorageError, match="holds samples that are not those of chunk 0"):
+        open_campaign(path).results()

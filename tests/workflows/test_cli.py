@@ -89,6 +89,8 @@ def test_critical_is_the_table1_coalescence(case):
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert data["type"] == "flutter"
+    # the paper's 11.11 and 23.078 to half a unit of their last digit (its Table 1 and
+    # the coalescence row of docs/validation.md)
     assert data["critical"] / 9.869604401 == pytest.approx(11.11, rel=5e-4)
     assert data["frequency"] == pytest.approx(23.078, rel=1e-3)
 
@@ -146,3 +148,29 @@ def test_argument_errors_are_one_line(args, message):
     assert out.returncode == 2 and out.stdout == ""
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(message), out.stderr
+
+
+def test_eig_count_limits_the_table(case):
+    out = lvstab("eig", str(case), "--count", "6")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert len(lines) == 1 + 6 + 1 and lines[-1] == "(158 more; --count N or --json for all)"
+    rows = [line.split() for line in lines[1:7]]
+    assert [int(r[0]) for r in rows] == [1, 2, 3, 4, 5, 6]
+    full = json.loads(lvstab("eig", str(case), "--json").stdout)["eigenvalues"]
+    for r, (re, im) in zip(rows, full, strict=False):
+        # printed with 10 significant digits ("%.10g"): 1e-9 relative is the last digit
+        assert float(r[1]) == pytest.approx(re, rel=1e-9, abs=1e-9)
+        assert float(r[2]) == pytest.approx(im, rel=1e-9, abs=1e-9)
+
+
+def test_validate_markdown_is_the_documented_table():
+    out = lvstab("validate", "--markdown")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert lines[0] == "| case | reference | computed | rel. error | pass |"
+    assert lines[1] == "|---|---|---|---|---|"
+    page = (Path(__file__).parents[2] / "docs/validation.md").read_text()
+    for line in lines[2:]:
+        name = line.split("|")[1].strip()
+        assert f"| {name} |" in page and line.endswith("| yes |")

@@ -77,3 +77,62 @@ def test_reliability_and_sobol(campaign, model):
     out = lvstab("surrogate", "sobol", str(campaign), "--samples", "1024", "--json")
     s = json.loads(out.stdout)
     assert max(s, key=lambda k: s[k]["ST"]) == "stiffness_scale"
+
+
+def test_campaign_status_and_summary_of_a_complete_campaign(campaign):
+    """status and summary on the success path, the summary checked against the stored
+    results with the test's own arithmetic (Clopper-Pearson from scipy's binomtest)."""
+    from scipy import stats
+
+    out = lvstab("campaign", "status", str(campaign), "--json")
+    assert out.returncode == 0, out.stderr
+    st = json.loads(out.stdout)
+    assert st["status"] == "complete" and st["samples"] == st["computed"] == 64
+    assert st["chunks"] == 4 and st["chunks_missing"] == 0
+    parts = sorted((campaign / "results").glob("part-*.parquet"))
+    results = pd.concat(pd.read_parquet(p) for p in parts)
+    ok = results[results["status"] == "ok"]
+    k = int(((ok["onset_mach"] < 0.9) & ~ok["censored"]).sum())
+    ci = stats.binomtest(k, 64).proportion_ci(confidence_level=0.95, method="exact")
+    text = lvstab("campaign", "summary", str(campaign)).stdout
+    assert f"P(onset < 0.9)     {k / 64:.4f}  (95 % Clopper-Pearson {ci.low:.4f} .. " \
+           f"{ci.high:.4f}; {k} of 64)" in text
+    assert f"onset q50          {ok['onset_mach'].quantile(0.5):.4f}" in text
+
+
+def test_train_with_a_separate_test_campaign(campaign, tmp_path):
+    other = tmp_path / "other"
+    run = lvstab("campaign", "run", "--out", str(other), "--samples", "16", "--seed", "99",
+                 "--no-progress")
+    assert run.returncode == 0, run.stderr
+    out = lvstab("surrogate", "train", str(campaign), "--out", str(tmp_path / "m"), "--test",
+                 str(other))
+    assert out.returncode == 0, out.stderr
+    t = json.loads((tmp_path / "m" / "metadata.json").read_text())["metrics"]["separate_test"]
+    assert t["n"] == 16 and t["rmse"] < 0.01  # 64 training runs; onsets spread ~0.05
+    assert (f"separate campaign (16 runs): RMSE {t['rmse']:.6g}, R^2 {t['r2']:.6g}, "
+            f"coverage {t['coverage95']:.3f}") in out.stdout
+
+
+def test_report_command(campaign, model):
+    out = lvstab("report", str(campaign), "--samples", "20000", "--verify", "8")
+    assert out.returncode == 0, out.stderr
+    page = campaign / "report" / "index.html"
+    assert out.stdout.strip() == f"report: {page}"
+    summary = json.loads((page.parent / "summary.json").read_text())
+    assert summary["campaign"]["n"] == 64 and summary["reliability"]["n"] == 20000
+    assert "<h2>Model form</h2>" in page.read_text()
+
+
+def test_demo_runs_the_main_job_end_to_end(tmp_path):
+    """The main job at a small size: campaign, surrogate, report, headline numbers."""
+    out_dir = tmp_path / "demo"
+    out = lvstab("demo", "--samples", "32", "--out", str(out_dir), "--json")
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout)
+    assert r["report"] == str(out_dir / "report" / "index.html")
+    assert (out_dir / "report" / "index.html").is_file()
+    assert 0 <= r["p_failure_ci"][0] <= r["p_failure"] <= r["p_failure_ci"][1] <= 1
+    assert r["nominal_onset"] == pytest.approx(1.0525, abs=5e-4)  # the full model's, 4 digits
+    assert [f["model"] for f in r["model_forms"]] == ["paper", "consistent-loads", "body-frame"]
+    assert "lvstab demo: training the surrogate" in out.stderr  # progress, not on stdout

@@ -20,6 +20,8 @@ def test_vehicle_show_json():
     out = lvstab("vehicle", "show", "--json")
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
+    # the spec's "about 21.5 t" and "about 72 rad/s" to their last digit; the thrust the
+    # throat is sized for, exactly
     assert data["mass"] == pytest.approx(21.5e3, rel=1e-3)
     assert data["thrust"] == pytest.approx(5.14e6, rel=1e-9)
     assert 19 < data["center_of_mass"] < 22
@@ -59,7 +61,7 @@ def test_pc_profile_moves_the_onset():
     base = json.loads(lvstab("sweep", "--json", "--points", "20").stdout)["onset"]["mach"]
     more = json.loads(lvstab("sweep", "--json", "--points", "20", "--pc-profile",
                              "0:1,0.5:1.5,3:1.5").stdout)["onset"]["mach"]
-    assert more != pytest.approx(base, abs=1e-3)
+    assert more != pytest.approx(base, abs=1e-3)  # moves by more than the bisection tolerance
 
 
 def test_thrust_sweep_velocity_terms_lower_the_critical_thrust(tmp_path):
@@ -122,6 +124,7 @@ def test_model_form_table():
     assert list(rows) == ["paper", "consistent-loads", "body-frame"]
     assert set(rows["paper"]["onset"]) == {"mach", "type", "branch", "frequency", "censored",
                                            "at_start"}
+    # the review's numbers as stated (1.0525 to 4 digits, "about 1.25", "+-4.6i")
     assert rows["paper"]["onset"]["mach"] == pytest.approx(1.0525, abs=5e-4)
     assert rows["consistent-loads"]["onset"]["mach"] == pytest.approx(1.25, abs=0.01)
     assert rows["body-frame"]["onset"]["censored"] and rows["body-frame"]["onset"]["type"] is None

@@ -10,7 +10,34 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workflows.report import fmt, lookup
+
+def value_at(summary: dict, key: str):
+    """The test's own walk of a dotted key (list indices as numbers)."""
+    node = summary
+    for part in key.split("."):
+        node = node[int(part)] if part.isdigit() and isinstance(node, list) else node[part]
+    return node
+
+
+def shown(key: str, value) -> str:
+    """How docs/report.md says a number is shown, restated here: probabilities with four
+    decimals, Sobol indices, shares and coverage with three, R^2 with four, errors in
+    Mach as x.xxe-yy, counts as integers, other numbers with four decimals (four
+    significant digits from 1e5 up)."""
+    last = key.rsplit(".", 1)[-1]
+    if value is None or isinstance(value, bool):
+        return str(value)
+    if isinstance(value, int):
+        return str(value)
+    if key.startswith(("campaign.p_failure", "reliability.p_")) or last == "p_failure":
+        return f"{value:.4f}"
+    if key.startswith("sobol.") or "shares" in key or last == "coverage95":
+        return f"{value:.3f}"
+    if last == "r2":
+        return f"{value:.4f}"
+    if last in ("rmse", "mae", "max_error", "rmse_quadratic", "rmse_gp"):
+        return f"{value:.2e}"
+    return f"{value:.4g}" if abs(value) >= 1e5 else f"{value:.4f}"
 
 
 @pytest.fixture(scope="module")
@@ -78,9 +105,9 @@ def test_every_number_on_the_page_is_the_summary_number(report):
     page, summary = report
     p = parse(page)
     assert len(p.numbers) > 60
-    for key, value, shown in p.numbers:
-        assert json.loads(value) == lookup(summary, key), key
-        assert shown == fmt(key, lookup(summary, key)), key
+    for key, value, text in p.numbers:
+        assert json.loads(value) == value_at(summary, key), key
+        assert text == shown(key, value_at(summary, key)), key
     # the headline and the table must show the campaign's own estimate
     keys = {k for k, _, _ in p.numbers}
     assert {"campaign.p_failure", "campaign.p_failure_ci.0", "reliability.p_failure",
@@ -107,13 +134,24 @@ def test_model_form_section_and_conclusions_name_the_form(report):
 
 
 def test_summary_numbers_are_consistent(report):
-    _, s = report
+    """The summary against the campaign's own results, computed here."""
+    import pandas as pd
+
+    page, s = report
+    parts = sorted((page.parents[1] / "results").glob("part-*.parquet"))
+    results = pd.concat(pd.read_parquet(p) for p in parts)
+    ok = results[results["status"] == "ok"]
+    k = int(((ok["onset_mach"] < s["campaign"]["m_req"]) & ~ok["censored"]).sum())
+    assert s["campaign"]["p_failure"] == k / len(ok) and s["campaign"]["failed"] == k
+    assert 0 <= s["reliability"]["p_failure"] <= 1
     assert s["campaign"]["n"] == 64
     low, high = s["campaign"]["p_failure_ci"]
     assert low <= s["campaign"]["p_failure"] <= high
     assert s["reliability"]["plain_monte_carlo"]["p_failure"] == s["campaign"]["p_failure"]
+    # nearly additive onset: total indices sum to about 1; 0.15 covers the Saltelli
+    # estimators' error at the report's sample size (their 95 % half-widths, ~0.02 each)
     assert sum(v["ST"] for v in s["sobol"].values()) == pytest.approx(1, abs=0.15)
-    assert 0.8 < s["nominal"]["onset_mach"] < 1.5
+    assert s["nominal"]["onset_mach"] == pytest.approx(1.0525, abs=5e-4)  # 4 digits
 
 
 def test_page_renders_in_headless_chromium(report, tmp_path):
@@ -132,5 +170,7 @@ def test_page_renders_in_headless_chromium(report, tmp_path):
     assert shot.is_file(), out.stderr[-1000:]
     pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)
     assert pixels.shape[0] >= 2000
-    ink = (pixels < 200).mean()  # text, tables and figures
+    # text, tables and figures cover some, not all, of the page: a blank page has no ink,
+    # an error page or a black render nearly all (the rendered report measures ~0.1)
+    ink = (pixels < 200).mean()
     assert 0.02 < ink < 0.6 and pixels.std() > 20

@@ -1,0 +1,256 @@
+"""Mutation check: plausible bugs put into the code one at a time, each against the
+tests that cover it; every one must make a test fail.
+
+    python scripts/mutate.py [--json] [--only NAME ...] [--list]
+
+Each mutation replaces one exact snippet (or a few, for a bug made in the code and in
+its test oracle alike) and runs its tests. The tree is restored after every run,
+whatever happens: the original files are copied to ``.mutate-backup/`` first and
+copied back in a ``finally`` (and on SIGTERM, and at the next start if a run was
+killed). A snippet that no longer occurs exactly once is an error: keep the list
+current as the code moves.
+
+JSON (``--json``, the last line): ``mutations``, ``killed``, ``survived`` (names),
+``seconds``.
+"""
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BACKUP = ROOT / ".mutate-backup"
+
+
+@dataclass(frozen=True)
+class Mutation:
+    name: str
+    edits: tuple[tuple[str, str, str], ...]  # (file, old, new)
+    tests: tuple[str, ...]  # pytest arguments
+
+
+def m(name: str, file: str, old: str, new: str, *tests: str) -> Mutation:
+    return Mutation(name, ((file, old, new),), tests)
+
+
+MUTATIONS = [
+    # -- FE core ------------------------------------------------------------------------
+    Mutation("K_I sign flipped in the code and the loop oracle alike", (
+        ("fem/terms.py", 'Term("K_I", "K", -1,', 'Term("K_I", "K", +1,'),
+        ("fem/reference.py", 'k -= sign("K_I") * dx', 'k += sign("K_I") * dx')),
+        ("tests/fem/test_terms_table.py",)),
+    m("C_1 not skew", "fem/terms.py",
+      "Integral(0, 1, lambda f: f.rhoA * f.c, skew=True)",
+      "Integral(0, 1, lambda f: f.rhoA * f.c, skew=False)", "tests/fem/test_assembly.py"),
+    m("tail follower at (w_x, w) instead of (w, w_x)", "fem/assembly.py",
+      'followers = [(-1, 2, 3, loads.thrust, "K_nc1")',
+      'followers = [(-1, 3, 2, loads.thrust, "K_nc1")', "tests/fem/test_assembly.py"),
+    m("too few Gauss points", "fem/quadrature.py", "    return p + 2\n", "    return p\n",
+      "tests/fem/test_assembly.py"),
+    m("interior mode without its zero slope at xi = 1", "fem/elements.py",
+      "bubble = xi**2 * (1 - xi) ** 2", "bubble = xi**2 * (1 - xi)",
+      "tests/fem/test_validation.py"),
+    m("one rigid-body mode for a free-free beam", "fem/mesh.py",
+      "return max(0, 2 - constraints)", "return max(0, 1 - constraints)",
+      "tests/fem/test_stability.py", "tests/fem/test_eigen.py"),
+    m("state matrix with +M^-1 K", "fem/eigen.py",
+      "cholesky(m.M)).neg_()", "cholesky(m.M))", "tests/fem/test_eigen.py"),
+    m("near-axis correction picks the far eigenvalues", "fem/eigen.py",
+      "pick = (values.real > -band * values.abs()) & (values.imag >= 0)",
+      "pick = (values.real < -band * values.abs()) & (values.imag >= 0)",
+      "tests/fem/test_reduced_flight.py"),
+    m("unstable only above 1e-3 omega_1", "fem/stability.py",
+      "SIGMA_TOL = 1e-6  # relative to omega_1", "SIGMA_TOL = 1e-3  # relative to omega_1",
+      "tests/fem/test_stability.py"),
+    m("tracking without the predictor", "fem/stability.py",
+      "values + slope * (params - last)[:, None]", "values + 0 * slope",
+      "tests/fem/test_stability.py", "-k", "crossing"),
+    m("case files: the load multiplier leaves the followers", "fem/case.py",
+      "thrust=t(load_factor * ld.follower.tail)", "thrust=t(ld.follower.tail)",
+      "tests/fem/test_validation.py"),
+    # -- the onset search ---------------------------------------------------------------
+    m("an instability at the sweep start dropped", "fem/onset.py",
+      "at_start=g == 0)", "at_start=False)", "tests/fem/test_onset.py", "-k", "start"),
+    m("the old 0.05 Mach grid", "fem/onset.py",
+      "W_MIN = 0.01  # Mach", "W_MIN = 0.05  # Mach", "tests/fem/test_onset.py", "-k",
+      "narrower"),
+    m("bisection tolerance x50", "fem/onset.py", "tol: float = 1e-3,", "tol: float = 5e-2,",
+      "tests/fem/test_onset.py", "-k", "located"),
+    # -- the vehicle in flight ----------------------------------------------------------
+    m("damping frequency not scaled with sqrt(stiffness_scale): full model", "fem/flight.py",
+      "omega1 = vehicle.omega1 * np.sqrt(stiffness)", "omega1 = vehicle.omega1 * stiffness**0",
+      "tests/fem/test_reduced_flight.py"),
+    m("damping frequency not scaled with sqrt(stiffness_scale): kernel",
+      "fem/reduced_flight.py",
+      '"damping": 2 * self.vehicle.zeta * np.sqrt(s) / self.vehicle.omega1',
+      '"damping": 2 * self.vehicle.zeta / self.vehicle.omega1 + 0 * s',
+      "tests/fem/test_onset.py", "-k", "perturbed_parameters"),
+    m("normal_force_scale ignored: kernel", "fem/reduced_flight.py",
+      '"q_nfs": q * nfs,', '"q_nfs": q,', "tests/fem/test_onset.py", "-k",
+      "perturbed_parameters"),
+    m("normal_force_scale ignored: full model", "fem/flight.py",
+      "dCN = np.repeat(p.normal_force_scale, m)[:, None, None] * dCN[None]",
+      "dCN = np.repeat(p.normal_force_scale ** 0, m)[:, None, None] * dCN[None]",
+      "tests/fem/test_reduced_flight.py"),
+    m("burned propellant left in the mass matrix", "fem/reduced_flight.py",
+      'for key, sign in (("rhoA0", "one"), ("u", "minus_b")):',
+      'for key, sign in (("rhoA0", "one"), ("u", "one")):', "tests/fem/test_reduced_flight.py"),
+    m("skin friction left out of the acceleration", "fem/trajectory.py",
+      "sensed = (perf.thrust - f_s - p_x * v.mesh.length) / mass",
+      "sensed = (perf.thrust - f_s) / mass", "tests/fem/test_vehicle.py"),
+    m("exit velocity without the square root (the paper's misprint)", "fem/propulsion.py",
+      "V_e = np.sqrt(2 * g / (g - 1) * R * T * (1 - ratio ** ((g - 1) / g)))",
+      "V_e = (2 * g / (g - 1) * R * T * (1 - ratio ** ((g - 1) / g)))",
+      "tests/fem/test_physics.py"),
+    m("cone drag constant off by ten", "fem/aerodynamics.py",
+      "return (0.083 + 0.096 / m**2)", "return (0.83 + 0.096 / m**2)",
+      "tests/fem/test_physics.py"),
+    m("density and pressure swapped in the atmosphere table", "fem/atmosphere.py",
+      "values = np.stack([a.density, a.pressure, a.speed_of_sound, a.dynamic_viscosity])",
+      "values = np.stack([a.pressure, a.density, a.speed_of_sound, a.dynamic_viscosity])",
+      "tests/fem/test_physics.py"),
+    m("body frame keeps C_rho", "fem/model_form.py",
+      '''"body-frame": {"thrust_split": "consistent", "velocity_terms": "off",
+                   "mass_rate_damping": "off"},''',
+      '''"body-frame": {"thrust_split": "consistent", "velocity_terms": "off",
+                   "mass_rate_damping": "on"},''', "tests/fem/test_model_form.py"),
+    m("consistent split as the paper's", "fem/flight.py",
+      "        return state.thrust - closure, closure",
+      "        return state.thrust, np.zeros_like(closure)", "tests/fem/test_model_form.py"),
+    # -- uncertainty quantification -----------------------------------------------------
+    m("p_failure divided by all samples, failed solves included", "uq/estimators.py",
+      'n=n, failed=k, m_req=m_req, p_failure=k / n if n else float("nan"),',
+      'n=n, failed=k, m_req=m_req, p_failure=k / onset.size if n else float("nan"),',
+      "tests/uq/test_estimators.py"),
+    m("quantile q read as 1 - q", "uq/estimators.py",
+      '"value": float(np.quantile(x, q)) if n else float("nan"),',
+      '"value": float(np.quantile(x, 1 - q)) if n else float("nan"),',
+      "tests/uq/test_estimators.py"),
+    m("Clopper-Pearson lower limit at alpha instead of alpha / 2", "uq/estimators.py",
+      "stats.beta.ppf(alpha / 2, k, n - k + 1)", "stats.beta.ppf(alpha, k, n - k + 1)",
+      "tests/uq/test_estimators.py"),
+    m("lognormal with the coefficient of variation unsquared", "uq/distributions.py",
+      "sigma2 = np.log1p((self.std / self.mean) ** 2)", "sigma2 = np.log1p(self.std / self.mean)",
+      "tests/uq/test_sampling.py"),
+    m("Latin hypercube silently plain Monte Carlo", "uq/sampling.py",
+      "return qmc.LatinHypercube(d, seed=rng).random(n)", "return rng.random((n, d))",
+      "tests/uq/test_sampling.py"),
+    # -- campaigns ----------------------------------------------------------------------
+    m("n_chunks rounded down", "workflows/campaign.py",
+      '"n_chunks": -(-n // config.solver.chunk)', '"n_chunks": max(1, n // config.solver.chunk)',
+      "tests/workflows/test_campaign.py", "-k", "awkward"),
+    m("the samples-hash check removed", "workflows/campaign.py",
+      'if not samples_path.is_file() or _file_digest(samples_path) != manifest["samples_hash"]:',
+      "if not samples_path.is_file():", "tests/workflows/test_campaign.py", "-k", "integrity"),
+    m("the config hash ignores the vehicle", "workflows/config.py",
+      'text = json.dumps({"config": self.normalised(), "vehicle": vehicle}, sort_keys=True)',
+      'text = json.dumps({"config": self.normalised()}, sort_keys=True)',
+      "tests/workflows/test_campaign.py", "-k", "integrity"),
+    m("parts not checked against their chunk", "workflows/campaign.py",
+      'if not np.array_equal(frame["sample"].to_numpy(), expected):',
+      'if not np.array_equal(frame["sample"].to_numpy(), frame["sample"].to_numpy()):',
+      "tests/workflows/test_campaign.py", "-k", "integrity"),
+    # -- surrogate and report -----------------------------------------------------------
+    m("calibration quantile 0.95 -> 0.995", "surrogates/model.py",
+      "model.calibration = float(np.quantile(ratio, 0.95) / Z95)",
+      "model.calibration = float(np.quantile(ratio, 0.995) / Z95)",
+      "tests/surrogates/test_model.py", "-k", "calibrated"),
+    m("the predicted interval x 10", "surrogates/model.py",
+      '"onset_std": (self.calibration * spread).astype(float),',
+      '"onset_std": (10 * self.calibration * spread).astype(float),',
+      "tests/surrogates/test_model.py", "-k", "calibrated"),
+    m("every failure probability on the report page x 100", "workflows/report.py",
+      "f\"{jinja2.utils.markupsafe.escape(fmt(key, value))}</span>\")",
+      "f\"{jinja2.utils.markupsafe.escape(fmt(key, value * 100 if 'p_failure' in key "
+      "else value))}</span>\")", "tests/workflows/test_report.py", "-k", "summary_number"),
+]
+
+
+def restore() -> None:
+    """Copy every backed-up file back (after a run, or a run that was killed)."""
+    if not BACKUP.is_dir():
+        return
+    for saved in BACKUP.rglob("*"):
+        if saved.is_file():
+            shutil.copy2(saved, ROOT / saved.relative_to(BACKUP))
+    shutil.rmtree(BACKUP)
+
+
+def apply(mutation: Mutation) -> None:
+    for file, old, new in mutation.edits:
+        path = ROOT / file
+        text = path.read_text()
+        if text.count(old) != 1:
+            raise SystemExit(f"mutation {mutation.name!r}: the snippet occurs "
+                             f"{text.count(old)} times in {file}; update scripts/mutate.py")
+        saved = BACKUP / file
+        if not saved.exists():
+            saved.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(path, saved)
+        path.write_text(text.replace(old, new))
+
+
+def run_tests(tests: tuple[str, ...], timeout: int) -> tuple[bool, float]:
+    """Whether the tests pass, and the seconds they took."""
+    start = time.perf_counter()
+    try:
+        out = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p",
+                              "no:cacheprovider", *tests], cwd=ROOT, capture_output=True,
+                             timeout=timeout, env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+        passed = out.returncode == 0
+    except subprocess.TimeoutExpired:
+        passed = False  # a hang is caught too
+    return passed, time.perf_counter() - start
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="names (substrings) to run")
+    parser.add_argument("--list", action="store_true", help="list the mutations and stop")
+    parser.add_argument("--timeout", type=int, default=900, help="seconds per test run")
+    args = parser.parse_args()
+    chosen = [mu for mu in MUTATIONS
+              if not args.only or any(o in mu.name for o in args.only)]
+    if args.list:
+        for mu in chosen:
+            print(f"{mu.name:<72} {' '.join(mu.tests)}")
+        return 0
+    restore()  # a killed earlier run left its backups
+    signal.signal(signal.SIGTERM, lambda *_: (restore(), sys.exit(143)))
+    started = time.perf_counter()
+    # every selection of tests must pass on the unmutated tree, or a "kill" means nothing
+    for tests in dict.fromkeys(mu.tests for mu in chosen):
+        passed, _ = run_tests(tests, args.timeout)
+        if not passed:
+            raise SystemExit(f"the unmutated tree fails {' '.join(tests)}: fix that first")
+    rows = []
+    for mu in chosen:
+        try:
+            apply(mu)
+            passed, seconds = run_tests(mu.tests, args.timeout)
+        finally:
+            restore()
+        rows.append((mu.name, not passed, seconds))
+        if not args.json:
+            print(f"{'killed' if not passed else 'SURVIVED':<9} {seconds:6.1f} s  {mu.name}",
+                  flush=True)
+    survived = [name for name, killed, _ in rows if not killed]
+    result = {"mutations": len(rows), "killed": len(rows) - len(survived), "survived": survived,
+              "seconds": time.perf_counter() - started}
+    if not args.json:
+        print(f"{result['killed']} of {result['mutations']} mutations caught"
+              + (f"; survived: {', '.join(survived)}" if survived else ""))
+    print(json.dumps(result))
+    return 0 if not survived else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
