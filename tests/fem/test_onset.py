@@ -111,12 +111,19 @@ def test_a_branch_unstable_at_the_sweep_start_is_the_onset(vehicle):
 
 def test_a_window_narrower_than_the_old_grid_is_found(vehicle):
     """A chamber pressure spike between Mach 0.6 and 0.65 makes bending mode 1 flutter
-    inside it; the old 0.05 grid stepped over it and reported 1.0524."""
-    spike = tabulated_profile([0, 0.6, 0.625, 0.65], [1, 1, 2, 1])
+    inside it; the old 0.05 grid stepped over it and reported 1.0524. Given as a plain
+    function the spike has no knots for the grid to hold: the 0.01 spacing alone finds
+    it (the window is about 0.03 wide); as a tabulated profile its knots are held too."""
+    def spike(mach):
+        return np.interp(mach, [0, 0.6, 0.625, 0.65], [1, 1, 2, 1])
+
     o = onset_mach(vehicle, Parameters(), profile=spike).as_dict()
     assert 0.6 < o["mach"] < 0.65 and o["type"] == "flutter" and o["branch"] == 1
-    full = onset_mach(vehicle, Parameters(), profile=spike, method="full").as_dict()
-    assert full["mach"] == pytest.approx(o["mach"], abs=1e-4)  # as the convergence test
+    tabulated = tabulated_profile([0, 0.6, 0.625, 0.65], [1, 1, 2, 1])
+    knots = onset_mach(vehicle, Parameters(), profile=tabulated).as_dict()
+    assert knots["mach"] == pytest.approx(o["mach"], abs=1e-6)  # the same crossing
+    full = onset_mach(vehicle, Parameters(), profile=tabulated, method="full").as_dict()
+    assert full["mach"] == pytest.approx(o["mach"], abs=1e-4)  # as the convergence test  # as the convergence test
 
 
 def test_the_grid_never_steps_over_w_min_and_holds_the_knots():
