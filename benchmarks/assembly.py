@@ -38,9 +38,9 @@ import torch
 from fem.assembly import DTYPE, Loads, Properties, assemble, element_system
 from fem.eigen import ReducedBasis, eigenvalues, state_matrix
 from fem.mesh import Mesh, Segment
-from fem.reference import loop_assemble
 from fem.stability import rigid_mask
 from fem.terms import ALL_TERMS
+from tests.oracle import loop_assemble
 
 torch.set_num_threads(1)
 

@@ -1,9 +1,9 @@
 """Onset kernel benchmark, one thread, one run.
 
-The batched kernel (`fem.onset.onset_mach`: a march on a grid no coarser than 0.01
+The batched kernel (`fem.flight.onset.onset_mach`: a march on a grid no coarser than 0.01
 Mach in the stationary modal basis with the near-axis truncation correction, batched
 bisection) against a plain baseline with the same definition on a dense grid
-(`fem.reference.loop_onset`: loop assembly, full model, SciPy eigenvalues at every
+(`tests.oracle.loop_onset`: loop assembly, full model, SciPy eigenvalues at every
 point of a uniform 0.01 Mach grid from 0.05 to 2.8, an elastic branch unstable at the
 start gives the start, else linear interpolation of sigma at the first crossing), on
 the default vehicle and perturbed ones drawn from the default campaign's
@@ -32,10 +32,10 @@ import time
 import numpy as np
 import torch
 
-from fem.onset import onset_mach
-from fem.parameters import Parameters
-from fem.reference import loop_onset
-from fem.vehicle import default_vehicle
+from fem.flight.onset import onset_mach
+from fem.flight.parameters import Parameters
+from fem.flight.vehicle import default_vehicle
+from tests.oracle import loop_onset
 
 torch.set_num_threads(1)
 

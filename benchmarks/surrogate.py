@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from fem.schema import validate
+from lvstab.schema import validate
 from surrogates.jobs import evaluate_on, train_campaign
 from surrogates.model import OnsetSurrogate
 from workflows.campaign import open_campaign, run

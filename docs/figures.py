@@ -12,14 +12,14 @@ from pathlib import Path
 import numpy as np
 
 from fem.eigen import eigenvalues
-from fem.flight import flight_system, trajectories
-from fem.paper import comparison
-from fem.parameters import Parameters
+from fem.flight.paper import comparison
+from fem.flight.parameters import Parameters
+from fem.flight.states import flight_system, trajectories
+from fem.flight.sweep import mach_sweep, model_form_table, term_table, thrust_sweep
+from fem.flight.trajectory import tabulated_profile
+from fem.flight.vehicle import default_vehicle
 from fem.stability import rigid_mask
-from fem.sweep import mach_sweep, model_form_table, term_table, thrust_sweep
 from fem.terms import ALL_TERMS
-from fem.trajectory import tabulated_profile
-from fem.vehicle import default_vehicle
 from workflows.plots import root_locus, thrust_locus
 
 PC_PROFILE = "0:1,0.5:1.2,1.0:1.5,3.0:1.5"

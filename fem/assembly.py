@@ -16,11 +16,11 @@ import numpy as np
 import torch
 
 from fem.elements import reference_basis, slope_dofs
-from fem.errors import InputError
 from fem.mesh import Mesh
 from fem.modes import first_elastic_frequency
 from fem.quadrature import element_rule
 from fem.terms import ALL_TERMS, TERMS, Fields, check_terms
+from lvstab.errors import InputError
 
 DTYPE = torch.float64
 BLOCK_STATES = 64  # flight states per block where per-state temporaries are large

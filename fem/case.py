@@ -15,10 +15,10 @@ from pydantic import Field, model_validator
 
 from fem.assembly import DTYPE, ElementSystem, Loads, Matrices, Properties, element_system
 from fem.eigen import ReducedBasis, ReducedSolution, eigenvalues
-from fem.errors import InputError
 from fem.mesh import Mesh, Segment
-from fem.schema import Strict, load_model, validate
 from fem.terms import ALL_TERMS
+from lvstab.errors import InputError
+from lvstab.schema import Strict, load_model, validate
 
 
 class SegmentSpec(Strict):

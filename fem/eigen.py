@@ -12,10 +12,10 @@ from typing import Protocol
 import torch
 
 from fem.assembly import BLOCK_STATES, DTYPE, ElementSystem, Matrices, Properties, assemble
-from fem.errors import NumericalError
 from fem.mesh import Mesh
 from fem.modes import cholesky, stationary_modes
 from fem.terms import ALL_TERMS
+from lvstab.errors import NumericalError
 
 
 def state_matrix(m: Matrices) -> torch.Tensor:

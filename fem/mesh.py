@@ -12,8 +12,8 @@ from functools import cached_property
 import numpy as np
 
 from fem.elements import P_MAX, P_MIN, n_local
-from fem.errors import field_error
 from fem.quadrature import element_rule
+from lvstab.errors import field_error
 
 END_CONDITIONS = ("free", "pinned", "clamped")
 _CONSTRAINED = {"free": (), "pinned": (0,), "clamped": (0, 1)}

@@ -2,7 +2,7 @@
 
 import torch
 
-from fem.errors import NumericalError
+from lvstab.errors import NumericalError
 
 
 def cholesky(M: torch.Tensor) -> torch.Tensor:

@@ -12,11 +12,14 @@ Two terms are not integrals: the follower forces ``K_nc1`` (thrust, tail) and
 ``K_E`` (spec section 6).
 """
 
+from __future__ import annotations
+
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
-import torch
+if TYPE_CHECKING:  # the term table itself is plain data: importing it needs no PyTorch
+    import torch
 
 Matrix = Literal["M", "C", "K"]
 
@@ -61,6 +64,8 @@ class Term:
 
 
 def _q_over_c(f: Fields) -> torch.Tensor:
+    import torch
+
     c = torch.as_tensor(f.c)
     safe = torch.where(c > 0, c, torch.ones_like(c))
     return torch.where(c > 0, f.q / safe, torch.zeros_like(c)) * f.dCN
@@ -104,7 +109,7 @@ ALL_TERMS: tuple[str, ...] = (*TERMS, *POINT_TERMS, *DAMPING_TERMS)
 
 def check_terms(names: object) -> frozenset[str]:
     """The set of switched-on term names; an unknown name is an input error."""
-    from fem.errors import field_error
+    from lvstab.errors import field_error
 
     chosen = frozenset(names)  # type: ignore[arg-type]
     unknown = sorted(chosen - set(ALL_TERMS))

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from fem.errors import InputError
+from lvstab.errors import InputError
 
 TAIL = 1e-4
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fem.errors import InputError
+from lvstab.errors import InputError
 from surrogates.model import OnsetSurrogate, Settings, train
 from surrogates.refine import rounds, select
 from uq.estimators import clopper_pearson, failures

@@ -17,10 +17,10 @@ import numpy as np
 import pandas as pd
 import torch
 
-from fem.errors import InputError, StorageError
+from lvstab.errors import InputError, StorageError
+from lvstab.storage import atomic_path, write_json
 from surrogates.domain import Domain
 from surrogates.ensemble import Ensemble
-from workflows.storage import atomic_path, write_json
 
 KIND = "lvstab-onset-surrogate"
 FORMAT = 1

@@ -37,7 +37,7 @@ def test_case_format_claims_hold():
 
 
 def test_validation_page_is_the_computed_table():
-    from fem.vehicle_checks import run_all
+    from fem.flight.checks import run_all
 
     rows = {}
     for line in (ROOT / "docs/validation.md").read_text().splitlines():
@@ -82,7 +82,7 @@ def test_readme_example_prints_what_it_says(tmp_path):
 
 @pytest.mark.parametrize("block", yaml_blocks("docs/vehicle-format.md"))
 def test_vehicle_format_example_is_the_default(block):
-    from fem.vehicle import VehicleSpec, default_vehicle
+    from fem.flight.vehicle import VehicleSpec, default_vehicle
 
     spec = VehicleSpec.model_validate(yaml.safe_load(block))
     default = default_vehicle().spec

@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import Field, model_validator
 from scipy import stats
 
-from fem.schema import Strict, require_below
+from lvstab.schema import Strict, require_below
 
 
 class Normal(Strict):

@@ -31,14 +31,14 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from fem.errors import InputError, StorageError
-from fem.vehicle import VehicleSpec, default_vehicle, load_vehicle
+from fem.flight.spec import VehicleSpec, default_vehicle_spec, load_vehicle_spec
+from lvstab.errors import InputError, StorageError
+from lvstab.storage import atomic_path, write_json
 from uq.distributions import transform
 from uq.estimators import convergence, summarise
 from uq.sampling import unit_design
 from workflows.config import CampaignConfig
 from workflows.evaluate import RESULT_COLUMNS, evaluate_chunk
-from workflows.storage import atomic_path, write_json
 
 FORMAT = 2  # 2: results carry at_start; the onset search of the model-form release
 PACKAGES = ("lvstab", "torch", "numpy", "scipy", "pandas", "pyarrow", "dask", "distributed")
@@ -71,11 +71,11 @@ def draw_samples(config: CampaignConfig) -> pd.DataFrame:
 def resolve_vehicle(config: CampaignConfig, base: Path | None) -> dict:
     """The vehicle spec (as a plain dict) that a campaign runs on."""
     if config.vehicle == "default":
-        return default_vehicle().spec.model_dump(mode="json")
+        return default_vehicle_spec().model_dump(mode="json")
     path = Path(config.vehicle)
     if not path.is_absolute() and base is not None:
         path = base / path
-    return load_vehicle(path).spec.model_dump(mode="json")
+    return load_vehicle_spec(path).model_dump(mode="json")
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The ``lvstab`` command: a thin layer over the library API.
 
 Each subcommand parses its arguments, calls one library function and prints a table
-or, with ``--json``, one JSON document. Any :class:`fem.errors.LvstabError` becomes a
+or, with ``--json``, one JSON document. Any :class:`lvstab.errors.LvstabError` becomes a
 one-line message on standard error and exit code 2.
 """
 
@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from fem.errors import InputError, LvstabError
+from lvstab.errors import InputError, LvstabError
 
 EXIT_INPUT = 2
 
@@ -105,7 +105,7 @@ def cmd_critical(args: argparse.Namespace) -> None:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from fem.vehicle_checks import run_all
+    from fem.flight.checks import run_all
 
     results = run_all()
     if args.json:
@@ -134,15 +134,15 @@ def format_validation(results: Sequence, *, markdown: bool = False) -> str:
 
 
 def _vehicle_and_params(args: argparse.Namespace):
-    from fem.parameters import parse_set
-    from fem.vehicle import load_vehicle
+    from fem.flight.parameters import parse_set
+    from fem.flight.vehicle import load_vehicle
 
     return load_vehicle(args.vehicle).with_model(args.model), parse_set(args.set)
 
 
 def parse_profile(text: str | None):
     """``--pc-profile "M:ratio,M:ratio,..."``: chamber pressure ratio against Mach."""
-    from fem.trajectory import constant_pressure, tabulated_profile
+    from fem.flight.trajectory import constant_pressure, tabulated_profile
 
     if text is None:
         return constant_pressure
@@ -156,7 +156,7 @@ def parse_profile(text: str | None):
 
 
 def cmd_vehicle_show(args: argparse.Namespace) -> None:
-    from fem.flight import vehicle_summary
+    from fem.flight.states import vehicle_summary
 
     vehicle, params = _vehicle_and_params(args)
     summary = vehicle_summary(vehicle, params)
@@ -185,7 +185,7 @@ def cmd_vehicle_show(args: argparse.Namespace) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
-    from fem.sweep import mach_sweep
+    from fem.flight.sweep import mach_sweep
 
     lo, hi = parse_range(args.mach, "--mach")
     vehicle, params = _vehicle_and_params(args)
@@ -225,7 +225,7 @@ def format_onset(o: dict) -> str:
 
 
 def cmd_model_form(args: argparse.Namespace) -> None:
-    from fem.sweep import model_form_table
+    from fem.flight.sweep import model_form_table
 
     lo, hi = parse_range(args.mach, "--mach")
     vehicle, params = _vehicle_and_params(args)
@@ -244,7 +244,7 @@ def cmd_model_form(args: argparse.Namespace) -> None:
 
 
 def cmd_thrust_sweep(args: argparse.Namespace) -> None:
-    from fem.sweep import thrust_sweep
+    from fem.flight.sweep import thrust_sweep
 
     lo, hi = parse_range(args.q, "--q")
     if not args.speed >= 0:
@@ -281,7 +281,7 @@ def cmd_thrust_sweep(args: argparse.Namespace) -> None:
 
 
 def cmd_terms(args: argparse.Namespace) -> None:
-    from fem.sweep import term_table
+    from fem.flight.sweep import term_table
 
     vehicle, params = _vehicle_and_params(args)
     table = term_table(vehicle, args.mach, params)
@@ -437,7 +437,7 @@ def _read_table(path: str):
 
 
 def _write_table(frame, path: str) -> None:
-    from workflows.storage import atomic_path
+    from lvstab.storage import atomic_path
 
     if not path.endswith((".csv", ".parquet")):
         raise InputError(f"--output: expected a .csv or .parquet file, got {path!r}")
@@ -565,7 +565,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def _model_name(text: str) -> str:
     """``--model``: a preset name (the allowed ones in the message otherwise)."""
-    from fem.model_form import PRESET_NAMES
+    from fem.flight.model_form import PRESET_NAMES
 
     if text not in PRESET_NAMES:
         raise argparse.ArgumentTypeError(f"expected one of {', '.join(PRESET_NAMES)}, "

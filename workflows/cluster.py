@@ -8,7 +8,7 @@ random loopback port, so it never collides with another cluster's 8787.
 
 from contextlib import contextmanager
 
-from fem.errors import InputError
+from lvstab.errors import InputError
 
 SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 # Worker settings for numeric tasks. Dask's defaults cost this kernel ~25 %: its

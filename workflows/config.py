@@ -12,9 +12,9 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from fem.model_form import ModelForm
-from fem.parameters import NAMES
-from fem.schema import Strict, load_model, require_below, validate
+from fem.flight.model_form import ModelForm
+from fem.flight.parameters import NAMES
+from lvstab.schema import Strict, load_model, require_below, validate
 from uq.distributions import Distribution, check_correlation
 
 

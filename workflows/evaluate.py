@@ -8,10 +8,10 @@ worker runs it, when, or how often.
 import numpy as np
 import pandas as pd
 
-from fem.errors import LvstabError
-from fem.onset import onset_mach
-from fem.parameters import NAMES, Parameters
-from fem.vehicle import Vehicle, VehicleSpec
+from fem.flight.onset import onset_mach
+from fem.flight.parameters import NAMES, Parameters
+from fem.flight.vehicle import Vehicle, VehicleSpec
+from lvstab.errors import LvstabError
 
 RESULT_COLUMNS = ("sample", *NAMES, "onset_mach", "onset_type", "censored", "at_start",
                   "branch", "frequency", "end_mach", "rigid_mach", "rigid_type", "status",

@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from workflows.storage import atomic_path
+from lvstab.storage import atomic_path
 
 # tab10 without its grey, which marks the rigid-body branches
 PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",

@@ -13,16 +13,16 @@ import jinja2
 import numpy as np
 import pandas as pd
 
-from fem.errors import InputError
-from fem.parameters import Parameters
-from fem.sweep import mach_sweep, mode_shape, model_form_table
-from fem.vehicle import Vehicle, VehicleSpec
+from fem.flight.parameters import Parameters
+from fem.flight.sweep import mach_sweep, mode_shape, model_form_table
+from fem.flight.vehicle import Vehicle, VehicleSpec
+from lvstab.errors import InputError
+from lvstab.storage import atomic_path, write_json
 from surrogates.jobs import model_path, reliability, train_campaign
 from surrogates.model import OnsetSurrogate
 from uq.sensitivity import sobol_indices
 from workflows import plots
 from workflows.campaign import open_campaign, summary
-from workflows.storage import atomic_path, write_json
 
 
 def conclusions(s: dict) -> list[dict]:

@@ -3,10 +3,10 @@ import pytest
 import torch
 
 from fem.assembly import Loads, Properties, assemble, element_system
-from fem.errors import InputError
 from fem.mesh import Mesh, Segment
-from fem.reference import loop_assemble
 from fem.terms import ALL_TERMS, TERMS
+from lvstab.errors import InputError
+from tests.oracle import loop_assemble
 
 from .beams import random_mesh, random_state
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from fem.case import Case
-from fem.errors import InputError
 from fem.stability import rigid_mask
+from lvstab.errors import InputError
 
 # a free-free beam under a follower thrust, its axial force, axial speed and damping:
 # every kind of term the correction has to carry (mass, gyroscopic, non-symmetric)

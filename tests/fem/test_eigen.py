@@ -6,10 +6,10 @@ from fem.assembly import Loads, Properties, assemble, element_system
 from fem.eigen import ReducedBasis, conjugate_partner, eigenvalues, state_matrix
 from fem.mesh import Mesh, Segment
 from fem.modes import stationary_modes
-from fem.reference import loop_assemble, loop_eigenvalues
 from fem.stability import rigid_mask
 from fem.terms import ALL_TERMS
 from fem.validation import references
+from tests.oracle import loop_assemble, loop_eigenvalues
 
 from .beams import random_mesh, random_state
 

@@ -4,13 +4,13 @@ rigid body's response to the thrust split against analytic references."""
 import numpy as np
 import pytest
 
-from fem.errors import InputError
-from fem.flight import axial_force, flight_system, trajectories
-from fem.model_form import ODD_IN_SPEED, PRESETS, VELOCITY_TERMS, ModelForm, model_form
-from fem.parameters import Parameters
+from fem.flight.checks import pitch_inertia, rigid_body, rigid_eigenvalues, rigid_pitch_limit
+from fem.flight.model_form import ODD_IN_SPEED, PRESETS, VELOCITY_TERMS, ModelForm, model_form
+from fem.flight.parameters import Parameters
+from fem.flight.states import axial_force, flight_system, trajectories
+from fem.flight.vehicle import default_vehicle
 from fem.terms import ALL_TERMS
-from fem.vehicle import default_vehicle
-from fem.vehicle_checks import pitch_inertia, rigid_body, rigid_eigenvalues, rigid_pitch_limit
+from lvstab.errors import InputError
 
 
 def test_presets_are_the_documented_switches():
@@ -38,7 +38,7 @@ def test_unknown_presets_and_switches_name_the_allowed_values(value, message):
 
 def test_a_vehicle_file_names_its_model_form():
     spec = default_vehicle().spec.model_dump()
-    from fem.vehicle import VehicleSpec
+    from fem.flight.vehicle import VehicleSpec
 
     for value, expected in (("consistent-loads", "consistent-loads"),
                             ({"preset": "body-frame"}, "body-frame")):
@@ -102,7 +102,7 @@ def test_consistent_loads_are_in_equilibrium_for_a_rigid_rotation(form, balanced
     meets K theta = -a theta M 1 (the thrust turns with the body and accelerates it
     sideways) exactly under consistent loads; the paper's split leaves the couple
     p_c A_c (l - l_1) theta over. The residual is the round-off's or the couple's."""
-    from fem.vehicle_checks import STRUCTURE_AND_THRUST
+    from fem.flight.checks import STRUCTURE_AND_THRUST
 
     v = default_vehicle().with_model(form)
     p = Parameters().resolved(v.chamber_pressure)

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from fem.onset import onset_mach, sweep_grid
-from fem.parameters import Parameters
-from fem.reference import loop_onset
-from fem.trajectory import tabulated_profile
-from fem.vehicle import default_vehicle
+from fem.flight.onset import onset_mach, sweep_grid
+from fem.flight.parameters import Parameters
+from fem.flight.trajectory import tabulated_profile
+from fem.flight.vehicle import default_vehicle
+from tests.oracle import loop_onset
 
 
 @pytest.fixture(scope="module")
@@ -19,7 +19,7 @@ def test_default_vehicle_flutters_in_the_transonic_range(vehicle):
     model's most unstable elastic eigenvalue at the onset; the rigid body is unstable
     from the start (no fins)."""
     from fem.eigen import eigenvalues
-    from fem.flight import flight_system, trajectories
+    from fem.flight.states import flight_system, trajectories
 
     o = onset_mach(vehicle, Parameters()).as_dict()
     assert o["status"] == "ok" and not o["censored"] and not o["at_start"]
@@ -123,7 +123,7 @@ def test_a_window_narrower_than_the_old_grid_is_found(vehicle):
     knots = onset_mach(vehicle, Parameters(), profile=tabulated).as_dict()
     assert knots["mach"] == pytest.approx(o["mach"], abs=1e-6)  # the same crossing
     full = onset_mach(vehicle, Parameters(), profile=tabulated, method="full").as_dict()
-    assert full["mach"] == pytest.approx(o["mach"], abs=1e-4)  # as the convergence test  # as the convergence test
+    assert full["mach"] == pytest.approx(o["mach"], abs=1e-4)  # as the convergence test
 
 
 def test_the_grid_never_steps_over_w_min_and_holds_the_knots():

@@ -5,17 +5,17 @@ import pytest
 import torch
 from ambiance import Atmosphere
 
-from fem.aerodynamics import (
+from fem.assembly import Loads, Properties, assemble
+from fem.flight.aerodynamics import (
     normal_force_slope,
     nose_axial_coefficient,
     radius_profile,
     skin_friction_coefficient,
 )
-from fem.assembly import Loads, Properties, assemble
-from fem.atmosphere import air
-from fem.errors import InputError
-from fem.propulsion import Nozzle, area_ratio_for_pressure_ratio, exit_pressure_ratio
-from fem.vehicle import default_vehicle
+from fem.flight.atmosphere import air
+from fem.flight.propulsion import Nozzle, area_ratio_for_pressure_ratio, exit_pressure_ratio
+from fem.flight.vehicle import default_vehicle
+from lvstab.errors import InputError
 
 
 def test_tabulated_atmosphere_matches_ambiance(rng):
@@ -24,7 +24,7 @@ def test_tabulated_atmosphere_matches_ambiance(rng):
     for want, have in ((ref.density, got.density), (ref.pressure, got.pressure),
                        (ref.speed_of_sound, got.speed_of_sound),
                        (ref.dynamic_viscosity, got.viscosity)):
-        # fem/atmosphere.py: linear interpolation on a 10 m grid is within 1.3e-5
+        # fem/flight/atmosphere.py: linear interpolation on a 10 m grid is within 1.3e-5
         np.testing.assert_allclose(have, want, rtol=2e-5)
     with pytest.raises(InputError, match="altitude: expected"):
         air(90000.0)

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from numpy.polynomial import Polynomial as Poly
 
-from fem.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as C0
-from fem.flight import flight_system, trajectories
-from fem.parameters import Parameters
-from fem.sweep import term_table
-from fem.vehicle import default_vehicle
+from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as C0
+from fem.flight.parameters import Parameters
+from fem.flight.states import flight_system, trajectories
+from fem.flight.sweep import term_table
+from fem.flight.vehicle import default_vehicle
 
 XI = Poly([0.0, 1.0])
 

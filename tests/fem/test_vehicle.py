@@ -3,12 +3,12 @@ import pytest
 import yaml
 from scipy.integrate import solve_ivp
 
-from fem.aerodynamics import nose_axial_coefficient, skin_friction_coefficient
-from fem.atmosphere import SEA_LEVEL_SPEED_OF_SOUND, air
-from fem.errors import InputError
-from fem.flight import axial_force, flight_system, trajectories
-from fem.parameters import Parameters, parse_set
-from fem.vehicle import default_vehicle, load_vehicle
+from fem.flight.aerodynamics import nose_axial_coefficient, skin_friction_coefficient
+from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND, air
+from fem.flight.parameters import Parameters, parse_set
+from fem.flight.states import axial_force, flight_system, trajectories
+from fem.flight.vehicle import default_vehicle, load_vehicle
+from lvstab.errors import InputError
 
 
 def test_default_vehicle_follows_the_spec_assumptions():
@@ -44,7 +44,8 @@ def write(tmp_path, data: dict):
 ])
 def test_bad_vehicle_files(tmp_path, edit, message):
     from importlib import resources
-    data = yaml.safe_load(resources.files("fem").joinpath("data/default_vehicle.yaml").read_text())
+    text = resources.files("fem.flight").joinpath("data/default_vehicle.yaml").read_text()
+    data = yaml.safe_load(text)
     edit(data)
     with pytest.raises(InputError, match=message):
         load_vehicle(write(tmp_path, data))
@@ -146,7 +147,7 @@ def test_axial_force_ends():
 def test_gravity_option_lowers_the_acceleration_by_g():
     v = default_vehicle()
     spec = v.spec.model_copy(update={"flight": v.spec.flight.model_copy(update={"gravity": True})})
-    from fem.vehicle import Vehicle
+    from fem.flight.vehicle import Vehicle
     heavy = Vehicle(spec)
     s0 = trajectories(v, Parameters()).at_mach(np.array([1.0]))
     s1 = trajectories(heavy, Parameters()).at_mach(np.array([1.0]))

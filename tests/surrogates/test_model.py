@@ -6,8 +6,8 @@ import pytest
 import torch
 import yaml
 
-from fem.errors import StorageError
-from fem.schema import validate
+from lvstab.errors import StorageError
+from lvstab.schema import validate
 from surrogates.model import OnsetSurrogate, Settings, train
 from workflows.config import CampaignConfig
 

@@ -6,7 +6,7 @@ import pytest
 import yaml
 from scipy import stats
 
-from fem.schema import validate
+from lvstab.schema import validate
 from uq.reliability import surrogate_failure_probability
 from uq.sensitivity import sobol_indices
 from workflows.config import CampaignConfig

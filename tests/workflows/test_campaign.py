@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from fem.errors import StorageError
-from fem.schema import validate
+from lvstab.errors import StorageError
+from lvstab.schema import validate
 from workflows.campaign import create, execute, open_campaign, run, status, summary
 from workflows.cluster import local_cluster
 from workflows.config import CampaignConfig, default_campaign
@@ -217,7 +217,7 @@ def test_a_chunk_runs_under_the_campaign_model_form_and_flags_at_start():
     """The task itself (no cluster): the campaign's model form replaces the vehicle's
     (body frame: no elastic onset), and a sample unstable at the sweep start carries
     at_start with its onset at mach.min."""
-    from fem.vehicle import default_vehicle
+    from fem.flight.vehicle import default_vehicle
     from workflows.evaluate import RESULT_COLUMNS, evaluate_chunk
 
     spec = default_vehicle().spec.model_dump(mode="json")

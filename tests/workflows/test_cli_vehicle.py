@@ -154,7 +154,7 @@ def test_model_option_changes_the_analysis():
 def test_bad_vehicle_file_through_the_cli(tmp_path):
     from importlib import resources
 
-    text = resources.files("fem").joinpath("data/default_vehicle.yaml").read_text()
+    text = resources.files("fem.flight").joinpath("data/default_vehicle.yaml").read_text()
     path = tmp_path / "v.yaml"
     path.write_text(text.replace("burning_segments: [stage 1]", "burning_segments: [stage 3]"))
     out = lvstab("vehicle", "show", "--vehicle", str(path))

@@ -11,7 +11,7 @@ from typing import Any, TypeVar
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
-from fem.errors import InputError
+from lvstab.errors import InputError
 
 T = TypeVar("T", bound=BaseModel)
 

@@ -13,13 +13,13 @@ import numpy as np
 
 from fem.assembly import Properties
 from fem.eigen import ReducedBasis, eigenvalues
-from fem.flight import flight_system, trajectories
-from fem.model_form import VELOCITY_TERMS
-from fem.parameters import Parameters
+from fem.flight.model_form import VELOCITY_TERMS
+from fem.flight.parameters import Parameters
+from fem.flight.states import flight_system, trajectories
+from fem.flight.vehicle import Vehicle, default_vehicle
 from fem.stability import rigid_mask
 from fem.terms import ALL_TERMS
 from fem.validation import Result, _result, bound, references
-from fem.vehicle import Vehicle, default_vehicle
 
 STRUCTURE_AND_THRUST = tuple(t for t in ALL_TERMS
                              if t not in (*VELOCITY_TERMS, "C_rho", "K_AR", "C_AR"))

@@ -23,10 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from fem.aerodynamics import nose_axial_coefficient, skin_friction_coefficient
-from fem.atmosphere import SEA_LEVEL_SPEED_OF_SOUND, air
-from fem.errors import InputError, NumericalError
-from fem.vehicle import Vehicle
+from fem.flight.aerodynamics import nose_axial_coefficient, skin_friction_coefficient
+from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND, air
+from fem.flight.vehicle import Vehicle
+from lvstab.errors import InputError, NumericalError
 
 G0 = 9.80665
 PressureProfile = Callable[[np.ndarray], np.ndarray]

@@ -7,7 +7,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from fem.errors import InputError
+from lvstab.errors import InputError
 
 NOMINAL = {
     "stiffness_scale": 1.0,  # multiplies EI of every segment

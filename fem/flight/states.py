@@ -1,6 +1,6 @@
 """Flight states of a vehicle along its trajectory, as batched assembler input.
 
-For samples of the uncertain parameters (:mod:`fem.parameters`) and Mach numbers,
+For samples of the uncertain parameters (:mod:`fem.flight.parameters`) and Mach numbers,
 :func:`flight_system` builds the element properties (propellant burned so far,
 stiffness scaled), the loads (speed, acceleration, dynamic pressure, thrust, nose
 drag, the axial force distribution ``P(x)`` of eq 43 and the slender-body normal
@@ -13,12 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from fem.aerodynamics import normal_force_slope
 from fem.assembly import DTYPE, ElementSystem, Loads, Properties, element_system
-from fem.parameters import Parameters
+from fem.flight.aerodynamics import normal_force_slope
+from fem.flight.parameters import Parameters
+from fem.flight.trajectory import PressureProfile, State, Trajectories, constant_pressure
+from fem.flight.vehicle import Vehicle
 from fem.terms import ALL_TERMS
-from fem.trajectory import PressureProfile, State, Trajectories, constant_pressure
-from fem.vehicle import Vehicle
 
 
 def axial_force(vehicle: Vehicle, state: State, x: np.ndarray) -> np.ndarray:
@@ -72,7 +72,7 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
 
     ``mach``: `n_mach` shared, or `n_rows x n_mach` (each sample its own).
     ``trajectory`` must come from :func:`trajectories` with the same ``params``.
-    The vehicle's model form (:mod:`fem.model_form`) decides which of ``terms`` are on,
+    The vehicle's model form (:mod:`fem.flight.model_form`) decides which of ``terms`` are on,
     which enter negated, and where the thrust acts as a follower force.
     """
     p = params.resolved(vehicle.chamber_pressure)

@@ -12,7 +12,7 @@ from functools import cache
 import numpy as np
 from ambiance import Atmosphere
 
-from fem.errors import InputError
+from lvstab.errors import InputError
 
 H_MIN, H_MAX = -5000.0, 81000.0
 STEP = 10.0

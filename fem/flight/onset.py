@@ -15,7 +15,7 @@ skipped. (Narrower ones may be.)
 
 Stages, each batched over samples:
 
-1. one trajectory integration for all samples (:mod:`fem.trajectory`);
+1. one trajectory integration for all samples (:mod:`fem.flight.trajectory`);
 2. a march through the grid in blocks of Mach numbers, all samples still searching
    together; eigenvalues from :class:`Solver` (the stationary modal basis with the
    truncation correction of the eigenvalues near the imaginary axis, or the full
@@ -35,10 +35,11 @@ import torch
 
 from fem.assembly import Properties
 from fem.eigen import ReducedBasis, eigenvalues, near_axis_correction, sort_by_modulus, state_matrix
-from fem.errors import InputError, LvstabError
-from fem.flight import flight_system, trajectories
-from fem.parameters import Parameters
-from fem.reduced_flight import ReducedFlight
+from fem.flight.parameters import Parameters
+from fem.flight.reduced import ReducedFlight
+from fem.flight.states import flight_system, trajectories
+from fem.flight.trajectory import PressureProfile, Trajectories, constant_pressure
+from fem.flight.vehicle import Vehicle
 from fem.stability import (
     SIGMA_TOL,
     Bracket,
@@ -51,8 +52,7 @@ from fem.stability import (
     lowest_elastic,
 )
 from fem.terms import ALL_TERMS
-from fem.trajectory import PressureProfile, Trajectories, constant_pressure
-from fem.vehicle import Vehicle
+from lvstab.errors import InputError, LvstabError
 
 RIGID_SIGMA_TOL = 1e-3  # relative to omega_1: rigid-body scatter stays far below it
 W_MIN = 0.01  # Mach: the narrowest unstable window the search is sure to find
@@ -96,7 +96,7 @@ class Solver:
 
     ``method="reduced"``: the first ``k`` stationary modes of the vehicle at lift-off
     (shared by every sample: scaling ``EI`` leaves the modes unchanged), the states'
-    matrices summed from fixed parts (:class:`fem.reduced_flight.ReducedFlight`), and
+    matrices summed from fixed parts (:class:`fem.flight.reduced.ReducedFlight`), and
     the truncation correction of every eigenvalue within ``band |lambda|`` of the
     imaginary axis (:func:`fem.eigen.near_axis_correction`). Only those can change
     their stability by the correction: with ``k = 16`` its estimate of the plain

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from fem.errors import InputError
+from lvstab.errors import InputError
 
 UNIVERSAL_GAS_CONSTANT = 8314.462618  # J/(kmol K)
 

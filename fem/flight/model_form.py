@@ -30,9 +30,9 @@ from typing import Literal
 
 from pydantic import model_validator
 
-from fem.errors import InputError
-from fem.schema import Strict, validate
 from fem.terms import ALL_TERMS
+from lvstab.errors import InputError
+from lvstab.schema import Strict, validate
 
 VELOCITY_TERMS = ("K_I", "K_A", "K_a1", "K_a2", "C_1", "C_2")
 ODD_IN_SPEED = ("C_1", "C_2", "K_a1", "K_a2")  # linear in c or cdot

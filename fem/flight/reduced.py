@@ -1,6 +1,6 @@
 """Flight states in a shared modal basis, as weighted sums of fixed parts.
 
-Every term of :func:`fem.flight.flight_system` is linear in per-state scalars times
+Every term of :func:`fem.flight.states.flight_system` is linear in per-state scalars times
 fixed spatial fields: with ``u`` the burning elements' indicator over the burn
 length, ``b`` the propellant burned and ``I`` the ``I2/A`` of each element,
 
@@ -25,13 +25,13 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from fem.aerodynamics import normal_force_slope
 from fem.assembly import DTYPE, Loads, Matrices, Properties, element_system
 from fem.eigen import ReducedBasis
-from fem.flight import follower_split, mass_ahead
+from fem.flight.aerodynamics import normal_force_slope
+from fem.flight.states import follower_split, mass_ahead
+from fem.flight.trajectory import State
+from fem.flight.vehicle import Vehicle
 from fem.terms import ALL_TERMS
-from fem.trajectory import State
-from fem.vehicle import Vehicle
 
 
 @dataclass(frozen=True)

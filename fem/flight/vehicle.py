@@ -1,119 +1,25 @@
-"""Vehicle definitions (YAML, ``docs/vehicle-format.md``) and their numerical model.
+"""The numerical model of a vehicle definition (:mod:`fem.flight.spec`).
 
 :func:`default_vehicle` is the paper's two-stage vehicle, built in as package data.
 A :class:`Vehicle` gives the beam mesh, the propellant layout, the aerodynamic
 geometry and the sized nozzle; flight states along a trajectory are built from it
-by :mod:`fem.flight`.
+by :mod:`fem.flight.states`.
 """
 
 from dataclasses import dataclass
 from functools import cached_property
-from importlib import resources
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 import torch
-import yaml
-from pydantic import Field, model_validator
 
 from fem.assembly import DTYPE, Properties, stationary_frequency
-from fem.atmosphere import air
-from fem.errors import InputError
+from fem.flight.atmosphere import air
+from fem.flight.model_form import ModelForm, model_form
+from fem.flight.propulsion import Nozzle
+from fem.flight.spec import SegmentSpec, VehicleSpec, default_vehicle_spec, load_vehicle_spec
 from fem.mesh import Mesh, Segment
-from fem.model_form import ModelForm, model_form
-from fem.propulsion import Nozzle
-from fem.schema import Strict, load_model, validate
-
-
-def exactly_one(model: Strict, first: str, second: str) -> None:
-    """Raise unless exactly one of the two fields is given."""
-    if (getattr(model, first) is None) == (getattr(model, second) is None):
-        raise ValueError(f"give exactly one of {first}, {second}")
-
-
-class SegmentSpec(Strict):
-    name: str
-    length: float = Field(gt=0)
-    elements: int = Field(ge=1)
-    E_over_rho: float = Field(gt=0)
-    I2_over_A: float = Field(gt=0)
-    mass_per_length: float = Field(gt=0)
-    radius: float | None = Field(None, gt=0)
-    propellant_fraction: float = Field(0.0, ge=0, lt=1)
-
-
-class NoseSpec(Strict):
-    cone_length: float | None = Field(None, gt=0)
-    half_angle_deg: float | None = Field(None, gt=0, lt=90)
-
-    @model_validator(mode="after")
-    def _one(self) -> "NoseSpec":
-        exactly_one(self, "cone_length", "half_angle_deg")
-        return self
-
-
-class AeroSpec(Strict):
-    reference_radius: float | None = Field(None, gt=0)
-
-
-class MotorSpec(Strict):
-    burning_segments: list[str] = Field(min_length=1)
-    chamber_pressure: float = Field(gt=0)
-    chamber_temperature: float = Field(gt=0)
-    gamma: float = Field(gt=1)
-    molar_mass: float = Field(gt=0)
-    area_ratio: float = Field(gt=1)
-    target_thrust: float | None = Field(None, gt=0)
-    throat_area: float | None = Field(None, gt=0)
-    port_area: float = Field(0.0, ge=0)
-
-    @model_validator(mode="after")
-    def _one(self) -> "MotorSpec":
-        exactly_one(self, "target_thrust", "throat_area")
-        return self
-
-
-class DampingSpec(Strict):
-    energy_loss_per_cycle: float | None = Field(None, ge=0)
-    zeta: float | None = Field(None, ge=0)
-
-    @model_validator(mode="after")
-    def _one(self) -> "DampingSpec":
-        exactly_one(self, "energy_loss_per_cycle", "zeta")
-        return self
-
-
-class FlightSpec(Strict):
-    gravity: bool = False
-    mach_reference: Literal["sea_level", "local"] = "sea_level"
-
-
-class VehicleSpec(Strict):
-    name: str = "vehicle"
-    assumptions: list[str] = Field(default_factory=list)
-    p: int = Field(3, ge=3, le=8)
-    segments: list[SegmentSpec] = Field(min_length=1)
-    nose: NoseSpec
-    aerodynamics: AeroSpec = AeroSpec()
-    motor: MotorSpec
-    damping: DampingSpec = DampingSpec(energy_loss_per_cycle=0.05)
-    flight: FlightSpec = FlightSpec()
-    model: ModelForm = ModelForm()
-
-    @model_validator(mode="after")
-    def _burning_exist(self) -> "VehicleSpec":
-        names = [s.name for s in self.segments]
-        for name in self.motor.burning_segments:
-            if name not in names:
-                raise ValueError(f"motor.burning_segments: no segment named {name!r}; "
-                                 f"segments: {', '.join(names)}")
-        burning = [i for i, s in enumerate(self.segments) if s.name in self.motor.burning_segments]
-        if burning != list(range(burning[0], burning[-1] + 1)):
-            raise ValueError("motor.burning_segments: the burning segments must be contiguous")
-        if not any(self.segments[i].propellant_fraction > 0 for i in burning):
-            raise ValueError("motor.burning_segments: no propellant_fraction > 0 in them")
-        return self
+from lvstab.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -283,12 +189,9 @@ class Vehicle:
 
 def default_vehicle() -> Vehicle:
     """The built-in default: the paper's two-stage vehicle (spec section 7)."""
-    text = resources.files("fem").joinpath("data/default_vehicle.yaml").read_text()
-    return Vehicle(validate(VehicleSpec, yaml.safe_load(text), prefix="default vehicle: "))
+    return Vehicle(default_vehicle_spec())
 
 
 def load_vehicle(path: str | Path | None) -> Vehicle:
     """A vehicle file, or the built-in default for ``None`` or ``"default"``."""
-    if path is None or str(path) == "default":
-        return default_vehicle()
-    return Vehicle(load_model(VehicleSpec, path))
+    return Vehicle(load_vehicle_spec(path))

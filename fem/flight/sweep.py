@@ -15,15 +15,15 @@ import torch
 
 from fem.assembly import DTYPE, Loads, Properties, element_matrices, element_system
 from fem.eigen import eigenvalues
-from fem.errors import InputError
-from fem.flight import flight_system, mass_ahead, trajectories
-from fem.model_form import PRESET_NAMES, VELOCITY_TERMS
-from fem.onset import Onset, onset_mach
-from fem.parameters import Parameters
+from fem.flight.model_form import PRESET_NAMES, VELOCITY_TERMS
+from fem.flight.onset import Onset, onset_mach
+from fem.flight.parameters import Parameters
+from fem.flight.states import flight_system, mass_ahead, trajectories
+from fem.flight.trajectory import PressureProfile, constant_pressure
+from fem.flight.vehicle import Vehicle
 from fem.stability import Sweep, critical_parameter, track
 from fem.terms import ALL_TERMS, TERMS
-from fem.trajectory import PressureProfile, constant_pressure
-from fem.vehicle import Vehicle
+from lvstab.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -159,8 +159,8 @@ def held_state(vehicle: Vehicle, mach: float, params: Parameters | None = None
     altitude) and only the speed and the dynamic pressure at the held altitude follow
     the Mach number; the third value says so (``None`` before burnout).
     """
-    from fem.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as c0
-    from fem.atmosphere import air
+    from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as c0
+    from fem.flight.atmosphere import air
 
     if not mach >= 0:
         raise InputError(f"--mach: expected a Mach number >= 0, got {mach}")
@@ -184,7 +184,7 @@ def held_state(vehicle: Vehicle, mach: float, params: Parameters | None = None
 def term_divisors(vehicle: Vehicle) -> dict[str, float]:
     """Eq 61's scales for the first stage-1 element: ``M / (rhoA l)``, ``C / (rhoA c_0)``,
     ``K / (rhoA c_0^2 / l)``, with its lift-off ``rhoA``."""
-    from fem.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as c0
+    from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as c0
 
     rhoA, length = vehicle.rhoA0[stage1_element(vehicle)], vehicle.mesh.length
     return {"M": rhoA * length, "C": rhoA * c0, "K": rhoA * c0**2 / length}
@@ -255,7 +255,7 @@ def mode_shape(vehicle: Vehicle, params: Parameters | None, mach: float, frequen
 @dataclass(frozen=True)
 class ModelFormRow:
     """One model form's results for one vehicle: its switches, elastic onset
-    (:class:`fem.onset.Onset` of the one sample), rigid-body onset, and the rigid pitch
+    (:class:`fem.flight.onset.Onset` of the one sample), rigid-body onset, and the rigid pitch
     eigenvalue at lift-off (rest, full thrust; the rigid-body eigenvalue of largest
     modulus, with every term of the form on)."""
 
@@ -292,7 +292,7 @@ def rigid_pitch_at_rest(vehicle: Vehicle, params: Parameters | None = None,
 def model_form_table(vehicle: Vehicle, params: Parameters | None = None, *,
                      mach_min: float = 0.05, mach_max: float = 2.8, method: str = "reduced",
                      profile: PressureProfile = constant_pressure) -> list[ModelFormRow]:
-    """One row per preset (:data:`fem.model_form.PRESET_NAMES`) for the vehicle."""
+    """One row per preset (:data:`fem.flight.model_form.PRESET_NAMES`) for the vehicle."""
     rows = []
     for name in PRESET_NAMES:
         v = vehicle.with_model(name)

@@ -12,11 +12,11 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from fem.case import Case
-from fem.onset import onset_mach
-from fem.parameters import Parameters
-from fem.sweep import held_state, mach_sweep, stage1_element, term_divisors, thrust_sweep
+from fem.flight.onset import onset_mach
+from fem.flight.parameters import Parameters
+from fem.flight.sweep import held_state, mach_sweep, stage1_element, term_divisors, thrust_sweep
+from fem.flight.vehicle import Vehicle, default_vehicle
 from fem.validation import elastic_frequencies, references, unit_beam
-from fem.vehicle import Vehicle, default_vehicle
 
 CLOSE = 0.05
 
