@@ -1,5 +1,6 @@
-"""lvstab's deterministic model: the beam finite element core, and the launch vehicle in
-flight (:mod:`fem.flight`).
+"""lvstab's deterministic model: the beam finite element core and the vehicle in flight.
+
+The launch vehicle's physics lives in :mod:`fem.flight`.
 
 The entry points most users need::
 

@@ -95,6 +95,10 @@ class Loads:
                                           "nose_force", "interior_follower")
 
     def checked(self, mesh: Mesh, batch: int) -> "Loads":
+        """The loads broadcast to ``batch`` members on ``mesh``'s quadrature points.
+
+        Raises :class:`InputError` naming a field of the wrong shape.
+        """
         scalars = {n: _as_batch(getattr(self, n), (batch,), n) for n in self.SCALARS}
         shape = (batch, mesh.n_elem, mesh.n_quad)
         fields = {n: _as_batch(getattr(self, n), shape, n)
@@ -139,8 +143,10 @@ def _fields(props: Properties, loads: Loads) -> Fields:
 
 
 def _integrate(mesh: Mesh, groups: list[tuple[int, int, bool, torch.Tensor]]) -> torch.Tensor:
-    """``sum over groups of ∫ coefficient N^(a)T N^(b) dx`` (``skew``: minus the transpose)
-    per element, as one contraction: `batch x n_elem x n_local x n_local`.
+    """Element matrices of several weighted shape-function products, in one contraction.
+
+    ``sum over groups of ∫ coefficient N^(a)T N^(b) dx`` (``skew``: minus the
+    transpose) per element: `batch x n_elem x n_local x n_local`.
 
     ``groups``: ``(a, b, skew, coefficient)``, coefficients broadcastable to
     `batch x n_elem x n_quad`. The element-length factors of each derivative pair go
@@ -250,8 +256,11 @@ class ElementSystem:
         return Matrices(*out.reshape(3, self.batch, n, n))
 
     def _local(self, basis: torch.Tensor) -> torch.Tensor:
-        """A basis (`[batch x] ndof x k`) at each element's local dofs:
-        `[batch x] n_elem x n_local x k`, zero at constrained dofs."""
+        """Gather a basis at each element's local dofs.
+
+        ``basis``: `[batch x] ndof x k`; returns `[batch x] n_elem x n_local x k`,
+        zero at constrained dofs.
+        """
         mesh = self.mesh
         full = torch.zeros(*basis.shape[:-2], mesh.n_dof_full, basis.shape[-1],
                            dtype=basis.dtype)
@@ -294,8 +303,10 @@ class ElementSystem:
 
     def pencil(self, basis: torch.Tensor, y: torch.Tensor, z: torch.Tensor,
                test: torch.Tensor, *, transpose: bool = False) -> torch.Tensor:
-        """``test^T P(z) basis y`` with ``P(z) = z^2 M + z C + K`` (or ``P(z)^T``), one
-        ``z`` per column of ``y``, element by element: `batch x n x m` complex128.
+        """Apply the quadratic pencil element by element, one ``z`` per column.
+
+        ``test^T P(z) basis y`` with ``P(z) = z^2 M + z C + K`` (or ``P(z)^T``), one
+        ``z`` per column of ``y``: `batch x n x m` complex128.
 
         ``basis``: `ndof x k` and ``test``: `ndof x n` (shared by the batch); ``y``:
         `batch x k x m` complex; ``z``: `batch x m` complex. ``[z^2 y, z y, y]`` are

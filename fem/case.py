@@ -6,6 +6,7 @@ assembles it for a batch of load multipliers or speeds (``--vary load|speed``), 
 tracker and the critical search take.
 """
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
@@ -22,6 +23,8 @@ from lvstab.schema import Strict, load_model, validate
 
 
 class SegmentSpec(Strict):
+    """A beam segment: its length, element count and uniform section properties."""
+
     length: float = Field(gt=0)
     elements: int = Field(ge=1)
     EI: float = Field(gt=0)
@@ -33,17 +36,23 @@ class SegmentSpec(Strict):
 
 
 class Ends(Strict):
+    """Boundary conditions at the nose and the tail."""
+
     nose: Literal["free", "pinned", "clamped"] = "free"
     tail: Literal["free", "pinned", "clamped"] = "free"
 
 
 class BeamSpec(Strict):
+    """The beam: element degree ``p`` and its segments, nose to tail."""
+
     p: int = Field(3, ge=3, le=8)
     segments: list[SegmentSpec] = Field(min_length=1)
     ends: Ends = Ends()
 
 
 class EndValues(Strict):
+    """A value at each end (nose, tail)."""
+
     nose: float = 0.0
     tail: float = 0.0
 
@@ -76,6 +85,8 @@ def distribution_at(spec: Distribution, x: np.ndarray, length: float) -> np.ndar
 
 
 class LoadSpec(Strict):
+    """The loads: axial force distribution, end followers, aerodynamics and velocity terms."""
+
     axial_force: Distribution = 0.0
     follower: EndValues = EndValues()
     speed: float = 0.0
@@ -85,15 +96,21 @@ class LoadSpec(Strict):
 
 
 class DampingSpec(Strict):
+    """Modal damping ``zeta`` at ``omega1`` (default the first elastic frequency)."""
+
     zeta: float = Field(0.0, ge=0)
     omega1: float | None = Field(None, gt=0)
 
 
 class OutputSpec(Strict):
+    """How eigenvalues are reported (dimensional or nondimensional)."""
+
     nondimensional: bool = False
 
 
 class CaseSpec(Strict):
+    """A case file: beam, loads, terms, damping and output."""
+
     beam: BeamSpec
     loads: LoadSpec = LoadSpec()
     damping: DampingSpec = DampingSpec()
@@ -115,7 +132,7 @@ VARY = ("load", "speed")
 class Case:
     """A validated case file and the beam it describes."""
 
-    def __init__(self, spec: CaseSpec):
+    def __init__(self, spec: CaseSpec) -> None:
         self.spec = spec
         b = spec.beam
         self.mesh = Mesh(tuple(Segment(s.length, s.elements, s.EI, s.rhoA, s.rhoI, s.radius)
@@ -124,10 +141,12 @@ class Case:
 
     @classmethod
     def load(cls, path: str | Path) -> "Case":
+        """The case in a YAML file (:class:`InputError` naming the field)."""
         return cls(load_model(CaseSpec, path))
 
     @classmethod
     def from_dict(cls, data: dict) -> "Case":
+        """The case of an already parsed mapping."""
         return cls(validate(CaseSpec, data))
 
     @property
@@ -139,6 +158,7 @@ class Case:
         return float(np.sqrt(first.rhoA * self.mesh.length**4 / first.EI))
 
     def properties(self, batch: int) -> Properties:
+        """Section properties at the quadrature points, repeated for ``batch`` members."""
         def rows(name: str) -> torch.Tensor:
             values = np.array([getattr(s, name) for s in self.spec.beam.segments])
             return torch.as_tensor(values[self.mesh.segment_of], dtype=DTYPE).expand(batch, -1)
@@ -182,10 +202,12 @@ class Case:
         return eigenvalues(self.matrices())[0].numpy() * self.scale
 
     def reduced(self, k: int) -> ReducedSolution:
-        """The file's eigenvalues in its first ``k`` undamped stationary modes (those of
-        the switched-on mass terms and ``K_E``, rigid-body modes included), with the
-        modal-truncation correction and error estimate of :meth:`ReducedBasis.solve`;
-        eigenvalues in the output units, `1 x 2k`."""
+        """The file's eigenvalues in its first ``k`` undamped stationary modes.
+
+        The modes are those of the switched-on mass terms and ``K_E``, rigid-body modes
+        included; the solve applies the modal-truncation correction and error estimate
+        of :meth:`ReducedBasis.solve`; eigenvalues in the output units, `1 x 2k`.
+        """
         if not 1 <= k < self.mesh.ndof:
             raise InputError(f"--reduced: expected a number of modes in 1..{self.mesh.ndof - 1} "
                              f"(the case has {self.mesh.ndof} dofs), got {k}")
@@ -196,7 +218,7 @@ class Case:
         return ReducedSolution(solution.values * self.scale, solution.corrected * self.scale,
                                solution.error)
 
-    def evaluator(self, vary: str):
+    def evaluator(self, vary: str) -> Callable[[np.ndarray], np.ndarray]:
         """``params (n_points) -> eigenvalues (n_points x 2 ndof)`` in output units."""
         def evaluate(params: np.ndarray) -> np.ndarray:
             return eigenvalues(self.matrices(vary, params)).numpy() * self.scale

@@ -28,9 +28,12 @@ def state_matrix(m: Matrices) -> torch.Tensor:
     return A
 
 
-def sort_by_modulus(values: torch.Tensor, vectors: torch.Tensor | None = None):
-    """Sort eigenvalues (`batch x n` complex) by modulus; equal moduli (conjugates) by
-    imaginary part, negative first."""
+def sort_by_modulus(values: torch.Tensor, vectors: torch.Tensor | None = None
+                    ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
+    """Sort eigenvalues (`batch x n` complex) by modulus.
+
+    Equal moduli (conjugates) are ordered by imaginary part, negative first.
+    """
     by_imag = torch.argsort(values.imag, dim=-1, stable=True)
     values = torch.gather(values, -1, by_imag)
     by_modulus = torch.argsort(values.abs(), dim=-1, stable=True)
@@ -42,7 +45,8 @@ def sort_by_modulus(values: torch.Tensor, vectors: torch.Tensor | None = None):
     return values, torch.gather(vectors, -1, index)
 
 
-def eigenvalues(m: Matrices, *, vectors: bool = False):
+def eigenvalues(m: Matrices, *, vectors: bool = False
+                ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
     """State-space eigenvalues (`batch x 2 ndof` complex128), sorted by modulus.
 
     With ``vectors=True`` also the right eigenvectors (`batch x 2 ndof x 2 ndof`
@@ -59,9 +63,11 @@ def eigenvalues(m: Matrices, *, vectors: bool = False):
 
 
 def conjugate_partner(values: torch.Tensor, reach: int = 3) -> torch.Tensor:
-    """Index of each eigenvalue's complex conjugate in ``values`` (`batch x n`, sorted by
-    modulus, so conjugates are at most ``reach`` places apart); real ones point to
-    themselves; -1 where none is found: `batch x n` int64."""
+    """Index of each eigenvalue's complex conjugate: `batch x n` int64.
+
+    ``values``: `batch x n`, sorted by modulus, so conjugates are at most ``reach``
+    places apart. Real ones point to themselves; -1 where none is found.
+    """
     n = values.shape[-1]
     index = torch.arange(n)
     partner = torch.where(values.imag == 0, index, -1).expand_as(values).clone()
@@ -112,8 +118,10 @@ class ReducedBasis:
     @classmethod
     def of_beam(cls, mesh: Mesh, props: Properties, k: int,
                 terms: Iterable[str] = ALL_TERMS) -> "ReducedBasis":
-        """The first ``k`` modes of the beam of ``props``' first member at rest: the mass
-        terms among ``terms`` and ``K_E``."""
+        """The first ``k`` modes of the beam of ``props``' first member at rest.
+
+        The pencil is the mass terms among ``terms`` and ``K_E``.
+        """
         first = Properties(props.EI[:1], props.rhoA[:1], props.rhoI[:1])
         masses = [name for name in ("M_T", "M_R") if name in set(terms)]
         at_rest = assemble(mesh, first, terms={*masses, "K_E"})
@@ -121,6 +129,7 @@ class ReducedBasis:
 
     @property
     def k(self) -> int:
+        """The number of retained modes."""
         return int(self.Phi.shape[-1])
 
     def solve(self, system: ElementSystem, *, count: int | None = None) -> ReducedSolution:
@@ -166,8 +175,10 @@ class ReducedBasis:
 
     def _correction(self, system: ElementSystem, reduced: Matrices,
                     lam: torch.Tensor) -> torch.Tensor:
-        """``delta`` (`batch x m`) for the reduced eigenvalues ``lam`` (`batch x m`);
-        not finite where the pencil at ``lam`` is exactly singular."""
+        """The correction ``delta`` (`batch x m`) for reduced eigenvalues ``lam`` (`batch x m`).
+
+        Not finite where the pencil at ``lam`` is exactly singular.
+        """
         cplx = torch.complex128
         batch, m = lam.shape
         k = self.k
@@ -202,15 +213,20 @@ class Coupling(Protocol):
     """
 
     def residual(self, rows: torch.Tensor, y: torch.Tensor, z: torch.Tensor, *,
-                 transpose: bool = False) -> torch.Tensor: ...
+                 transpose: bool = False) -> torch.Tensor:
+        """``Psi^T P(z) Phi y`` of batch members ``rows``: `n x (ndof - k)` complex."""
 
-    def diagonal(self, rows: torch.Tensor) -> Matrices: ...
+    def diagonal(self, rows: torch.Tensor) -> Matrices:
+        """The diagonals of ``Psi^T X Psi`` for ``X`` in ``M, C, K``."""
 
 
 def _inverse_vectors(M: torch.Tensor, C: torch.Tensor, K: torch.Tensor, lam: torch.Tensor
                      ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Right and left null vectors of ``lam^2 M + lam C + K`` by one inverse-iteration
-    step (`n x k` complex each, largest entry 1): ``M, C, K`` `n x k x k`, ``lam`` `n`."""
+    """Right and left null vectors of ``lam^2 M + lam C + K`` by one inverse iteration.
+
+    ``M, C, K``: `n x k x k`, ``lam``: `n`; returns `n x k` complex each, largest
+    entry 1.
+    """
     z = lam[:, None, None]
     pencils = z * (z * M.to(lam.dtype) + C.to(lam.dtype)) + K.to(lam.dtype)
     LU, pivots, _ = torch.linalg.lu_factor_ex(pencils)

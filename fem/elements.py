@@ -50,7 +50,16 @@ def shape_polynomials(p: int) -> tuple[Polynomial, ...]:
 
 
 def reference_basis(p: int, xi: np.ndarray, order: int) -> np.ndarray:
-    """``d^order N / d xi^order`` at points ``xi``: `n_quad x n_local` float64."""
+    """``d^order N / d xi^order`` at points ``xi``: `n_quad x n_local` float64.
+
+    The Hermite functions interpolate the end values and slopes; the interior
+    (bubble) functions vanish at both ends with their slopes.
+
+    >>> reference_basis(5, np.array([0.0, 1.0]), 0).round(12).tolist()
+    [[1.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]]
+    >>> reference_basis(5, np.array([0.0, 1.0]), 1).round(12).tolist()
+    [[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]]
+    """
     return np.stack([poly.deriv(order)(xi) if order else poly(xi)
                      for poly in shape_polynomials(p)], axis=-1)
 

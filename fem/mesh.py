@@ -70,6 +70,7 @@ class Mesh:
 
     @property
     def n_elem(self) -> int:
+        """Number of elements."""
         return int(self.segment_of.size)
 
     @cached_property
@@ -84,6 +85,7 @@ class Mesh:
 
     @property
     def length(self) -> float:
+        """Total beam length."""
         return float(self.x_nodes[-1])
 
     def element_values(self, name: str) -> np.ndarray:
@@ -98,6 +100,7 @@ class Mesh:
 
     @property
     def n_quad(self) -> int:
+        """Quadrature points per element."""
         return int(self.rule[0].size)
 
     @cached_property
@@ -109,10 +112,12 @@ class Mesh:
     # -- degrees of freedom -----------------------------------------------------------
     @property
     def n_local(self) -> int:
+        """Dofs per element."""
         return n_local(self.p)
 
     @property
     def n_dof_full(self) -> int:
+        """Dofs before boundary conditions."""
         return 2 * (self.n_elem + 1) + self.n_elem * (self.p - 3)
 
     @cached_property
@@ -133,8 +138,10 @@ class Mesh:
 
     @cached_property
     def reduced_dofs(self) -> np.ndarray:
-        """Reduced dof index of each local dof, flattened (`n_elem n_local` int);
-        constrained dofs map to ``ndof``, one past the last."""
+        """Reduced dof index of each local dof, flattened (`n_elem n_local` int).
+
+        Constrained dofs map to ``ndof``, one past the last.
+        """
         reduced = np.full(self.n_dof_full, self.free.size)
         reduced[self.free] = np.arange(self.free.size)
         return reduced[self.element_dofs].reshape(-1)
@@ -154,6 +161,7 @@ class Mesh:
 
     @property
     def ndof(self) -> int:
+        """Free dofs."""
         return int(self.free.size)
 
     @property

@@ -6,6 +6,10 @@ from lvstab.errors import NumericalError
 
 
 def cholesky(M: torch.Tensor) -> torch.Tensor:
+    """Lower Cholesky factor of mass matrices (`batch x ndof x ndof`).
+
+    Raises :class:`NumericalError` if one is not positive definite.
+    """
     L, info = torch.linalg.cholesky_ex(M)
     if bool(torch.any(info != 0)):
         raise NumericalError("mass matrix is not positive definite: check rhoA > 0 and that "

@@ -35,8 +35,11 @@ BatchEvaluate = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def classify(values: np.ndarray, omega1: np.ndarray | float) -> np.ndarray:
-    """``"stable"``, ``"flutter"`` or ``"divergence"`` of each eigenvalue (any shape;
-    ``omega1`` broadcasts against it): object array of the shape of ``values``."""
+    """``"stable"``, ``"flutter"`` or ``"divergence"`` of each eigenvalue.
+
+    ``values``: any shape, ``omega1`` broadcasts against it; returns an object
+    array of the shape of ``values``.
+    """
     values = np.asarray(values)
     omega1 = np.asarray(omega1, dtype=float)
     unstable = values.real > SIGMA_TOL * omega1
@@ -58,8 +61,10 @@ def rigid_mask(values: np.ndarray, n_rigid: int) -> np.ndarray:
 
 
 def label_branches(values: np.ndarray, n_rigid: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """Rigid mask, bending mode number (0 for rigid) and ``omega_1`` of the eigenvalues
-    (`n_eig`) at the start of a sweep: elastic pairs numbered by modulus."""
+    """Rigid mask, bending mode number (0 for rigid) and ``omega_1`` at a sweep's start.
+
+    ``values``: `n_eig`; elastic pairs are numbered by modulus.
+    """
     rigid = rigid_mask(values, n_rigid)
     elastic = np.flatnonzero(~rigid)
     mode = np.zeros(values.size, dtype=int)
@@ -70,19 +75,22 @@ def label_branches(values: np.ndarray, n_rigid: int) -> tuple[np.ndarray, np.nda
 
 
 def lowest_elastic(mode: np.ndarray, rigid: np.ndarray, watch: int | None) -> np.ndarray:
-    """Mask of the elastic branches of mode number ``<= watch`` (all with ``None``): the
-    branches whose identity a sweep must keep. (Among the rigid branches, which
-    scatter around zero, an exchange does not matter; a rigid-elastic one shows as an
-    ambiguous match of the elastic branch.)"""
+    """Mask of the elastic branches of mode number ``<= watch`` (all with ``None``).
+
+    These are the branches whose identity a sweep must keep. (Among the rigid branches,
+    which scatter around zero, an exchange does not matter; a rigid-elastic one shows as
+    an ambiguous match of the elastic branch.)
+    """
     return ~rigid & ((watch is None) | (mode <= (watch or 0)))
 
 
 def match_batch(previous: np.ndarray, current: np.ndarray,
                 watched: np.ndarray | None = None, *, scale: np.ndarray | None = None
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Order each row of ``current`` (`n x n_eig`) so that entry ``j`` continues
-    ``previous[:, j]`` (a branch's last or predicted value): the minimum-distance
-    assignment.
+    """Order each row of ``current`` to continue ``previous``: the minimum-distance assignment.
+
+    ``current``: `n x n_eig`; entry ``j`` of a row continues ``previous[:, j]`` (a
+    branch's last or predicted value).
 
     Returns the permutations (`n x n_eig` int) and, per row, whether any match of a
     ``watched`` branch (`n x n_eig` or `n_eig` mask; default all) was ambiguous: its
@@ -156,6 +164,7 @@ class Sweep:
 
     @property
     def sigma_tol(self) -> float:
+        """The growth rate above which a branch counts as unstable: ``SIGMA_TOL omega_1``."""
         return SIGMA_TOL * self.omega1
 
     def unstable(self) -> np.ndarray:
@@ -221,7 +230,7 @@ class Tracker:
 
     def __init__(self, start: np.ndarray, start_params: np.ndarray,
                  watched: np.ndarray | None = None, *, evaluate: BatchEvaluate | None = None,
-                 rows: np.ndarray | None = None, depth: int = 3):
+                 rows: np.ndarray | None = None, depth: int = 3) -> None:
         self.values = np.array(start)
         self.params = np.array(start_params, dtype=float)
         self.slope = np.zeros_like(self.values)
@@ -231,9 +240,12 @@ class Tracker:
 
     def step(self, params: np.ndarray, raw: np.ndarray, index: np.ndarray | None = None
              ) -> tuple[np.ndarray, np.ndarray]:
-        """Order ``raw`` (`m x n_eig` at ``params`` `m`) to continue the branches of the
-        samples ``index`` (`m` positions among the ``n``; default all): the ordered
-        values and whether each sample's match was ambiguous (`m`)."""
+        """Order ``raw`` to continue the branches of the samples ``index``.
+
+        ``raw``: `m x n_eig` at ``params`` (`m`); ``index``: `m` positions among the
+        ``n`` (default all). Returns the ordered values and whether each sample's
+        match was ambiguous (`m`).
+        """
         index = np.arange(len(self.values)) if index is None else np.asarray(index)
         params = np.asarray(params, dtype=float)
         values, slope, last = self.values[index], self.slope[index], self.params[index]
@@ -251,8 +263,10 @@ class Tracker:
 
     def _refined(self, i: int, p0: float, v0: np.ndarray, slope: np.ndarray, p1: float,
                  raw: np.ndarray, depth: int) -> np.ndarray:
-        """``raw`` (at ``p1``) ordered to continue ``v0`` (at ``p0``), through the midpoint
-        where the direct match is ambiguous."""
+        """``raw`` (at ``p1``) ordered to continue ``v0`` (at ``p0``).
+
+        Where the direct match is ambiguous, the match goes through the midpoint.
+        """
         order, ambiguous = _predicted_match(v0[None], (v0 + slope * (p1 - p0))[None], raw[None],
                                             self.watched[i][None])
         if not ambiguous[0] or depth == 0 or p1 == p0:
@@ -265,9 +279,12 @@ class Tracker:
 
 def _predicted_match(last: np.ndarray, predicted: np.ndarray, raw: np.ndarray,
                      watched: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`match_batch` of ``raw`` against the predicted values, or against the last
-    ones where that assignment is closer in total (a kink in the parameter path, such
-    as a chamber pressure profile's, makes the linear predictor overshoot)."""
+    """:func:`match_batch` of ``raw`` against the predicted or the last values.
+
+    The last values are used where that assignment is closer in total (a kink in the
+    parameter path, such as a chamber pressure profile's, makes the linear predictor
+    overshoot).
+    """
     by_prediction, ambiguous_p = match_batch(predicted, raw, watched, scale=last)
     by_last, ambiguous_l = match_batch(last, raw, watched)
 
@@ -281,9 +298,12 @@ def _predicted_match(last: np.ndarray, predicted: np.ndarray, raw: np.ndarray,
 
 def follow(start: np.ndarray, values: np.ndarray, watched: np.ndarray | None = None, *,
            params: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Continue the branches ``start`` (`n_eig`, at ``params[0]``) through ``values``
-    (`n_points x n_eig`, at ``params[1:]``; default equally spaced): the ordered values
-    and, per step, whether a watched match was ambiguous (`n_points`)."""
+    """Continue the branches ``start`` through ``values``.
+
+    ``start``: `n_eig`, at ``params[0]``; ``values``: `n_points x n_eig`, at
+    ``params[1:]`` (default equally spaced). Returns the ordered values and, per
+    step, whether a watched match was ambiguous (`n_points`).
+    """
     params = np.arange(values.shape[0] + 1, dtype=float) if params is None else params
     tracker = Tracker(start[None], params[:1], None if watched is None else watched[None])
     ordered = np.empty_like(values)
@@ -314,6 +334,7 @@ class Critical:
     at_start: bool = False
 
     def as_dict(self) -> dict:
+        """The critical value as a JSON-ready mapping (``type``: ``None`` when censored)."""
         return {"critical": self.value, "type": self.type, "branch": self.branch,
                 "frequency": self.frequency, "censored": self.censored,
                 "at_start": self.at_start, "bracket": list(self.bracket)}
@@ -340,13 +361,16 @@ class Bracket:
 
     @property
     def sigma_tol(self) -> float:
+        """The growth rate above which a branch counts as unstable: ``SIGMA_TOL omega_1``."""
         return SIGMA_TOL * self.omega1
 
 
 def bisect(evaluate: BatchEvaluate, brackets: list[Bracket], xtol: float) -> None:
-    """Halve every bracket until narrower than ``xtol`` (in place), all brackets'
-    midpoints evaluated in one batch per step, each midpoint's branches matched to
-    the bracket's left end so the tracked identities carry over."""
+    """Halve every bracket until narrower than ``xtol`` (in place).
+
+    All brackets' midpoints are evaluated in one batch per step, each midpoint's
+    branches matched to the bracket's left end so the tracked identities carry over.
+    """
     active = [b for b in brackets if not b.at_start]
     while active := [b for b in active if b.right - b.left > xtol]:
         mids = np.array([(b.left + b.right) / 2 for b in active])
@@ -361,9 +385,11 @@ def bisect(evaluate: BatchEvaluate, brackets: list[Bracket], xtol: float) -> Non
 
 
 def locate(b: Bracket) -> Critical:
-    """The crossing in a bracket: a secant step on ``sigma - sigma_tol`` of the most
-    unstable elastic branch at the right end, its type, mode and frequency (at the start
-    with ``at_start``)."""
+    """The crossing in a bracket, its type, mode and frequency.
+
+    A secant step on ``sigma - sigma_tol`` of the most unstable elastic branch at
+    the right end (at the start with ``at_start``).
+    """
     tol = b.sigma_tol
     unstable = b.elastic & (b.right_values.real > tol)
     cols = np.flatnonzero(unstable if unstable.any() else b.elastic)
@@ -397,8 +423,11 @@ def reported_mode(values: np.ndarray, branch: int, mode: np.ndarray,
 
 
 def bracket_of(sweep: Sweep, row: int = 0) -> Bracket | None:
-    """The bracket around a tracked sweep's first elastic instability (``None``: none;
-    ``at_start`` when an elastic branch is unstable at the first point)."""
+    """The bracket around a tracked sweep's first elastic instability.
+
+    ``None`` when there is none; ``at_start`` when an elastic branch is unstable at
+    the first point.
+    """
     elastic = ~sweep.rigid
     point, _ = first_unstable(sweep.values.real[None], elastic[None],
                               np.array([sweep.sigma_tol]))
@@ -415,7 +444,29 @@ def critical_parameter(evaluate: Evaluate, lo: float, hi: float, *, n_rigid: int
                        watch: int | None = None) -> tuple[Critical, Sweep]:
     """The first elastic instability in ``[lo, hi]``: tracked coarse sweep, then bisection.
 
-    ``xtol`` defaults to ``1e-6 (hi - lo)``; ``watch`` as in :func:`track`.
+    Parameters
+    ----------
+    evaluate : callable
+        ``params (n_points) -> eigenvalues (n_points x n_eig)``.
+    lo, hi : float
+        The parameter range.
+    n_rigid : int
+        Rigid-body eigenvalues (4 free-free, 2 pinned-free, 0 otherwise).
+    n_grid : int
+        Points of the coarse sweep.
+    xtol : float, optional
+        Bracket width of the bisection; default ``1e-6 (hi - lo)``.
+    watch : int, optional
+        Track the identity of the elastic branches up to this mode number only, as
+        in :func:`track`.
+
+    Returns
+    -------
+    Critical
+        The critical value, its type, branch and frequency (``censored`` at ``hi``
+        with type ``None`` when none is found).
+    Sweep
+        The tracked coarse sweep.
     """
     if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
         raise ValueError(f"range: expected A:B with A < B, got {lo}:{hi}")

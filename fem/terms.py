@@ -48,6 +48,8 @@ class Fields:
 
 @dataclass(frozen=True)
 class Integral:
+    """One weighted product ``∫ coefficient N^(a)T N^(b) dx`` of derivatives ``a``, ``b``."""
+
     a: int
     b: int
     coefficient: Callable[[Fields], torch.Tensor]
@@ -56,6 +58,8 @@ class Integral:
 
 @dataclass(frozen=True)
 class Term:
+    """A named term of the equation of motion: its matrix, sign, integrals and meaning."""
+
     name: str
     matrix: Matrix
     sign: int

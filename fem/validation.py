@@ -19,14 +19,18 @@ from fem.stability import critical_parameter, rigid_mask
 
 @lru_cache(maxsize=1)
 def references() -> dict:
+    """The published and analytic reference values (``fem/data/references.yaml``)."""
     return yaml.safe_load(resources.files("fem").joinpath("data/references.yaml").read_text())
 
 
 @dataclass(frozen=True)
 class Result:
-    """One validation case. A ``value`` case passes when ``rel_error`` (relative to the
+    """One validation case.
+
+    A ``value`` case passes when ``rel_error`` (relative to the
     reference) is within the reference's tolerance; a ``bound`` case when ``computed``
-    stays below ``reference`` (its ``rel_error`` is ``None``)."""
+    stays below ``reference`` (its ``rel_error`` is ``None``).
+    """
 
     name: str
     reference: float
@@ -36,6 +40,7 @@ class Result:
     kind: str = "value"
 
     def as_dict(self) -> dict:
+        """The case as a JSON-ready mapping (``passed`` as ``pass``)."""
         d = asdict(self)
         d["pass"] = d.pop("passed")
         return d
@@ -75,6 +80,7 @@ def elastic_frequencies(case: Case, count: int) -> np.ndarray:
 
 
 def free_free() -> list[Result]:
+    """Free-free beam frequencies against the analytic ``(beta L)^2`` values."""
     ref = references()["free_free"]
     computed = elastic_frequencies(Case.from_dict(unit_beam(40, p=5)), 4)
     return [_result(f"free-free mode {i + 1}", r, c, ref["tolerance"])
@@ -82,6 +88,7 @@ def free_free() -> list[Result]:
 
 
 def table1() -> list[Result]:
+    """The paper's Table 1 frequencies of the nonuniform beam."""
     ref = references()["table1"]
     out = []
     for q, first, second in zip(ref["q_over_pi2"], ref["first"], ref["second"], strict=True):
@@ -95,18 +102,21 @@ def table1() -> list[Result]:
 
 
 def critical(data: dict, vary: str, lo: float, hi: float) -> float:
+    """The critical value of ``vary`` in ``[lo, hi]`` for a case mapping."""
     case = Case.from_dict(data)
     crit, _ = critical_parameter(case.evaluator(vary), lo, hi, n_rigid=case.mesh.n_rigid)
     return crit.value
 
 
 def coalescence() -> Result:
+    """Follower-thrust flutter of the free-free beam (Beal's coalescence load)."""
     ref = references()["coalescence"]
     q = critical(unit_beam(40, p=5, **THRUST), "load", 100, 120) / np.pi**2
     return _result("Table 1 coalescence Q/pi^2", ref["q_over_pi2"], q, ref["tolerance"])
 
 
 def beck() -> Result:
+    """Beck's column: the clamped-free beam under a tip follower force."""
     ref = references()["beck"]
     data = unit_beam(20, p=5, nose="clamped", axial_force=1.0, follower={"tail": 1.0})
     return _result("Beck's column P l^2/EI", ref["value"], critical(data, "load", 15, 25),
@@ -114,6 +124,7 @@ def beck() -> Result:
 
 
 def moving_beam() -> Result:
+    """Divergence of the pinned-pinned beam under axial flow (``pi`` critical speed)."""
     ref = references()["moving_beam"]
     data = unit_beam(20, p=5, nose="pinned", tail="pinned")
     return _result("moving beam divergence speed", ref["value"],
@@ -121,6 +132,7 @@ def moving_beam() -> Result:
 
 
 def euler() -> Result:
+    """Euler buckling of the pinned-pinned column (``pi^2``)."""
     ref = references()["euler"]
     data = unit_beam(20, p=5, nose="pinned", tail="pinned", axial_force=1.0)
     return _result("Euler buckling P l^2/EI", ref["value"], critical(data, "load", 5, 15),

@@ -1,11 +1,12 @@
 """Marginal distributions of the uncertain parameters and their Gaussian copula.
 
 Each marginal maps uniform variates to values by its inverse CDF (``ppf``), so any
-design on the unit cube (Monte Carlo, Latin hypercube, Sobol) becomes a sample.
-``lognormal`` takes the mean and standard deviation of the variable itself.
+design on the unit cube (Monte Carlo, Latin hypercube, Sobol) becomes a sample
+(:class:`uq.space.InputSpace` does it, with the copula). ``lognormal`` takes the mean
+and standard deviation of the variable itself.
 """
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Protocol
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -14,26 +15,43 @@ from scipy import stats
 from lvstab.schema import Strict, require_below
 
 
+class Frozen(Protocol):
+    """A frozen distribution (as ``scipy.stats`` returns): what sampling and transforms use."""
+
+    def cdf(self, x: np.ndarray) -> np.ndarray: ...  # noqa: D102
+    def ppf(self, q: np.ndarray) -> np.ndarray: ...  # noqa: D102
+    def mean(self) -> float: ...  # noqa: D102
+    def std(self) -> float: ...  # noqa: D102
+
+
 class Normal(Strict):
+    """Normal distribution of ``mean`` and ``std``."""
+
     dist: Literal["normal"]
     mean: float
     std: float = Field(gt=0)
 
-    def frozen(self):
+    def frozen(self) -> Frozen:
+        """The distribution as a frozen ``scipy.stats`` object."""
         return stats.norm(self.mean, self.std)
 
 
 class LogNormal(Strict):
+    """Lognormal distribution given by its own ``mean`` and ``std`` (not those of the log)."""
+
     dist: Literal["lognormal"]
     mean: float = Field(gt=0)
     std: float = Field(gt=0)
 
-    def frozen(self):
+    def frozen(self) -> Frozen:
+        """The distribution as a frozen ``scipy.stats`` object."""
         sigma2 = np.log1p((self.std / self.mean) ** 2)
         return stats.lognorm(s=np.sqrt(sigma2), scale=self.mean * np.exp(-sigma2 / 2))
 
 
 class Uniform(Strict):
+    """Uniform distribution on ``[low, high]``."""
+
     dist: Literal["uniform"]
     low: float
     high: float
@@ -43,11 +61,14 @@ class Uniform(Strict):
         require_below(self, "low", "high")
         return self
 
-    def frozen(self):
+    def frozen(self) -> Frozen:
+        """The distribution as a frozen ``scipy.stats`` object."""
         return stats.uniform(self.low, self.high - self.low)
 
 
 class TruncNormal(Strict):
+    """Normal of ``mean`` and ``std`` truncated to ``[low, high]``."""
+
     dist: Literal["truncnormal"]
     mean: float
     std: float = Field(gt=0)
@@ -59,7 +80,8 @@ class TruncNormal(Strict):
         require_below(self, "low", "high")
         return self
 
-    def frozen(self):
+    def frozen(self) -> Frozen:
+        """The distribution as a frozen ``scipy.stats`` object."""
         a, b = (self.low - self.mean) / self.std, (self.high - self.mean) / self.std
         return stats.truncnorm(a, b, loc=self.mean, scale=self.std)
 
@@ -69,8 +91,11 @@ DISTRIBUTIONS = ("normal", "lognormal", "uniform", "truncnormal")
 
 
 def check_correlation(matrix: list[list[float]], names: list[str]) -> np.ndarray:
-    """A valid correlation matrix for ``names``: square, symmetric, unit diagonal, entries
-    in [-1, 1], positive definite. Raises ``ValueError`` naming what is wrong."""
+    """A valid correlation matrix for ``names``.
+
+    Square, symmetric, unit diagonal, entries in [-1, 1], positive definite.
+    Raises ``ValueError`` naming what is wrong.
+    """
     R = np.asarray(matrix, dtype=float)
     n = len(names)
     if R.shape != (n, n):
@@ -86,16 +111,3 @@ def check_correlation(matrix: list[list[float]], names: list[str]) -> np.ndarray
     if smallest <= 1e-10:
         raise ValueError(f"matrix is not positive definite (smallest eigenvalue {smallest:.3g})")
     return R
-
-
-def transform(u: np.ndarray, marginals: list, correlation: np.ndarray | None) -> np.ndarray:
-    """Uniform design points (`n x d`, in (0, 1)) to parameter values (`n x d`).
-
-    With a correlation matrix the uniforms pass through a Gaussian copula:
-    ``z = Phi^-1(u)``, ``z' = L z`` with ``L L^T = R``, ``u' = Phi(z')``.
-    """
-    u = np.clip(np.asarray(u, dtype=float), 1e-12, 1 - 1e-12)
-    if correlation is not None:
-        z = stats.norm.ppf(u) @ np.linalg.cholesky(correlation).T
-        u = stats.norm.cdf(z)
-    return np.column_stack([m.frozen().ppf(u[:, j]) for j, m in enumerate(marginals)])

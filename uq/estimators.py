@@ -12,6 +12,7 @@ quantiles over all runs with censored ones at their censoring Mach (valid below
 the uncensored share).
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +20,12 @@ from scipy import stats
 
 
 def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
-    """Exact two-sided interval for a binomial proportion ``k / n``."""
+    """Exact two-sided binomial interval for ``k`` failures in ``n`` trials.
+
+    >>> low, high = clopper_pearson(0, 100)
+    >>> low, round(high, 4)
+    (0.0, 0.0362)
+    """
     if n <= 0:
         return (0.0, 1.0)
     alpha = 1 - level
@@ -28,8 +34,9 @@ def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
     return low, high
 
 
-def bootstrap_interval(values: np.ndarray, statistic, *, level: float = 0.95,
-                       resamples: int = 2000, seed: int = 0) -> tuple[float, float]:
+def bootstrap_interval(values: np.ndarray, statistic: Callable[..., np.ndarray], *,
+                       level: float = 0.95, resamples: int = 2000,
+                       seed: int = 0) -> tuple[float, float]:
     """Percentile bootstrap interval of ``statistic(x, axis=-1)`` for a 1-d sample."""
     values = np.asarray(values, dtype=float)
     if values.size < 2:
@@ -52,8 +59,17 @@ def failures(onset: np.ndarray, censored: np.ndarray, m_req: float) -> np.ndarra
 
 @dataclass(frozen=True)
 class Summary:
+    """Estimates from a campaign's runs.
+
+    ``n``: successful solves; ``n_below``: of them, with an elastic onset below ``m_req``
+    (the failure event); ``p_failure`` with its Clopper-Pearson ``p_failure_ci``; onset
+    mean and standard deviation (uncensored runs) and quantiles, with percentile
+    bootstrap intervals; ``shares`` of flutter, divergence, censored and at-start runs;
+    ``errors``: failed solves.
+    """
+
     n: int
-    failed: int
+    n_below: int
     m_req: float
     p_failure: float
     p_failure_ci: tuple[float, float]
@@ -66,7 +82,13 @@ class Summary:
     errors: int
 
     def as_dict(self) -> dict:
-        return {"n": self.n, "failed": self.failed, "m_req": self.m_req,
+        """The estimates as a JSON-ready mapping.
+
+        ``failed`` is the old name of ``n_below``, kept for one version.
+        """
+        return {"n": self.n, "n_below": self.n_below,
+                "failed": self.n_below,  # the old name of n_below, kept for one version
+                "m_req": self.m_req,
                 "p_failure": self.p_failure, "p_failure_ci": list(self.p_failure_ci),
                 "onset_mean": self.onset_mean, "onset_mean_ci": list(self.onset_mean_ci),
                 "onset_std": self.onset_std, "onset_std_ci": list(self.onset_std_ci),
@@ -77,9 +99,38 @@ class Summary:
 def summarise(onset: np.ndarray, kind: np.ndarray, censored: np.ndarray, ok: np.ndarray,
               m_req: float, *, at_start: np.ndarray | None = None, seed: int = 0,
               resamples: int = 2000) -> Summary:
-    """Estimates from per-sample ``onset`` Mach, ``kind`` (flutter/divergence/""),
-    ``censored``, ``ok`` (the solve succeeded) and ``at_start`` (unstable where the
-    sweep starts; its onset is the start, a failure below ``M_req``): all `n_samples`."""
+    """Estimates from per-sample onset results.
+
+    Parameters
+    ----------
+    onset : numpy.ndarray
+        Onset Mach per sample (`n_samples`); for a censored sample, its censoring Mach.
+    kind : numpy.ndarray
+        ``"flutter"``, ``"divergence"`` or ``""`` per sample.
+    censored : numpy.ndarray
+        No instability up to the end of the sweep (`n_samples` bool).
+    ok : numpy.ndarray
+        The solve succeeded (`n_samples` bool); the others count as ``errors``.
+    m_req : float
+        The Mach number the vehicle must fly through.
+    at_start : numpy.ndarray, optional
+        Unstable where the sweep starts (its onset is the start, below ``m_req``).
+    seed, resamples : int
+        The bootstrap's stream and number of resamples.
+
+    Returns
+    -------
+    Summary
+        Failure probability with its Clopper-Pearson interval, onset statistics with
+        bootstrap intervals, instability shares.
+
+    Examples
+    --------
+    >>> s = summarise([0.9, 1.1, 1.3, 2.0], ["flutter"] * 3 + [None], [False] * 3 + [True],
+    ...               [True] * 4, 1.0, resamples=200)
+    >>> s.n, s.n_below, s.p_failure
+    (4, 1, 0.25)
+    """
     onset, kind = np.asarray(onset, dtype=float), np.asarray(kind, dtype=object)
     censored, ok = np.asarray(censored, dtype=bool), np.asarray(ok, dtype=bool)
     at_start = np.zeros(onset.shape, dtype=bool) if at_start is None else np.asarray(
@@ -101,7 +152,7 @@ def summarise(onset: np.ndarray, kind: np.ndarray, censored: np.ndarray, ok: np.
     shares["censored"] = float(np.mean(c)) if n else float("nan")
     shares["at_start"] = float(np.mean(at_start[ok])) if n else float("nan")
     return Summary(
-        n=n, failed=k, m_req=m_req, p_failure=k / n if n else float("nan"),
+        n=n, n_below=k, m_req=m_req, p_failure=k / n if n else float("nan"),
         p_failure_ci=clopper_pearson(k, n), onset_mean=mean,
         onset_mean_ci=bootstrap_interval(uncensored, np.mean, seed=seed, resamples=resamples),
         onset_std=std,

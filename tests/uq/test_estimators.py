@@ -71,7 +71,7 @@ def test_at_start_samples_are_failures_and_counted():
     at_start = np.array([True, False, False, False])
     s = summarise(onset, np.array(["flutter", "flutter", "divergence", ""], dtype=object),
                   censored, np.ones(4, dtype=bool), 0.9, at_start=at_start, resamples=50)
-    assert s.failed == 2 and s.shares["at_start"] == 0.25
+    assert s.n_below == 2 and s.shares["at_start"] == 0.25
 
 
 def test_clopper_pearson_coverage_is_exact_and_two_sided():
@@ -109,7 +109,7 @@ def test_summary_against_an_independent_computation():
     x, c = onset[ok], censored[ok]
     n = int(ok.sum())
     k = int(((x < 0.9) & ~c).sum())
-    assert s.n == n and s.errors == int((~ok).sum()) and s.failed == k
+    assert s.n == n and s.errors == int((~ok).sum()) and s.n_below == k
     assert s.p_failure == k / n  # failed solves are not in the denominator
     ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
     assert s.p_failure_ci == pytest.approx((ci.low, ci.high), rel=1e-10)

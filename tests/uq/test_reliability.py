@@ -1,30 +1,27 @@
 """Verified surrogate reliability and Sobol indices on models with known answers."""
 
+from dataclasses import dataclass
+
 import numpy as np
-import pandas as pd
 import pytest
-import yaml
 from scipy import stats
 
-from lvstab.schema import validate
+from uq.distributions import Normal
 from uq.reliability import surrogate_failure_probability
 from uq.sensitivity import sobol_indices
-from workflows.config import CampaignConfig
+from uq.space import InputSpace
 
-CONFIG = validate(CampaignConfig, yaml.safe_load("""
-parameters:
-  stiffness_scale: {dist: normal, mean: 1.0, std: 0.05}
-  normal_force_scale: {dist: normal, mean: 1.0, std: 0.10}
-  chamber_pressure: {dist: normal, mean: 7.0e6, std: 2.45e5}
-m_req: 0.9
-"""))
+NAMES = ("stiffness_scale", "normal_force_scale", "chamber_pressure")
+SPACE = InputSpace(NAMES, (Normal(dist="normal", mean=1.0, std=0.05),
+                           Normal(dist="normal", mean=1.0, std=0.10),
+                           Normal(dist="normal", mean=7.0e6, std=2.45e5)))
+M_REQ = 0.9
 
 
-def truth(frame: pd.DataFrame) -> np.ndarray:
+def truth(x: np.ndarray) -> np.ndarray:
     """onset = 1.05 + 1.2 (s - 1) - 0.3 (f - 1) - 0.1 (p - 7e6)/2.45e5: normal,
     mean 1.05, std sqrt(0.06^2 + 0.03^2 + 0.1^2)."""
-    return (1.05 + 1.2 * (frame["stiffness_scale"] - 1) - 0.3 * (frame["normal_force_scale"] - 1)
-            - 0.1 * (frame["chamber_pressure"] - 7e6) / 2.45e5).to_numpy()
+    return 1.05 + 1.2 * (x[:, 0] - 1) - 0.3 * (x[:, 1] - 1) - 0.1 * (x[:, 2] - 7e6) / 2.45e5
 
 
 SIGMA = np.sqrt(0.06**2 + 0.03**2 + 0.1**2)  # 0.1204
@@ -36,16 +33,22 @@ def binomial_se(p: float, n: int) -> float:
     return float(np.sqrt(p * (1 - p) / n))
 
 
+@dataclass
+class Guess:
+    mean: np.ndarray
+    std: np.ndarray
+
+
 class Biased:
     """A surrogate with a systematic error of +bias, claiming a std of ``std``."""
+
+    names = NAMES
 
     def __init__(self, bias: float, std: float):
         self.bias, self.std = bias, std
 
-    def predict(self, frame):
-        mean = truth(frame) + self.bias
-        return pd.DataFrame({"onset_mean": mean, "onset_std": np.full(len(frame), self.std),
-                             "p_censored": 0.0, "out_of_domain": False})
+    def predict(self, x):
+        return Guess(truth(x) + self.bias, np.full(len(x), self.std))
 
 
 def test_verification_removes_the_surrogate_bias():
@@ -54,12 +57,12 @@ def test_verification_removes_the_surrogate_bias():
     binomial error of 1e6 samples: P = 0.1064, standard error 3.1e-4."""
     model = Biased(0.004, 0.003)
     se = binomial_se(P_TRUE, 10**6)
-    r = surrogate_failure_probability(model, CONFIG, n=10**6, seed=4, verify=truth,
+    r = surrogate_failure_probability(model, SPACE, M_REQ, n=10**6, seed=4, verify=truth,
                                       max_verify=10**6)
     # the bias shifts P by about phi(1.246) 0.004 / 0.1204 = 0.0061, twenty standard errors
-    assert r["p_surrogate"] < P_TRUE - 5 * se  # the biased surrogate alone is off
-    assert r["p_failure"] == pytest.approx(P_TRUE, abs=4 * se)  # 4 sigma: 6e-5 false alarms
-    assert r["p_failure_ci"][0] <= P_TRUE <= r["p_failure_ci"][1]
+    assert r.p_surrogate < P_TRUE - 5 * se  # the biased surrogate alone is off
+    assert r.p_failure == pytest.approx(P_TRUE, abs=4 * se)  # 4 sigma: 6e-5 false alarms
+    assert r.p_failure_ci[0] <= P_TRUE <= r.p_failure_ci[1]
 
 
 def test_subsampled_band_interval_covers_the_truth():
@@ -67,21 +70,22 @@ def test_subsampled_band_interval_covers_the_truth():
     model = Biased(0.004, 0.003)
     hits = 0
     for seed in range(20):
-        r = surrogate_failure_probability(model, CONFIG, n=200_000, seed=seed, verify=truth,
-                                          max_verify=200)
-        hits += r["p_failure_ci"][0] <= P_TRUE <= r["p_failure_ci"][1]
+        r = surrogate_failure_probability(model, SPACE, M_REQ, n=200_000, seed=seed,
+                                          verify=truth, max_verify=200)
+        hits += r.p_failure_ci[0] <= P_TRUE <= r.p_failure_ci[1]
     assert hits >= 18  # nominal >= 95 %; 20 trials: P(<= 17 hits) < 8 % at 95 %
 
 
 class Linear:
-    def predict(self, frame):
-        return pd.DataFrame({"onset_mean": truth(frame), "onset_std": 0.0, "p_censored": 0.0,
-                             "out_of_domain": False})
+    names = NAMES
+
+    def predict(self, x):
+        return Guess(truth(x), np.zeros(len(x)))
 
 
 def test_sobol_indices_of_a_linear_model():
     """Additive model: S1 = ST = a_i^2 var_i / var."""
-    s = sobol_indices(Linear(), CONFIG, n=4096)
+    s = sobol_indices(Linear(), SPACE, n=4096).as_dict()
     expected = {"stiffness_scale": 0.06**2, "normal_force_scale": 0.03**2,
                 "chamber_pressure": 0.1**2}
     for name, v in expected.items():

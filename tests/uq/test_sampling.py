@@ -3,8 +3,9 @@ import pytest
 from pydantic import TypeAdapter
 from scipy import stats
 
-from uq.distributions import Distribution, check_correlation, transform
+from uq.distributions import Distribution, check_correlation
 from uq.sampling import unit_design
+from uq.space import InputSpace
 
 
 def marginal(**kw):
@@ -46,8 +47,8 @@ def test_normal_sample_moments_within_estimator_error():
     """Mean and std of an LHS sample of N(1, 0.05): errors far below the MC standard
     error 0.05/sqrt(n) (stratification), and certainly within 4 of them."""
     n = 512
-    x = transform(unit_design("lhs", n, 1, seed=2026), [marginal(dist="normal", mean=1.0,
-                                                                  std=0.05)], None)[:, 0]
+    space = InputSpace(("a",), (marginal(dist="normal", mean=1.0, std=0.05),))
+    x = space.from_unit(unit_design("lhs", n, 1, seed=2026))[:, 0]
     assert abs(x.mean() - 1.0) < 4 * 0.05 / np.sqrt(n)
     assert abs(x.std(ddof=1) - 0.05) < 4 * 0.05 / np.sqrt(2 * (n - 1))
 
@@ -56,8 +57,8 @@ def test_gaussian_copula_gives_the_correlation():
     R = np.array([[1.0, 0.6], [0.6, 1.0]])
     n = 20000
     u = unit_design("mc", n, 2, seed=3)
-    x = transform(u, [marginal(dist="normal", mean=0, std=1),
-                      marginal(dist="normal", mean=5, std=2)], R)
+    x = InputSpace(("a", "b"), (marginal(dist="normal", mean=0, std=1),
+                                 marginal(dist="normal", mean=5, std=2)), R).from_unit(u)
     r = np.corrcoef(x.T)[0, 1]
     # the sample correlation's std is (1 - r^2)/sqrt(n) ~ 0.0045
     assert r == pytest.approx(0.6, abs=4 * (1 - 0.36) / np.sqrt(n))
