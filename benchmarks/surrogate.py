@@ -27,16 +27,15 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import torch
 
+from fem.flight.parameters import nominal_values
 from lvstab.schema import validate
-from surrogates.jobs import evaluate_on, train_campaign
 from surrogates.model import OnsetSurrogate
 from workflows.campaign import open_campaign, run
 from workflows.config import DEFAULT, CampaignConfig
+from workflows.surrogate_jobs import evaluate_on, train_campaign
 
-NOMINAL = {"stiffness_scale": 1.0, "normal_force_scale": 1.0, "nose_drag_scale": 1.0,
-           "friction_scale": 1.0, "chamber_pressure": 7.0e6}
+NOMINAL = nominal_values(7.0e6)
 
 
 def campaign(work: Path, name: str, data: dict):
@@ -59,7 +58,6 @@ def config(samples: int, seed: int, wide: bool = False) -> dict:
 
 
 def speed(model: OnsetSurrogate) -> tuple[float, float]:
-    torch.set_num_threads(1)
     rng = np.random.default_rng(0)
     frame = pd.DataFrame({k: v * (1 + 0.05 * rng.standard_normal(10**6)) for k, v in
                           NOMINAL.items()})
@@ -94,13 +92,13 @@ def main() -> None:
     wide_test = campaign(args.work, "wide-test-256", config(256, 99, wide=True))
     out = {}
     for name, train_dir, test_dir in (("default", default, test), ("wide", wide, wide_test)):
-        report = train_campaign(train_dir, args.work / f"model-{name}", test=test_dir)
-        model = OnsetSurrogate.load(report["model"])
-        separate = evaluate_on(model, open_campaign(test_dir))
+        report, path = train_campaign(train_dir, args.work / f"model-{name}", test=test_dir)
+        separate = evaluate_on(OnsetSurrogate.load(path), open_campaign(test_dir)).as_dict()
+        held_out = report.test.as_dict()
         # the baselines on the separate campaign, fitted to the same training runs
         out[name] = {"separate_test": separate, "held_out_split": {
-            k: report[k] for k in ("rmse", "r2", "coverage95")},
-            "rmse_quadratic": report["rmse_quadratic"], "rmse_gp": report["rmse_gp"]}
+            k: held_out[k] for k in ("rmse", "r2", "coverage95")},
+            "rmse_quadratic": report.rmse_quadratic, "rmse_gp": report.rmse_gp}
     # timed in a fresh process, as a user loads a model and predicts: in this one, after
     # training the ensembles and the GPs, the same prediction runs ~30 % slower
     import subprocess

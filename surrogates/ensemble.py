@@ -54,3 +54,4 @@ class Ensemble(nn.Module):
         out = torch.baddbmm(self.b3, h, self.w3)  # members x n x 2
         trend = (quadratic_features(z) @ self.wq[..., 0].T).T  # members x n
         return torch.stack([out[..., 0] + trend, out[..., 1]], dim=-1)
+

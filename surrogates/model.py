@@ -1,30 +1,33 @@
-"""The onset surrogate: training from a campaign, metrics, saving and loading.
+"""The onset surrogate: training, metrics, saving and loading, fast inference.
 
-A model directory holds ``weights.pt`` (a plain state dict, loaded with
-``torch.load(weights_only=True)``: no pickled code runs) and ``metadata.json``
-(parameter names and domain, target scaling, calibration, the campaign's hash,
-training settings, test metrics, the weights' SHA-256). A damaged or foreign
-directory is refused.
+A model directory holds ``weights.npz`` (the ensemble's arrays, loaded with
+``numpy.load(allow_pickle=False)``: no pickled code can run) and ``metadata.json``
+(input names and domain, target scaling, calibration, training settings and report,
+the weights' SHA-256). A damaged or foreign directory is refused. Inference runs in
+NumPy (float32, in chunks that stay in cache), so a query needs no PyTorch; training
+uses PyTorch (:mod:`surrogates.ensemble`).
 """
 
 import hashlib
 import json
-import pickle
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
-import torch
 
 from lvstab.errors import InputError, StorageError
 from lvstab.storage import atomic_path, write_json
 from surrogates.domain import Domain
-from surrogates.ensemble import Ensemble
+from surrogates.inference import PARAMETERS, forward
+from uq.model import Z95
+
+if TYPE_CHECKING:
+    from uq.space import InputSpace
 
 KIND = "lvstab-onset-surrogate"
-FORMAT = 1
-Z95 = 1.959963984540054
+FORMAT = 2  # 2: weights.npz (format 1: weights.pt, a PyTorch state dict)
 
 
 @dataclass
@@ -43,65 +46,141 @@ class Settings:
         return dict(self.__dict__)
 
 
+@dataclass(frozen=True)
+class Metrics:
+    """Errors of predictions against observed onsets: ``n`` runs, ``rmse``, ``mae``,
+    ``r2``, ``max_error`` (Mach) and ``coverage95`` (share inside the 95 % interval)."""
+
+    n: int
+    rmse: float
+    mae: float
+    r2: float
+    max_error: float
+    coverage95: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def metrics(y: np.ndarray, mean: np.ndarray, std: np.ndarray) -> Metrics:
+    err = mean - y
+    ss = float(np.sum((y - y.mean()) ** 2))
+    return Metrics(int(y.size), float(np.sqrt(np.mean(err**2))), float(np.mean(np.abs(err))),
+                   float(1 - np.sum(err**2) / ss) if ss > 0 else float("nan"),
+                   float(np.max(np.abs(err))), float(np.mean(np.abs(err) <= Z95 * std)))
+
+
+@dataclass(frozen=True)
+class TrainingReport:
+    """What training measured: the held-out ``test`` split's :class:`Metrics`, the
+    quadratic surface's and the Gaussian process's RMSE on the same split (``nan`` when
+    not fitted), the ``splits`` sizes, the test split's ``test_samples`` (campaign
+    sample indices) and, when given, the metrics on a ``separate_test`` campaign."""
+
+    test: Metrics
+    rmse_quadratic: float
+    rmse_gp: float
+    splits: dict[str, int]
+    test_samples: list[int]
+    separate_test: Metrics | None = None
+
+    def as_dict(self) -> dict:
+        d = {"test": self.test.as_dict(), "rmse_quadratic": self.rmse_quadratic,
+             "rmse_gp": self.rmse_gp, "splits": dict(self.splits),
+             "test_samples": list(self.test_samples)}
+        if self.separate_test is not None:
+            d["separate_test"] = self.separate_test.as_dict()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrainingReport":
+        separate = d.get("separate_test")
+        return cls(Metrics(**d["test"]), d["rmse_quadratic"], d["rmse_gp"], d["splits"],
+                   d["test_samples"], Metrics(**separate) if separate else None)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """Per row (`n` each): ``mean`` onset Mach, ``std`` (calibrated: ``mean +- 1.96 std``
+    is the 95 % interval), ``p_censored``, ``out_of_domain``; ``filled``: the inputs a
+    query left out, taken at their nominal values."""
+
+    mean: np.ndarray
+    std: np.ndarray
+    p_censored: np.ndarray
+    out_of_domain: np.ndarray
+    filled: tuple[str, ...] = ()
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {"onset_mean": self.mean, "onset_std": self.std, "p_censored": self.p_censored,
+                "out_of_domain": self.out_of_domain}
+
+    def frame(self, index=None):
+        """The columns as a ``pandas.DataFrame``."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns(), index=index)
+
+
 @dataclass
 class OnsetSurrogate:
-    """A trained ensemble with its domain, target scaling and calibration."""
+    """A trained ensemble with its domain, target scaling and calibration
+    (:class:`uq.model.Model`)."""
 
     domain: Domain
-    net: Ensemble
+    weights: dict[str, np.ndarray]
     y_mean: float
     y_scale: float
     calibration: float  # multiplies the ensemble spread for a 95 % interval
     metadata: dict = field(default_factory=dict)
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.domain.names
+
     # -- prediction -------------------------------------------------------------------
     def _raw(self, x: np.ndarray, chunk: int = 2048) -> tuple[np.ndarray, ...]:
         """Ensemble mean, spread and censoring probability: each `n`. Chunks of 2048
-        rows keep the `members x chunk x hidden` intermediates in cache (10^6 rows at
-        once are memory-bound and 2.5x slower)."""
-        net = self._fast()
-        z_all = torch.as_tensor(self.domain.standardise(x), dtype=torch.float32)
-        mean, spread, p_censored = (np.empty(x.shape[0], dtype=np.float32) for _ in range(3))
-        with torch.no_grad():
-            for start in range(0, x.shape[0], chunk):
-                out = net(z_all[start : start + chunk])  # members x n x 2
-                onset = out[..., 0]
-                avg = onset.mean(0)  # by hand: torch.std_mean over 5 members is 10x slower
-                std = ((onset - avg).square().sum(0) / (onset.shape[0] - 1)).sqrt()
-                stop = start + out.shape[1]
-                mean[start:stop] = (self.y_mean + self.y_scale * avg).numpy()
-                spread[start:stop] = (self.y_scale * std).numpy()
-                p_censored[start:stop] = torch.sigmoid(out[..., 1]).mean(0).numpy()
+        rows keep the `members x chunk x hidden` intermediates in cache."""
+        if not hasattr(self, "_float"):
+            self._float = {k: np.asarray(v, dtype=np.float32) for k, v in self.weights.items()}
+        z_all = self.domain.standardise(x).astype(np.float32)
+        n = x.shape[0]
+        mean, spread, p_censored = (np.empty(n, dtype=np.float32) for _ in range(3))
+        for start in range(0, n, chunk):
+            out = forward(self._float, z_all[start : start + chunk])  # members x n x 2
+            onset = out[..., 0]
+            avg = onset.mean(0)
+            std = np.sqrt(np.square(onset - avg).sum(0) / (onset.shape[0] - 1))
+            stop = start + out.shape[1]
+            mean[start:stop] = self.y_mean + self.y_scale * avg
+            spread[start:stop] = self.y_scale * std
+            p_censored[start:stop] = (0.5 + 0.5 * np.tanh(out[..., 1] / 2)).mean(0)  # sigmoid
         return mean, spread, p_censored
 
-    def _fast(self) -> Ensemble:
-        if not hasattr(self, "_float"):
-            self._float = Ensemble(len(self.domain.names), self.net.w1.shape[0],
-                                   self.net.w1.shape[2])
-            self._float.load_state_dict(self.net.state_dict())
-            self._float = self._float.float().eval()
-        return self._float
-
-    def predict(self, frame: pd.DataFrame) -> pd.DataFrame:
-        """Per row: ``onset_mean``, ``onset_std`` (calibrated, so that mean +- 1.96 std
-        is the 95 % interval), ``p_censored``, ``out_of_domain``."""
-        x = self.domain.matrix(frame)
+    def predict(self, inputs: "np.ndarray | Mapping[str, object]", *,
+                fill: bool = False) -> Prediction:
+        """Predictions for ``inputs``: an array (`n x d`, columns in :attr:`names`
+        order), or columns by name (a mapping or a DataFrame); with ``fill`` a left-out
+        name takes its nominal value (the input space's mean)."""
+        x, filled = self.domain.matrix(inputs, fill=fill)
         mean, spread, p_censored = self._raw(x)
-        return pd.DataFrame({"onset_mean": mean.astype(float),
-                             "onset_std": (self.calibration * spread).astype(float),
-                             "p_censored": p_censored.astype(float),
-                             "out_of_domain": self.domain.outside(x)}, index=frame.index)
+        return Prediction(mean.astype(float), (self.calibration * spread).astype(float),
+                          p_censored.astype(float), self.domain.outside(x), tuple(filled))
 
     # -- storage ----------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
-        with atomic_path(path / "weights.pt") as tmp:
-            torch.save({k: v.detach().clone() for k, v in self.net.state_dict().items()}, tmp)
-        digest = hashlib.sha256((path / "weights.pt").read_bytes()).hexdigest()
+        with atomic_path(path / "weights.npz") as tmp:
+            with open(tmp, "wb") as f:
+                np.savez(f, **{k: np.asarray(v, dtype=np.float64) for k, v in
+                               self.weights.items()})
+        digest = hashlib.sha256((path / "weights.npz").read_bytes()).hexdigest()
+        w1 = self.weights["w1"]
         meta = {**self.metadata, "kind": KIND, "format": FORMAT, "domain": self.domain.as_dict(),
                 "y_mean": self.y_mean, "y_scale": self.y_scale, "calibration": self.calibration,
-                "members": int(self.net.w1.shape[0]), "hidden": int(self.net.w1.shape[2]),
+                "members": int(w1.shape[0]), "hidden": int(w1.shape[2]),
                 "weights_sha256": digest}
         write_json(path / "metadata.json", meta)
         return path
@@ -114,33 +193,35 @@ class OnsetSurrogate:
         except (OSError, ValueError) as exc:
             raise StorageError(f"{path}: not a surrogate model directory "
                                f"({type(exc).__name__})") from None
-        if meta.get("kind") != KIND or meta.get("format") != FORMAT:
-            raise StorageError(f"{path}: not an lvstab onset surrogate (kind "
-                               f"{meta.get('kind')!r}, format {meta.get('format')!r})")
-        weights = path / "weights.pt"
+        if not isinstance(meta, dict) or meta.get("kind") != KIND or meta.get("format") != FORMAT:
+            found = meta.get("format") if isinstance(meta, dict) else None
+            hint = "; retrain it: lvstab surrogate train DIR" if found == 1 else ""
+            raise StorageError(f"{path}: not an lvstab onset surrogate of format {FORMAT} "
+                               f"(found format {found!r}){hint}")
+        weights = path / "weights.npz"
         if not weights.is_file() or hashlib.sha256(weights.read_bytes()).hexdigest() \
                 != meta.get("weights_sha256"):
-            raise StorageError(f"{path}: weights.pt is missing or does not match its "
+            raise StorageError(f"{path}: weights.npz is missing or does not match its "
                                "metadata (damaged or replaced)")
-        domain = Domain.from_dict(meta["domain"])
-        net = Ensemble(len(domain.names), meta["members"], meta["hidden"])
         try:
-            state = torch.load(weights, weights_only=True)  # tensors only: no code runs
-        except pickle.UnpicklingError:
-            raise StorageError(f"{path}: weights.pt holds objects other than tensors; "
-                               "refused") from None
-        try:
-            net.load_state_dict(state)
-        except (RuntimeError, ValueError, TypeError) as exc:
-            raise StorageError(f"{path}: weights.pt does not fit the model "
+            with np.load(weights, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+        except (OSError, ValueError) as exc:
+            raise StorageError(f"{path}: weights.npz is not a plain array archive "
                                f"({str(exc).splitlines()[0]})") from None
-        return cls(domain, net, meta["y_mean"], meta["y_scale"], meta["calibration"], meta)
+        if set(arrays) != set(PARAMETERS):
+            raise StorageError(f"{path}: weights.npz holds {sorted(arrays)}, expected "
+                               f"{list(PARAMETERS)}")
+        return cls(Domain.from_dict(meta["domain"]), arrays, meta["y_mean"], meta["y_scale"],
+                   meta["calibration"], meta)
 
 
 # -- training -------------------------------------------------------------------------
-def _loss(out: torch.Tensor, y: torch.Tensor, censored: torch.Tensor) -> torch.Tensor:
+def _loss(out, y, censored):
     """Squared error on observed onsets, one-sided below the censoring Mach for censored
     runs (the onset lies above it), plus cross-entropy of the censoring head."""
+    import torch
+
     pred = out[..., 0]
     err = torch.where(censored, torch.relu(y - pred), pred - y)
     bce = torch.nn.functional.binary_cross_entropy_with_logits(
@@ -148,15 +229,21 @@ def _loss(out: torch.Tensor, y: torch.Tensor, censored: torch.Tensor) -> torch.T
     return (err**2).mean() + 1e-3 * bce
 
 
-def fit_ensemble(z_train, y_train, c_train, z_val, y_val, c_val, settings: Settings):
-    """Adam on full batches, the best state by validation loss kept (early stopping)."""
-    torch.manual_seed(settings.seed)
-    t = lambda a: torch.as_tensor(a)  # noqa: E731
+def fit_ensemble(z_train, y_train, c_train, z_val, y_val, c_val, settings: Settings
+                 ) -> dict[str, np.ndarray]:
+    """Adam on full batches, the best state by validation loss kept (early stopping);
+    the weights as arrays. Deterministic for a seed: the initial weights come from the
+    ensemble's own generator, no global seed is set."""
+    import torch
+
+    from surrogates.baselines import quadratic_design
+    from surrogates.ensemble import Ensemble
+
+    t = torch.as_tensor
     zt, yt, ct = t(z_train), t(y_train), t(c_train)
     zv, yv, cv = t(z_val), t(y_val), t(c_val)
     net = Ensemble(z_train.shape[1], settings.members, settings.hidden, seed=settings.seed)
     # start the trend at the least-squares quadratic of the observed onsets
-    from surrogates.baselines import quadratic_design
     keep = ~c_train
     coef, *_ = np.linalg.lstsq(quadratic_design(z_train[keep]), y_train[keep], rcond=None)
     with torch.no_grad():
@@ -179,37 +266,26 @@ def fit_ensemble(z_train, y_train, c_train, z_val, y_val, c_val, settings: Setti
             since += 1
             if since > settings.patience:
                 break
-    net.load_state_dict(best_state)
-    return net
+    return {k: v.numpy() for k, v in best_state.items()}
 
 
-def metrics(y: np.ndarray, mean: np.ndarray, std: np.ndarray) -> dict:
-    err = mean - y
-    ss = float(np.sum((y - y.mean()) ** 2))
-    return {"n": int(y.size), "rmse": float(np.sqrt(np.mean(err**2))),
-            "mae": float(np.mean(np.abs(err))),
-            "r2": float(1 - np.sum(err**2) / ss) if ss > 0 else float("nan"),
-            "max_error": float(np.max(np.abs(err))),
-            "coverage95": float(np.mean(np.abs(err) <= Z95 * std))}
-
-
-def training_data(results: pd.DataFrame, names: list[str]):
+def training_data(results, names: list[str]) -> tuple[np.ndarray, ...]:
     ok = results[results["status"] == "ok"].sort_values("sample")
     if len(ok) < 20:
         raise InputError(f"surrogate: need at least 20 successful runs to train, got {len(ok)}")
     return (ok[names].to_numpy(float), ok["onset_mach"].to_numpy(float),
-            ok["censored"].to_numpy(bool))
+            ok["censored"].to_numpy(bool), ok["sample"].to_numpy())
 
 
-def train(results: pd.DataFrame, config, settings: Settings | None = None, *,
-          campaign_hash: str = "") -> tuple[OnsetSurrogate, dict]:
-    """Fit the ensemble to a campaign's results; report held-out test metrics and the
-    two baselines fitted to the same training runs."""
-    from surrogates.baselines import QuadraticSurface, gaussian_process
-
+def train(results, space: "InputSpace", settings: Settings | None = None, *,
+          metadata: dict | None = None) -> tuple[OnsetSurrogate, TrainingReport]:
+    """Fit the ensemble to a campaign's results (a DataFrame with the space's columns,
+    ``onset_mach``, ``censored``, ``status``, ``sample``); report held-out test metrics
+    and the two baselines fitted to the same training runs. ``metadata`` is stored with
+    the model (the campaign's hash, ``M_req``, ...)."""
     settings = settings or Settings()
-    domain = Domain.of_campaign(config)
-    x, y, c = training_data(results, list(domain.names))
+    domain = Domain.of_space(space)
+    x, y, c, samples = training_data(results, list(domain.names))
     n = y.size
     order = np.random.default_rng(settings.seed).permutation(n)
     n_test, n_val = round(settings.test * n), round(settings.validation * n)
@@ -218,30 +294,29 @@ def train(results: pd.DataFrame, config, settings: Settings | None = None, *,
     observed = y[fit][~c[fit]]
     y_mean, y_scale = float(observed.mean()), float(observed.std() or 1.0)
     ys = (y - y_mean) / y_scale
-    net = fit_ensemble(z[fit], ys[fit], c[fit], z[val], ys[val], c[val], settings)
-    model = OnsetSurrogate(domain, net, y_mean, y_scale, 1.0)
+    weights = fit_ensemble(z[fit], ys[fit], c[fit], z[val], ys[val], c[val], settings)
+    model = OnsetSurrogate(domain, weights, y_mean, y_scale, 1.0)
     # calibrate the spread on the validation split (observed onsets)
     mean, spread, _ = model._raw(x[val])
     keep = ~c[val]
     ratio = np.abs(mean[keep] - y[val][keep]) / np.maximum(spread[keep], 1e-12)
     model.calibration = float(np.quantile(ratio, 0.95) / Z95) if keep.any() else 1.0
-    report = {}
     tk = test[~c[test]]
-    pred = model.predict(pd.DataFrame(x[tk], columns=domain.names))
-    report["test"] = metrics(y[tk], pred["onset_mean"].to_numpy(), pred["onset_std"].to_numpy())
-    known = np.concatenate([fit, val])
-    known = known[~c[known]]
-    report["rmse_quadratic"] = report["rmse_gp"] = float("nan")
+    pred = model.predict(x[tk])
+    rmse_quadratic = rmse_gp = float("nan")
     if settings.baselines:
+        from surrogates.baselines import QuadraticSurface, gaussian_process
+
+        known = np.concatenate([fit, val])
+        known = known[~c[known]]
         quad = QuadraticSurface().fit(z[known], y[known])
-        report["rmse_quadratic"] = float(np.sqrt(np.mean((quad.predict(z[tk]) - y[tk]) ** 2)))
+        rmse_quadratic = float(np.sqrt(np.mean((quad.predict(z[tk]) - y[tk]) ** 2)))
         gp = gaussian_process(z[known], y[known], seed=settings.seed)
-        report["rmse_gp"] = float(np.sqrt(np.mean((gp.predict(z[tk]) - y[tk]) ** 2)))
-    report["splits"] = {"train": int(fit.size), "validation": int(val.size),
-                        "test": int(test.size)}
-    samples = results[results["status"] == "ok"].sort_values("sample")["sample"].to_numpy()
-    report["test_samples"] = samples[tk].astype(int).tolist()  # for parity plots
-    model.metadata = {"campaign_hash": campaign_hash, "m_req": float(config.m_req),
-                      "settings": settings.as_dict(), "metrics": report,
-                      "mach": config.mach.model_dump()}
+        rmse_gp = float(np.sqrt(np.mean((gp.predict(z[tk]) - y[tk]) ** 2)))
+    report = TrainingReport(metrics(y[tk], pred.mean, pred.std), rmse_quadratic, rmse_gp,
+                            {"train": int(fit.size), "validation": int(val.size),
+                             "test": int(test.size)},
+                            samples[tk].astype(int).tolist())
+    model.metadata = {**(metadata or {}), "settings": settings.as_dict(),
+                      "metrics": report.as_dict()}
     return model, report

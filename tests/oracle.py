@@ -199,4 +199,4 @@ def loop_onset(vehicle, params, mach: np.ndarray) -> dict:
                 return {"mach": float(onset), "type": kind(current[col]), "censored": False,
                         "at_start": False}
         previous = current
-    return {"mach": float(mach[-1]), "type": "", "censored": True, "at_start": False}
+    return {"mach": float(mach[-1]), "type": None, "censored": True, "at_start": False}

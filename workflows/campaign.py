@@ -15,13 +15,10 @@ scheduling or on interruptions; ``resume`` computes only the chunks whose part i
 missing, and refuses a directory whose config, vehicle or samples changed.
 """
 
-import hashlib
-import json
 import os
 import platform
 import shutil
 import tempfile
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata
@@ -34,13 +31,14 @@ import yaml
 from fem.flight.spec import VehicleSpec, default_vehicle_spec, load_vehicle_spec
 from lvstab.errors import InputError, StorageError
 from lvstab.storage import atomic_path, write_json
-from uq.distributions import transform
-from uq.estimators import convergence, summarise
-from uq.sampling import unit_design
+from uq.estimators import Summary, convergence, summarise
+from workflows.columns import RESULT_COLUMNS
 from workflows.config import CampaignConfig
-from workflows.evaluate import RESULT_COLUMNS, evaluate_chunk
+from workflows.manifest import FORMAT, INPUTS, CampaignStatus, file_digest, now, record_part
+from workflows.manifest import read as read_manifest
+from workflows.manifest import status as campaign_status
+from workflows.manifest import update as update_manifest
 
-FORMAT = 2  # 2: results carry at_start; the onset search of the model-form release
 PACKAGES = ("lvstab", "torch", "numpy", "scipy", "pandas", "pyarrow", "dask", "distributed")
 
 
@@ -54,15 +52,10 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def _file_digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def draw_samples(config: CampaignConfig) -> pd.DataFrame:
     """The campaign's samples: column ``sample`` and one per uncertain parameter."""
     d = config.design
-    u = unit_design(d.method, d.samples, len(config.names), seed=d.seed)
-    x = transform(u, list(config.parameters.values()), config.correlation_matrix())
+    x = config.space.sample(d.samples, method=d.method, seed=d.seed)
     frame = pd.DataFrame(x, columns=config.names)
     frame.insert(0, "sample", np.arange(d.samples, dtype=np.int64))
     return frame
@@ -153,12 +146,13 @@ def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
         manifest = {
             "format": FORMAT,
             "config_hash": config.digest(vehicle),
-            "samples_hash": _file_digest(staging / "samples.parquet"),
+            "samples_hash": file_digest(staging / "samples.parquet"),
+            "files": {name: file_digest(staging / name) for name in INPUTS},
             "seed": config.design.seed, "design": config.design.method,
             "n_samples": n, "chunk": config.solver.chunk,
             "n_chunks": -(-n // config.solver.chunk), "parameters": config.names,
-            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "versions": _versions(),
-            "status": "created", "completed_chunks": 0, "failed_samples": 0,
+            "created": now(), "versions": _versions(),
+            "status": "created", "parts": {},
         }
         write_json(staging / "manifest.json", manifest)
         os.chmod(staging, 0o777 & ~_umask())
@@ -180,42 +174,33 @@ def _umask() -> int:
 def open_campaign(path: str | Path) -> Campaign:
     """Open and check a campaign directory: complete, and unchanged since creation."""
     path = Path(path)
-    manifest_path = path / "manifest.json"
-    if not manifest_path.is_file():
-        raise StorageError(f"{path}: not a campaign directory (no manifest.json)")
+    manifest = read_manifest(path)
     try:
-        manifest = json.loads(manifest_path.read_text())
         config = CampaignConfig.model_validate(yaml.safe_load((path / "config.yaml").read_text()))
         vehicle = yaml.safe_load((path / "vehicle.yaml").read_text())
         VehicleSpec.model_validate(vehicle)
     except (OSError, ValueError, yaml.YAMLError) as exc:
         raise StorageError(f"{path}: damaged campaign directory ({type(exc).__name__}: "
                            f"{str(exc).splitlines()[0]})") from None
-    if manifest.get("format") != FORMAT:
-        raise StorageError(f"{path}: campaign format {manifest.get('format')!r}, expected "
-                           f"{FORMAT} (made by another lvstab version; run the campaign "
-                           "again in a new directory)")
     if config.digest(vehicle) != manifest["config_hash"]:
         raise StorageError(f"{path}: config.yaml or vehicle.yaml changed since the campaign "
                            "was created; start a new campaign in another directory")
     samples_path = path / "samples.parquet"
-    if not samples_path.is_file() or _file_digest(samples_path) != manifest["samples_hash"]:
+    if not samples_path.is_file() or file_digest(samples_path) != manifest["samples_hash"]:
         raise StorageError(f"{path}: samples.parquet is missing or changed since the campaign "
                            "was created")
     return Campaign(path, config, vehicle, manifest, pd.read_parquet(samples_path))
 
 
-def _update_manifest(campaign: Campaign, **changes) -> None:
-    manifest = json.loads((campaign.path / "manifest.json").read_text())
-    manifest.update(changes, updated=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
-    write_json(campaign.path / "manifest.json", manifest)
-
-
 def execute(campaign: Campaign, client, *, progress: bool = True,
             on_chunk: Callable[[int], None] | None = None) -> Campaign:
-    """Compute the missing chunks on ``client``'s cluster, writing each part as it lands."""
+    """Compute the missing chunks on ``client``'s cluster, writing each part as it lands
+    and recording it in the manifest (hash, rows, sample range, failed solves)."""
     from distributed import as_completed
     from tqdm import tqdm
+
+    from workflows.evaluate import evaluate_chunk  # the kernel: PyTorch, only when computing
+
 
     todo = campaign.missing()
     config = campaign.config
@@ -223,7 +208,7 @@ def execute(campaign: Campaign, client, *, progress: bool = True,
     solver["model"] = None if config.model is None else config.model.model_dump()
     done_samples = len(campaign.samples) - sum(
         campaign.chunk_rows(i).stop - campaign.chunk_rows(i).start for i in todo)
-    _update_manifest(campaign, status="running")
+    update_manifest(campaign.path, status="running")
     if todo:
         from workflows.cluster import warm_up
         warm_up(client)
@@ -240,16 +225,16 @@ def execute(campaign: Campaign, client, *, progress: bool = True,
             i = futures[future]
             with atomic_path(campaign.part_path(i)) as tmp:
                 frame.to_parquet(tmp, index=False)
+            record_part(campaign.path, i, rows=len(frame), first=int(frame["sample"].iloc[0]),
+                        last=int(frame["sample"].iloc[-1]),
+                        errors=int((frame["status"] != "ok").sum()))
             bar.update(len(frame))
             if on_chunk is not None:
                 on_chunk(i)
     finally:
         bar.close()
-    results = campaign.results()
-    complete = not campaign.missing()
-    _update_manifest(campaign, status="complete" if complete else "incomplete",
-                     completed_chunks=campaign.manifest["n_chunks"] - len(campaign.missing()),
-                     failed_samples=int((results["status"] != "ok").sum()))
+    update_manifest(campaign.path, status="complete" if not campaign.missing() else
+                    "incomplete")
     return open_campaign(campaign.path)
 
 
@@ -276,22 +261,29 @@ def resume(path: str | Path, *, workers: int = 2, scheduler: str | None = None,
         return execute(campaign, client, progress=progress)
 
 
-def status(path: str | Path) -> dict:
-    campaign = open_campaign(path)
-    results = campaign.results()
-    m = campaign.manifest
-    missing = campaign.missing()
-    return {"path": str(campaign.path), "status": "complete" if not missing else
-            ("not started" if len(missing) == m["n_chunks"] else "incomplete"),
-            "samples": m["n_samples"], "computed": len(results),
-            "failed": int((results["status"] != "ok").sum()),
-            "chunks": m["n_chunks"], "chunks_missing": len(missing),
-            "config_hash": m["config_hash"], "created": m["created"],
-            "seed": m["seed"], "design": m["design"], "versions": m["versions"]}
+def status(path: str | Path) -> CampaignStatus:
+    """What a campaign directory holds, from its manifest and the files' hashes."""
+    return campaign_status(path)
 
 
-def summary(path: str | Path, *, seed: int = 0) -> dict:
-    """Failure probability, onset statistics and their convergence, as a dict."""
+@dataclass(frozen=True)
+class CampaignSummary:
+    """The estimates of a campaign's results (:class:`uq.estimators.Summary`), their
+    ``convergence`` on growing prefixes, whether the campaign is ``complete`` and how
+    many ``samples`` its design has."""
+
+    estimates: Summary
+    convergence: list[dict]
+    complete: bool
+    samples: int
+
+    def as_dict(self) -> dict:
+        return {**self.estimates.as_dict(), "convergence": self.convergence,
+                "complete": self.complete, "samples": self.samples}
+
+
+def summary(path: str | Path, *, seed: int = 0) -> CampaignSummary:
+    """Failure probability, onset statistics and their convergence."""
     campaign = open_campaign(path)
     results = campaign.results().sort_values("sample")
     if results.empty:
@@ -300,9 +292,6 @@ def summary(path: str | Path, *, seed: int = 0) -> dict:
     s = summarise(results["onset_mach"].to_numpy(), results["onset_type"].to_numpy(),
                   results["censored"].to_numpy(), ok, campaign.config.m_req,
                   at_start=results["at_start"].to_numpy(), seed=seed)
-    out = s.as_dict()
-    out["convergence"] = convergence(results["onset_mach"].to_numpy(),
-                                     results["censored"].to_numpy(), ok, campaign.config.m_req)
-    out["complete"] = not campaign.missing()
-    out["samples"] = campaign.manifest["n_samples"]
-    return out
+    rows = convergence(results["onset_mach"].to_numpy(), results["censored"].to_numpy(), ok,
+                       campaign.config.m_req)
+    return CampaignSummary(s, rows, not campaign.missing(), int(campaign.manifest["n_samples"]))

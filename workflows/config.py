@@ -16,6 +16,7 @@ from fem.flight.model_form import ModelForm
 from fem.flight.parameters import NAMES
 from lvstab.schema import Strict, load_model, require_below, validate
 from uq.distributions import Distribution, check_correlation
+from uq.space import InputSpace
 
 
 class Design(Strict):
@@ -78,6 +79,12 @@ class CampaignConfig(Strict):
 
     def correlation_matrix(self) -> np.ndarray | None:
         return None if self.correlation is None else np.asarray(self.correlation, dtype=float)
+
+    @property
+    def space(self) -> InputSpace:
+        """The uncertain inputs as ``uq`` and ``surrogates`` take them."""
+        return InputSpace(tuple(self.parameters), tuple(self.parameters.values()),
+                          self.correlation_matrix())
 
     def normalised(self) -> dict:
         """Every field explicit, in a canonical form (what a campaign directory stores)."""

@@ -18,11 +18,12 @@ from fem.flight.sweep import mach_sweep, mode_shape, model_form_table
 from fem.flight.vehicle import Vehicle, VehicleSpec
 from lvstab.errors import InputError
 from lvstab.storage import atomic_path, write_json
-from surrogates.jobs import model_path, reliability, train_campaign
 from surrogates.model import OnsetSurrogate
 from uq.sensitivity import sobol_indices
 from workflows import plots
 from workflows.campaign import open_campaign, summary
+from workflows.seeds import stream
+from workflows.surrogate_jobs import model_path, reliability, train_campaign
 
 
 def conclusions(s: dict) -> list[dict]:
@@ -85,10 +86,12 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
             (mpath / "metadata.json").read_text()).get("metrics", {}):
         train_campaign(campaign.path)  # none yet, or one that does not record its test runs
     model = OnsetSurrogate.load(mpath)
-    s = {"inputs": inputs(campaign), "campaign": summary(campaign.path)}
-    s["reliability"] = reliability(campaign.path, client, n=n_surrogate, max_verify=max_verify)
-    s["sobol"] = sobol_indices(model, campaign.config)
-    s["sobol_ranking"] = sorted(s["sobol"], key=lambda k: -s["sobol"][k]["ST"])
+    s = {"inputs": inputs(campaign), "campaign": summary(campaign.path).as_dict()}
+    s["reliability"] = reliability(campaign.path, client, n=n_surrogate,
+                                   max_verify=max_verify).as_dict()
+    sobol = sobol_indices(model, campaign.config.space,
+                          seed=stream(campaign.config.design.seed, "sobol"))
+    s["sobol"], s["sobol_ranking"] = sobol.as_dict(), sobol.ranking()
     metrics = model.metadata["metrics"]
     s["surrogate"] = {**metrics["test"], "rmse_quadratic": metrics["rmse_quadratic"],
                       "rmse_gp": metrics["rmse_gp"], "splits": metrics["splits"]}
@@ -103,8 +106,7 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
     plots.sobol_bars(s["sobol"], out / "sobol.png")
     test = ok[ok["sample"].isin(metrics["test_samples"]) & ~ok["censored"]]
     pred = model.predict(test)
-    plots.parity(test["onset_mach"].to_numpy(), pred["onset_mean"].to_numpy(),
-                 pred["onset_std"].to_numpy(), out / "parity.png")
+    plots.parity(test["onset_mach"].to_numpy(), pred.mean, pred.std, out / "parity.png")
     vehicle = Vehicle(VehicleSpec.model_validate(campaign.vehicle)).with_model(
         campaign.config.model)
     s["model"] = vehicle.model.as_dict()

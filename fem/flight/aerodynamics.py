@@ -5,7 +5,8 @@ import numpy as np
 
 def radius_profile(x_centres: np.ndarray, radii: np.ndarray):
     """Aerodynamic radius ``r(x)``: linear from 0 at the tip through the element-centre
-    radii, held beyond the last centre. Returns ``(r, dr/dx)`` as functions of ``x``."""
+    radii, held beyond the last centre. Returns ``(r, dr/dx)`` as functions of ``x``.
+    """
     xs = np.concatenate([[0.0], x_centres])
     rs = np.concatenate([[0.0], radii])
     slopes = np.diff(rs) / np.diff(xs)
@@ -29,7 +30,8 @@ def normal_force_slope(x: np.ndarray, x_centres: np.ndarray, radii: np.ndarray) 
 
 def nose_axial_coefficient(mach: np.ndarray, half_angle_deg: float) -> np.ndarray:
     """Cone wave drag ``C_A = (0.083 + 0.096 / M^2) (theta / 10)^1.69`` (eq 38, theta in
-    degrees) for ``M > 1``, held at its ``M = 1`` value below so loads stay continuous."""
+    degrees) for ``M > 1``, held at its ``M = 1`` value below so loads stay continuous.
+    """
     m = np.maximum(np.asarray(mach, dtype=float), 1.0)
     return (0.083 + 0.096 / m**2) * (half_angle_deg / 10.0) ** 1.69
 

@@ -50,7 +50,8 @@ def rigid_eigenvalues(vehicle: Vehicle, stiffness_scale: float = 1.0, *,
 
 def pitch_inertia(vehicle: Vehicle) -> float:
     """``J_cg = ∫ rhoA (x - x_cg)^2 dx + ∫ rhoI dx`` at lift-off (kg m^2), exact for
-    element-wise constant properties."""
+    element-wise constant properties.
+    """
     x, rhoA = vehicle.mesh.x_nodes, vehicle.rhoA0
     a, b = x[:-1] - vehicle.center_of_mass, x[1:] - vehicle.center_of_mass
     return float(np.sum(rhoA * (b**3 - a**3) / 3)
@@ -86,7 +87,8 @@ def rigid_body() -> list[Result]:
 
 def run_all() -> list[Result]:
     """The FE core's validation cases (:func:`fem.validation.run_all`), then the
-    vehicle's."""
+    vehicle's.
+    """
     from fem import validation
 
     return [*validation.run_all(), *rigid_body()]

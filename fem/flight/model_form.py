@@ -107,7 +107,8 @@ class ModelForm(Strict):
 
 def model_form(value: "ModelForm | str | dict | None") -> ModelForm:
     """A :class:`ModelForm` from a preset name, a mapping, or ``None`` (``paper``);
-    an unknown name is an :class:`InputError` listing the allowed ones."""
+    an unknown name is an :class:`InputError` listing the allowed ones.
+    """
     if isinstance(value, ModelForm):
         return value
     if value is None:

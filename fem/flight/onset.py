@@ -38,7 +38,13 @@ from fem.eigen import ReducedBasis, eigenvalues, near_axis_correction, sort_by_m
 from fem.flight.parameters import Parameters
 from fem.flight.reduced import ReducedFlight
 from fem.flight.states import flight_system, trajectories
-from fem.flight.trajectory import PressureProfile, Trajectories, constant_pressure
+from fem.flight.trajectory import (
+    LIFTOFF_MESSAGE,
+    PressureProfile,
+    Trajectories,
+    constant_pressure,
+    liftoff_acceleration,
+)
 from fem.flight.vehicle import Vehicle
 from fem.stability import (
     SIGMA_TOL,
@@ -65,11 +71,12 @@ BLOCK = 12  # Mach numbers per march step
 @dataclass(frozen=True)
 class Onset:
     """Per sample (`n_samples` arrays): onset Mach, type (``flutter``, ``divergence`` or
-    ``""`` if censored), bending branch, frequency (rad/s), censored flag, ``at_start``
+    ``None`` if censored), bending branch, frequency (rad/s), censored flag, ``at_start``
     (an elastic branch unstable at the sweep start: onset = start), ``width`` (of the
     final bracket the onset was located in: at most ``tol``; 0 at the start or
     censored), sweep end, rigid-body onset Mach and type, status (``ok`` or ``failed``)
-    and message."""
+    and message.
+    """
 
     mach: np.ndarray
     type: np.ndarray
@@ -117,7 +124,8 @@ class Solver:
     def __call__(self, params: Parameters, trajectory: Trajectories, rows: np.ndarray,
                  mach: np.ndarray, chunk: int = 2048) -> np.ndarray:
         """Eigenvalues of sample ``rows[i]`` at ``mach[i]`` (both `n`): `n x n_eig`,
-        sorted by modulus; ``params`` resolved, ``trajectory`` of the same samples."""
+        sorted by modulus; ``params`` resolved, ``trajectory`` of the same samples.
+        """
         out = [self._solve(params, trajectory, rows[a : a + chunk], mach[a : a + chunk])
                for a in range(0, rows.size, chunk)]
         return np.concatenate(out) if out else np.zeros((0, 0), dtype=complex)
@@ -140,7 +148,8 @@ class Solver:
 def sweep_grid(mach_min: float, end: np.ndarray, w_min: float,
                knots: np.ndarray | None = None) -> np.ndarray:
     """Each sample's Mach grid (`n_samples x n_points`): ``mach_min`` to its ``end``
-    with spacing at most ``w_min``, plus the ``knots`` inside, padded with the end."""
+    with spacing at most ``w_min``, plus the ``knots`` inside, padded with the end.
+    """
     n_base = int(np.ceil((float(np.max(end)) - mach_min) / w_min - 1e-9)) + 1
     knots = np.array([]) if knots is None else np.asarray(knots, dtype=float)
     rows = []
@@ -158,6 +167,11 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
                chunk: int = 2048) -> Onset:
     """Elastic and rigid-body onset Mach of every sample of ``params``.
 
+    A sample that cannot be computed (a parameter that is not a positive number, a
+    motor that cannot lift the vehicle, a burnout before ``mach_min``, a solve that
+    fails) is returned with ``status = "failed"`` and its reason; the others are
+    computed as if it were not there. Only the call's own arguments raise.
+
     Parameters
     ----------
     vehicle : the vehicle (its model form decides the terms); ``params``: the
@@ -173,15 +187,70 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
         raise InputError(f"mach: expected 0 <= min < max, got {mach_min}:{mach_max}")
     if not (0 < w_min <= 0.1):
         raise InputError(f"w_min: expected a Mach step in (0, 0.1], got {w_min}")
-    p = params.resolved(vehicle.chamber_pressure)
     solver = Solver(vehicle, method, k, terms)
-    traj = trajectories(vehicle, p, profile=profile, max_mach=mach_max)
+    p, message = params.screened(vehicle.chamber_pressure)
+    lifts = liftoff_acceleration(vehicle, p.chamber_pressure, profile) > 0
+    message[(message == "") & ~lifts] = LIFTOFF_MESSAGE
+    out = _Result(p.size)
+    out.message[:] = message
+    good = np.flatnonzero(message == "")
+    kwargs = {"mach_min": mach_min, "mach_max": mach_max, "w_min": w_min, "tol": tol,
+              "profile": profile, "chunk": chunk}
+    try:  # all samples' trajectories together (the same numbers however they are chunked)
+        groups = [(good, trajectories(vehicle, p.take(good), profile=profile,
+                                      max_mach=mach_max))] if good.size else []
+    except LvstabError:  # one sample stops accelerating: find it, go on without it
+        groups = []
+        for i in good:
+            try:
+                groups.append((np.array([i]), trajectories(vehicle, p.take([i]),
+                                                           profile=profile, max_mach=mach_max)))
+            except LvstabError as exc:
+                out.message[i] = str(exc).splitlines()[0][:200]
+    for rows, traj in groups:
+        out.fill(rows, _onsets(solver, p.take(rows), traj, **kwargs))
+    return out.onset()
+
+
+@dataclass
+class _Result:
+    """The arrays of an :class:`Onset` while they are filled in, failed by default."""
+
+    n: int
+
+    def __post_init__(self) -> None:
+        n = self.n
+        self.values = {"mach": np.full(n, np.nan), "type": np.full(n, None, dtype=object),
+                       "branch": np.full(n, -1), "frequency": np.full(n, np.nan),
+                       "censored": np.zeros(n, dtype=bool), "at_start": np.zeros(n, dtype=bool),
+                       "width": np.zeros(n), "end_mach": np.full(n, np.nan),
+                       "rigid_mach": np.full(n, np.nan),
+                       "rigid_type": np.full(n, None, dtype=object)}
+        self.message = np.full(n, "", dtype=object)
+
+    def fill(self, rows: np.ndarray, part: Onset) -> None:
+        for name, array in self.values.items():
+            array[rows] = getattr(part, name)
+        self.message[rows] = part.message
+
+    def onset(self) -> Onset:
+        status = np.where(self.message == "", "ok", "failed").astype(object)
+        return Onset(**self.values, status=status, message=self.message)
+
+
+def _onsets(solver: Solver, p: Parameters, traj: Trajectories, *, mach_min: float,
+            mach_max: float, w_min: float, tol: float, profile: PressureProfile,
+            chunk: int) -> Onset:
+    """The kernel's stages 2 and 3 for samples whose trajectories are integrated."""
     end = np.minimum(mach_max, traj.burnout_mach)
-    if np.any(end <= mach_min):
-        raise InputError(f"mach.min: expected below every sample's burnout Mach "
-                         f"({end.min():.3f}), got {mach_min}")
-    grid = sweep_grid(mach_min, end, w_min, getattr(profile, "knots", None))
-    march = _March(solver, p, traj, grid, vehicle.mesh.n_rigid, chunk)
+    early = end <= mach_min
+    grid = sweep_grid(mach_min, np.where(early, mach_max, end), w_min,
+                      getattr(profile, "knots", None))
+    march = _March(solver, p, traj, grid, solver.vehicle.mesh.n_rigid, chunk)
+    for i in np.flatnonzero(early):
+        march.status[i] = "failed"
+        march.message[i] = (f"mach.min: the sample burns out at Mach {end[i]:.3f}, before "
+                            f"the sweep's start {mach_min}")
     march.run()
     result = march.result
     brackets = [b for b in march.brackets if b is not None]
@@ -198,8 +267,7 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
         result[name][failed] = value
     return Onset(result["mach"], result["type"], result["branch"], result["frequency"],
                  result["censored"], result["at_start"], result["width"], end,
-                 result["rigid_mach"],
-                 result["rigid_type"], march.status, march.message)
+                 result["rigid_mach"], result["rigid_type"], march.status, march.message)
 
 
 class _March:
@@ -213,11 +281,11 @@ class _March:
         self.status = np.full(n, "ok", dtype=object)
         self.message = np.full(n, "", dtype=object)
         self.result = {
-            "mach": grid[:, -1].copy(), "type": np.full(n, "", dtype=object),
+            "mach": grid[:, -1].copy(), "type": np.full(n, None, dtype=object),
             "branch": np.full(n, -1), "frequency": np.full(n, np.nan),
             "censored": np.ones(n, dtype=bool), "at_start": np.zeros(n, dtype=bool),
             "width": np.zeros(n),
-            "rigid_mach": grid[:, -1].copy(), "rigid_type": np.full(n, "", dtype=object)}
+            "rigid_mach": grid[:, -1].copy(), "rigid_type": np.full(n, None, dtype=object)}
         self.brackets: list[Bracket | None] = [None] * n
 
     def evaluate(self, rows: np.ndarray, mach: np.ndarray) -> np.ndarray:
@@ -226,7 +294,8 @@ class _March:
 
     def _block(self, rows: np.ndarray, cols: slice) -> tuple[np.ndarray, np.ndarray]:
         """Eigenvalues of ``rows`` at grid columns ``cols``: `n x B x n_eig`; samples
-        whose solve fails are marked failed and left out (returns the rows kept)."""
+        whose solve fails are marked failed and left out (returns the rows kept).
+        """
         mach = self.grid[rows, cols]
         try:
             values = self.evaluate(np.repeat(rows, mach.shape[1]), mach.reshape(-1))
@@ -252,7 +321,7 @@ class _March:
 
     def run(self) -> None:
         n, n_points = self.grid.shape
-        active = np.arange(n)
+        active = np.flatnonzero(self.status == "ok")
         tracker = None
         for start in range(0, n_points, BLOCK):
             if active.size == 0:
@@ -283,7 +352,7 @@ class _March:
 
     def _searching(self, row: int) -> bool:
         return self.status[row] == "ok" and (self.brackets[row] is None
-                                             or self.result["rigid_type"][row] == "")
+                                             or self.result["rigid_type"][row] is None)
 
     def _record(self, rows: np.ndarray, start: int, ordered: np.ndarray,
                 previous: np.ndarray) -> None:
@@ -293,7 +362,7 @@ class _March:
         point, _ = first_unstable(sigma, ~rigid, SIGMA_TOL * omega1)
         rigid_point, rigid_branch = first_unstable(sigma, rigid, RIGID_SIGMA_TOL * omega1)
         for i, row in enumerate(rows):
-            if self.result["rigid_type"][row] == "" and rigid_point[i] >= 0:
+            if self.result["rigid_type"][row] is None and rigid_point[i] >= 0:
                 j = int(rigid_point[i])
                 value = ordered[i, j, rigid_branch[i]]
                 self.result["rigid_mach"][row] = self.grid[row, start + j]

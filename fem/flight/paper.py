@@ -25,7 +25,8 @@ CLOSE = 0.05
 class PaperRow:
     """``paper``: the value as printed; ``product``: ours (``None``: no such event);
     ``precision``: relative, half a unit of the paper's last printed digit (or the
-    spread its own sources give)."""
+    spread its own sources give).
+    """
 
     item: str
     paper: float

@@ -3,7 +3,7 @@
 ``Parameters`` holds one value or one array (`n_samples`) per name; scalars broadcast.
 """
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -17,6 +17,12 @@ NOMINAL = {
     "chamber_pressure": None,  # Pa; None: the vehicle's own (7e6 for the default)
 }
 NAMES = tuple(NOMINAL)
+
+
+def nominal_values(chamber_pressure: float) -> dict[str, float]:
+    """Every parameter at its nominal value, the vehicle's ``chamber_pressure`` filled in."""
+    return {name: chamber_pressure if value is None else value
+            for name, value in NOMINAL.items()}
 
 
 @dataclass(frozen=True)
@@ -43,6 +49,29 @@ class Parameters:
             out[name] = np.broadcast_to(a, (n,)).copy()
         return Parameters(**out)
 
+    def screened(self, chamber_pressure: float) -> tuple["Parameters", np.ndarray]:
+        """:meth:`resolved` that keeps going past bad samples: the arrays with nominal
+        values in place of the bad ones, and per sample the message of what is wrong
+        (`n`, ``""`` where nothing is).
+        """
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        if values["chamber_pressure"] is None:
+            values["chamber_pressure"] = chamber_pressure
+        arrays = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in values.items()}
+        n = max(a.size for a in arrays.values())
+        messages = np.full(n, "", dtype=object)
+        out = {}
+        for name, a in arrays.items():
+            if a.size not in (1, n):
+                raise InputError(f"{name}: expected {n} values or one, got {a.size}")
+            a = np.broadcast_to(a, (n,)).copy()
+            bad = ~np.isfinite(a) | (a <= 0)
+            for i in np.flatnonzero(bad & (messages == "")):
+                messages[i] = f"{name}: expected a finite number > 0, got {a[i]!r}"
+            nominal = chamber_pressure if name == "chamber_pressure" else NOMINAL[name]
+            out[name] = np.where(bad, nominal, a)
+        return Parameters(**out), messages
+
     @property
     def size(self) -> int:
         return int(np.atleast_1d(np.asarray(self.stiffness_scale)).size)
@@ -57,22 +86,3 @@ class Parameters:
 
     def as_dict(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-def parse_set(items: list[str] | None) -> Parameters:
-    """``["NAME=VALUE", ...]`` from ``--set``; unknown names and bad values are errors."""
-    values: dict[str, float] = {}
-    for item in items or []:
-        name, sep, text = item.partition("=")
-        name = name.strip()
-        if not sep or name not in NOMINAL:
-            raise InputError(f"--set: expected NAME=VALUE with NAME one of {', '.join(NAMES)}, "
-                             f"got {item!r}")
-        try:
-            value = float(text)
-        except ValueError:
-            raise InputError(f"--set {name}: expected a number, got {text!r}") from None
-        if not (np.isfinite(value) and value > 0):
-            raise InputError(f"--set {name}: expected a finite number > 0, got {text!r}")
-        values[name] = value
-    return replace(Parameters(), **values)

@@ -18,7 +18,8 @@ UNIVERSAL_GAS_CONSTANT = 8314.462618  # J/(kmol K)
 @dataclass(frozen=True)
 class Nozzle:
     """Gas and geometry: ``T_c`` (K), ``gamma``, ``R`` (J/(kg K)), throat ``A_t`` (m²),
-    area ratio ``eps = A_e / A_t``."""
+    area ratio ``eps = A_e / A_t``.
+    """
 
     T_c: float
     gamma: float

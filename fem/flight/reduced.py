@@ -37,7 +37,8 @@ from fem.terms import ALL_TERMS
 @dataclass(frozen=True)
 class Part:
     """One fixed part: the matrix it enters (``M``, ``C`` or ``K``), its name, and the
-    key of its per-state weight (see :meth:`ReducedFlight.weights`)."""
+    key of its per-state weight (see :meth:`ReducedFlight.weights`).
+    """
 
     matrix: str
     name: str
@@ -142,7 +143,8 @@ class ReducedFlight:
     def weights(self, state: State, stiffness_scale: np.ndarray,
                 normal_force_scale: np.ndarray) -> torch.Tensor:
         """Per-state weights of the parts: `n_states x n_parts` (states flattened
-        sample-major from ``state``'s `n_samples x n_mach`; the two scales `n_samples`)."""
+        sample-major from ``state``'s `n_samples x n_mach`; the two scales `n_samples`).
+        """
         m = state.mach.shape[1]
         flat = lambda a: np.asarray(a, dtype=float).reshape(-1)  # noqa: E731
         c, b = flat(state.speed), flat(state.burned)
@@ -171,7 +173,8 @@ class ReducedFlight:
     # -- sums ---------------------------------------------------------------------------
     def _sum(self, w: torch.Tensor, parts: torch.Tensor, matrix: str) -> torch.Tensor:
         """``sum_t w[:, t] parts[t]`` over the parts of ``matrix``: one real matrix product
-        (its rows do not depend on the batch they come in; the tests check it)."""
+        (its rows do not depend on the batch they come in; the tests check it).
+        """
         index = self.index[matrix]
         if not index:
             return torch.zeros(w.shape[0], *parts.shape[1:], dtype=parts.dtype)
@@ -196,7 +199,8 @@ class AffineCoupling:
     def residual(self, rows: torch.Tensor, y: torch.Tensor, z: torch.Tensor, *,
                  transpose: bool = False) -> torch.Tensor:
         """``(z^2 B_M + z B_C + B_K) y`` with ``B_X = sum_t w_t B_t`` summed once per state
-        (several eigenvalues of one state share it), in real arithmetic."""
+        (several eigenvalues of one state share it), in real arithmetic.
+        """
         f = self.flight
         unique, inverse = torch.unique(rows, return_inverse=True)
         B = f.Bt if transpose else f.B  # n_parts x (ndof - k) x k

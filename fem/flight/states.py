@@ -116,7 +116,39 @@ def follower_split(vehicle: Vehicle, state: State) -> tuple[np.ndarray, np.ndarr
     return state.thrust, np.zeros_like(closure)
 
 
-def vehicle_summary(vehicle: Vehicle, params: Parameters | None = None) -> dict:
+@dataclass(frozen=True)
+class VehicleSummary:
+    """A vehicle at a glance: geometry, mass, lift-off thrust, the first elastic
+    frequencies at rest, burnout, the model form, the parameters used and the
+    assumptions the vehicle file states. SI units; frequencies in rad/s.
+    """
+
+    name: str
+    length: float
+    elements: int
+    mass: float
+    propellant_mass: float
+    center_of_mass: float
+    thrust: float
+    chamber_pressure: float
+    throat_area: float
+    first_elastic_frequency: float
+    elastic_frequencies: list[float]
+    burnout_time: float
+    burnout_mach: float
+    cone_half_angle_deg: float
+    damping_ratio: float
+    model: dict
+    parameters: dict[str, float]
+    assumptions: list[str]
+
+    def as_dict(self) -> dict:
+        from dataclasses import asdict
+
+        return asdict(self)
+
+
+def vehicle_summary(vehicle: Vehicle, params: Parameters | None = None) -> VehicleSummary:
     """Mass, centre of mass, thrust, first frequencies and assumptions of a vehicle."""
     from fem.modes import stationary_modes
 
@@ -128,23 +160,16 @@ def vehicle_summary(vehicle: Vehicle, params: Parameters | None = None) -> dict:
     omega2, _ = stationary_modes(at_rest.M, at_rest.K)
     omegas = np.sqrt(np.clip(omega2[0, vehicle.mesh.n_rigid :].numpy(), 0, None))[:4]
     traj = trajectories(vehicle, p)
-    return {
-        "name": vehicle.spec.name,
-        "length": vehicle.mesh.length,
-        "elements": vehicle.mesh.n_elem,
-        "mass": vehicle.mass,
-        "propellant_mass": vehicle.propellant_mass,
-        "center_of_mass": vehicle.center_of_mass,
-        "thrust": vehicle.liftoff_thrust(float(p.chamber_pressure[0])),
-        "chamber_pressure": float(p.chamber_pressure[0]),
-        "throat_area": vehicle.nozzle.A_t,
-        "first_elastic_frequency": float(omegas[0]),
-        "elastic_frequencies": [float(w) for w in omegas],
-        "burnout_time": float(traj.burnout_time[0]),
-        "burnout_mach": float(traj.burnout_mach[0]),
-        "cone_half_angle_deg": vehicle.cone_half_angle_deg,
-        "damping_ratio": vehicle.zeta,
-        "model": vehicle.model.as_dict(),
-        "parameters": {k: float(np.asarray(v)[0]) for k, v in p.as_dict().items()},
-        "assumptions": list(vehicle.spec.assumptions),
-    }
+    return VehicleSummary(
+        name=vehicle.spec.name, length=vehicle.mesh.length, elements=vehicle.mesh.n_elem,
+        mass=vehicle.mass, propellant_mass=vehicle.propellant_mass,
+        center_of_mass=vehicle.center_of_mass,
+        thrust=vehicle.liftoff_thrust(float(p.chamber_pressure[0])),
+        chamber_pressure=float(p.chamber_pressure[0]), throat_area=vehicle.nozzle.A_t,
+        first_elastic_frequency=float(omegas[0]),
+        elastic_frequencies=[float(w) for w in omegas],
+        burnout_time=float(traj.burnout_time[0]), burnout_mach=float(traj.burnout_mach[0]),
+        cone_half_angle_deg=vehicle.cone_half_angle_deg, damping_ratio=vehicle.zeta,
+        model=vehicle.model.as_dict(),
+        parameters={k: float(np.asarray(v)[0]) for k, v in p.as_dict().items()},
+        assumptions=list(vehicle.spec.assumptions))

@@ -34,7 +34,8 @@ class MachSweep:
 
     def branches(self, count: int = 6) -> list[int]:
         """Columns of the rigid branches and of the ``count`` lowest elastic modes, one
-        column per conjugate pair (the one with ``omega >= 0`` at the start)."""
+        column per conjugate pair (the one with ``omega >= 0`` at the start).
+        """
         s = self.sweep
         start = s.values[0]
         rigid = [j for j in np.flatnonzero(s.rigid) if start[j].imag >= 0]
@@ -83,11 +84,53 @@ def mach_sweep(vehicle: Vehicle, params: Parameters | None = None, *, mach_min: 
 
 @dataclass(frozen=True)
 class ThrustSweep:
+    """Non-dimensional eigenvalues against ``Q/pi^2`` (``sweep``), and ``critical``: the
+    ``Q/pi^2`` of the first elastic instability (``None``: none in range) with its type.
+    """
+
     q_over_pi2: np.ndarray
-    sweep: Sweep  # eigenvalues non-dimensional
-    critical: float | None  # Q/pi^2 of the first elastic instability (None: censored)
+    sweep: Sweep
+    critical: float | None
     critical_type: str | None
     velocity_terms: bool
+
+    def as_dict(self, count: int = 4) -> dict:
+        """The critical thrust and the ``count`` lowest bending modes' branches
+        (``[re, im]`` pairs, one per ``q_over_pi2``), keyed by mode number.
+        """
+        s = self.sweep
+        start = s.values[0]
+        modes = [j for j in np.flatnonzero(~s.rigid) if start[j].imag >= 0
+                 and s.mode[j] <= count]
+        return {"critical_q_over_pi2": self.critical, "type": self.critical_type,
+                "modes": {int(s.mode[j]): [[float(v.real), float(v.imag)] for v in s.values[:, j]]
+                          for j in sorted(modes, key=lambda j: s.mode[j])}}
+
+
+@dataclass(frozen=True)
+class ThrustComparison:
+    """:func:`thrust_sweep` at one speed with and without the velocity-induced terms."""
+
+    speed: float
+    with_terms: ThrustSweep
+    without_terms: ThrustSweep
+
+    def as_dict(self) -> dict:
+        return {"speed": self.speed, "q_over_pi2": self.with_terms.q_over_pi2.tolist(),
+                "with_velocity_terms": self.with_terms.as_dict(),
+                "without_velocity_terms": self.without_terms.as_dict()}
+
+
+def thrust_comparison(vehicle: Vehicle, speed: float, q_range: tuple[float, float] = (0, 12),
+                      *, n_points: int = 61, stiffness_scale: float = 1.0
+                      ) -> ThrustComparison:
+    """The paper's section 5.2 comparison (its Figure 6) at speed ``speed`` (m/s)."""
+    if not speed >= 0:
+        raise InputError(f"--speed: expected a speed >= 0 in m/s, got {speed!r}")
+    with_terms, without = (thrust_sweep(vehicle, speed, q_range, velocity_terms=v,
+                                        n_points=n_points, stiffness_scale=stiffness_scale)
+                           for v in (True, False))
+    return ThrustComparison(speed, with_terms, without)
 
 
 def thrust_sweep(vehicle: Vehicle, speed: float, q_range: tuple[float, float] = (0.0, 12.0), *,
@@ -183,7 +226,8 @@ def held_state(vehicle: Vehicle, mach: float, params: Parameters | None = None
 
 def term_divisors(vehicle: Vehicle) -> dict[str, float]:
     """Eq 61's scales for the first stage-1 element: ``M / (rhoA l)``, ``C / (rhoA c_0)``,
-    ``K / (rhoA c_0^2 / l)``, with its lift-off ``rhoA``."""
+    ``K / (rhoA c_0^2 / l)``, with its lift-off ``rhoA``.
+    """
     from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as c0
 
     rhoA, length = vehicle.rhoA0[stage1_element(vehicle)], vehicle.mesh.length
@@ -235,7 +279,8 @@ def mode_shape(vehicle: Vehicle, params: Parameters | None, mach: float, frequen
                ) -> tuple[np.ndarray, np.ndarray, complex]:
     """The elastic mode nearest ``i frequency`` at Mach ``mach``: node positions (`n_nodes`),
     the transverse displacement ``w`` at the nodes (complex, `n_nodes`, largest
-    modulus 1, phase of the largest entry 0) and the eigenvalue."""
+    modulus 1, phase of the largest entry 0) and the eigenvalue.
+    """
     from fem.stability import rigid_mask
 
     p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
@@ -257,7 +302,8 @@ class ModelFormRow:
     """One model form's results for one vehicle: its switches, elastic onset
     (:class:`fem.flight.onset.Onset` of the one sample), rigid-body onset, and the rigid pitch
     eigenvalue at lift-off (rest, full thrust; the rigid-body eigenvalue of largest
-    modulus, with every term of the form on)."""
+    modulus, with every term of the form on).
+    """
 
     model: dict
     onset: dict
@@ -278,7 +324,8 @@ class ModelFormRow:
 def rigid_pitch_at_rest(vehicle: Vehicle, params: Parameters | None = None,
                         terms=ALL_TERMS) -> complex:
     """The rigid-body eigenvalue of largest modulus at lift-off (Mach 0, full thrust),
-    full model, the vehicle's model form applied to ``terms``; ``Im >= 0``."""
+    full model, the vehicle's model form applied to ``terms``; ``Im >= 0``.
+    """
     from fem.stability import rigid_mask
 
     p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])

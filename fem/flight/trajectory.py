@@ -40,7 +40,8 @@ def constant_pressure(mach: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class TabulatedProfile:
     """A piecewise-linear ``p_c(M) / p_c`` through ``(knots, ratio)``, held beyond its
-    ends; the onset search adds the knots to its grid (where growth rates can peak)."""
+    ends; the onset search adds the knots to its grid (where growth rates can peak).
+    """
 
     knots: np.ndarray
     ratio: np.ndarray
@@ -57,6 +58,20 @@ def tabulated_profile(mach: list[float], ratio: list[float]) -> TabulatedProfile
         raise InputError("pc-profile: expected increasing Mach numbers with positive ratios, "
                          f"got mach={m.tolist()}, ratio={r.tolist()}")
     return TabulatedProfile(m, r)
+
+
+LIFTOFF_MESSAGE = ("motor: thrust at lift-off does not exceed the weight and drag; raise "
+                   "chamber_pressure or target_thrust")
+
+
+def liftoff_acceleration(vehicle: Vehicle, chamber_pressure: np.ndarray,
+                         profile: PressureProfile = constant_pressure) -> np.ndarray:
+    """``cdot`` at rest on the pad (m/s², `n`): thrust over mass, less ``g`` with gravity
+    on (drag and friction vanish at rest). A trajectory needs it positive.
+    """
+    p_c = np.asarray(chamber_pressure, dtype=float) * profile(np.zeros(1))
+    thrust = vehicle.nozzle.performance(p_c, float(air(0.0).pressure)).thrust
+    return thrust / vehicle.mass - (G0 if vehicle.spec.flight.gravity else 0.0)
 
 
 @dataclass(frozen=True)
@@ -99,7 +114,8 @@ class Trajectories:
     def forces(self, c: np.ndarray, h: np.ndarray, burned: np.ndarray,
                rows: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Thrust, flow, drag and accelerations of the samples ``rows`` (default: all):
-        arguments and results `n_rows [x m]`."""
+        arguments and results `n_rows [x m]`.
+        """
         v = self.vehicle
         rows = slice(None) if rows is None else np.asarray(rows)
         col = (rows,) + (None,) * (np.ndim(c) - 1)
@@ -127,10 +143,8 @@ class Trajectories:
 
     def _solve(self, max_mach: float | None) -> None:
         v, n = self.vehicle, self.n
-        f0 = self.forces(np.zeros(n), np.zeros(n), np.zeros(n))
-        if not np.all(f0["cdot"] > 0):
-            raise InputError("motor: thrust at lift-off does not exceed the weight and drag; "
-                             "raise chamber_pressure or target_thrust")
+        if not np.all(liftoff_acceleration(v, self.chamber_pressure, self.profile) > 0):
+            raise InputError(LIFTOFF_MESSAGE)
 
         def rhs(c: float, y: np.ndarray) -> np.ndarray:
             _, h, burned = y.reshape(3, n)
@@ -161,7 +175,8 @@ class Trajectories:
     def _state_at_speed(self, c: np.ndarray, rows: np.ndarray | None = None
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``t, h, m_b`` at speeds ``c`` (`n_rows x m`, each row its own speeds) of the
-        samples ``rows`` (default: all)."""
+        samples ``rows`` (default: all).
+        """
         rows = np.arange(self.n) if rows is None else np.asarray(rows)
         flat = np.clip(c.reshape(-1), 0.0, self.c_end)
         out = self._sol.sol(flat).reshape(3, self.n, flat.size)
@@ -191,7 +206,8 @@ class Trajectories:
 
     def at_mach(self, mach: np.ndarray, rows: np.ndarray | None = None) -> State:
         """States at Mach numbers ``mach`` (`n_mach`, or `n_rows x n_mach`) of the samples
-        ``rows`` (default: all)."""
+        ``rows`` (default: all).
+        """
         rows = np.arange(self.n) if rows is None else np.asarray(rows)
         mach = np.asarray(mach, dtype=float)
         mach = np.broadcast_to(mach if mach.ndim == 2 else mach[None], (rows.size, mach.shape[-1]))

@@ -93,7 +93,7 @@ def test_each_onset_is_located_to_the_tolerance(vehicle):
 
 def test_censored_below_the_onset(vehicle):
     o = onset_mach(vehicle, Parameters(), mach_max=0.9)
-    assert o.censored[0] and o.mach[0] == pytest.approx(0.9) and o.type[0] == ""
+    assert o.censored[0] and o.mach[0] == pytest.approx(0.9) and o.type[0] is None
 
 
 def test_a_branch_unstable_at_the_sweep_start_is_the_onset(vehicle):

@@ -5,7 +5,7 @@ from scipy.integrate import solve_ivp
 
 from fem.flight.aerodynamics import nose_axial_coefficient, skin_friction_coefficient
 from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND, air
-from fem.flight.parameters import Parameters, parse_set
+from fem.flight.parameters import Parameters
 from fem.flight.states import axial_force, flight_system, trajectories
 from fem.flight.vehicle import default_vehicle, load_vehicle
 from lvstab.errors import InputError
@@ -49,14 +49,6 @@ def test_bad_vehicle_files(tmp_path, edit, message):
     edit(data)
     with pytest.raises(InputError, match=message):
         load_vehicle(write(tmp_path, data))
-
-
-def test_set_parses_known_names_only():
-    assert parse_set(["stiffness_scale=1.1", "chamber_pressure=6.5e6"]).chamber_pressure == 6.5e6
-    with pytest.raises(InputError, match="--set: expected NAME=VALUE with NAME one of"):
-        parse_set(["stifness_scale=1.1"])
-    with pytest.raises(InputError, match="--set friction_scale: expected a finite number > 0"):
-        parse_set(["friction_scale=-1"])
 
 
 def time_domain(v, p_c: float, drag: float, friction: float):

@@ -3,21 +3,16 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-import torch
-import yaml
 
 from lvstab.errors import StorageError
-from lvstab.schema import validate
 from surrogates.model import OnsetSurrogate, Settings, train
-from workflows.config import CampaignConfig
+from uq.distributions import Normal, Uniform
+from uq.space import InputSpace
 
-CONFIG = validate(CampaignConfig, yaml.safe_load("""
-parameters:
-  stiffness_scale: {dist: normal, mean: 1.0, std: 0.05}
-  normal_force_scale: {dist: uniform, low: 0.8, high: 1.2}
-  chamber_pressure: {dist: normal, mean: 7.0e6, std: 2.45e5}
-m_req: 0.9
-"""))
+SPACE = InputSpace(("stiffness_scale", "normal_force_scale", "chamber_pressure"),
+                   (Normal(dist="normal", mean=1.0, std=0.05),
+                    Uniform(dist="uniform", low=0.8, high=1.2),
+                    Normal(dist="normal", mean=7.0e6, std=2.45e5)))
 
 
 def synthetic(n: int, seed: int, *, censor_at: float | None = None) -> pd.DataFrame:
@@ -42,20 +37,20 @@ FAST = Settings(epochs=2500, patience=500)
 
 @pytest.fixture(scope="module")
 def trained():
-    return train(synthetic(400, 1), CONFIG, FAST)
+    return train(synthetic(400, 1), SPACE, FAST)
 
 
 def test_ensemble_is_accurate_and_beats_the_quadratic(trained):
     model, report = trained
     test = synthetic(500, 2)
-    pred = model.predict(test)["onset_mean"].to_numpy()
+    pred = model.predict(test).mean
     rmse = float(np.sqrt(np.mean((pred - test["onset_mach"]) ** 2)))
     spread = float(test["onset_mach"].std())
     # the issue's targets (R^2 >= 0.999, no worse than the quadratic surface), here on a
     # smooth synthetic function: rmse < 0.02 spread is R^2 > 0.9996
     assert rmse < 0.02 * spread
-    assert report["test"]["rmse"] <= report["rmse_quadratic"]
-    assert report["test"]["r2"] > 0.999
+    assert report.test.rmse <= report.rmse_quadratic
+    assert report.test.r2 > 0.999
 
 
 def test_interval_is_calibrated_with_a_real_upper_bound():
@@ -67,25 +62,26 @@ def test_interval_is_calibrated_with_a_real_upper_bound():
     gives 0.914..0.986; an interval too wide (a 99.5 % quantile, or 10 times the spread)
     covers more than 0.99 and fails, one too narrow covers less than 0.91.
     """
-    model, report = train(synthetic(4000, 6), CONFIG,
+    model, report = train(synthetic(4000, 6), SPACE,
                           Settings(epochs=400, patience=100, baselines=False))
-    assert report["splits"]["validation"] == 600
+    assert report.splits["validation"] == 600
     test = synthetic(2000, 7)
     pred = model.predict(test)
-    covered = np.abs(pred["onset_mean"] - test["onset_mach"]) <= 1.96 * pred["onset_std"]
+    covered = np.abs(pred.mean - test["onset_mach"]) <= 1.96 * pred.std
     band = 3.5 * np.hypot(np.sqrt(0.95 * 0.05 / 600), np.sqrt(0.95 * 0.05 / 2000))
     assert abs(covered.mean() - 0.95) <= band
 
 
 def test_censored_runs_are_not_ordinary_values():
     cut = 1.10
-    model, _ = train(synthetic(400, 4, censor_at=cut), CONFIG, FAST)
+    model, _ = train(synthetic(400, 4, censor_at=cut), SPACE, FAST)
     truth = synthetic(2000, 5)
     pred = model.predict(truth)
     high = truth["onset_mach"] > cut + 0.03
     # beyond the censoring Mach the model knows the onset is higher, and says it is censored;
     # the thresholds are design targets of the censored loss (one-sided squared error and
     # the censoring head), with margins of several of the model's test errors (~0.002)
+    pred = pred.frame(truth.index)
     assert (pred.loc[high, "onset_mean"] > cut - 0.01).mean() > 0.95
     assert pred.loc[high, "p_censored"].mean() > 0.8
     assert pred.loc[truth["onset_mach"] < cut - 0.05, "p_censored"].mean() < 0.1
@@ -95,7 +91,7 @@ def test_out_of_domain_flag(trained):
     model, _ = trained
     frame = pd.DataFrame({"stiffness_scale": [1.0, 1.5], "normal_force_scale": [1.0, 1.0],
                           "chamber_pressure": [7e6, 7e6]})
-    assert model.predict(frame)["out_of_domain"].tolist() == [False, True]
+    assert model.predict(frame).out_of_domain.tolist() == [False, True]
 
 
 def test_save_load_roundtrip_and_refusals(trained, tmp_path):
@@ -103,16 +99,16 @@ def test_save_load_roundtrip_and_refusals(trained, tmp_path):
     path = model.save(tmp_path / "m")
     again = OnsetSurrogate.load(path)
     frame = synthetic(50, 6)
-    pd.testing.assert_frame_equal(model.predict(frame), again.predict(frame))
+    pd.testing.assert_frame_equal(model.predict(frame).frame(), again.predict(frame).frame())
     meta = json.loads((path / "metadata.json").read_text())
-    assert meta["domain"]["names"] == CONFIG.names and "metrics" in meta
+    assert meta["domain"]["names"] == list(SPACE.names) and "metrics" in meta
     with pytest.raises(StorageError, match="not a surrogate model directory"):
         OnsetSurrogate.load(tmp_path / "nothing")
     (tmp_path / "foreign").mkdir()
     (tmp_path / "foreign" / "metadata.json").write_text('{"kind": "other"}')
     with pytest.raises(StorageError, match="not an lvstab onset surrogate"):
         OnsetSurrogate.load(tmp_path / "foreign")
-    weights = path / "weights.pt"
+    weights = path / "weights.npz"
     weights.write_bytes(weights.read_bytes()[:-10])
     with pytest.raises(StorageError, match="does not match its metadata"):
         OnsetSurrogate.load(path)
@@ -126,22 +122,33 @@ class Payload:
 
 
 def test_loading_never_runs_pickled_code(trained, tmp_path, monkeypatch):
+    """An archive holding a pickled object (NumPy stores it when allow_pickle is on),
+    with a matching hash: the loader refuses it without unpickling."""
     import hashlib
 
     model, _ = trained
     path = model.save(tmp_path / "m")
-    torch.save({"w1": Payload()}, path / "weights.pt")
+    np.savez(path / "weights.npz", w1=np.array([Payload()], dtype=object))
     meta = json.loads((path / "metadata.json").read_text())
-    meta["weights_sha256"] = hashlib.sha256((path / "weights.pt").read_bytes()).hexdigest()
+    meta["weights_sha256"] = hashlib.sha256((path / "weights.npz").read_bytes()).hexdigest()
     (path / "metadata.json").write_text(json.dumps(meta))
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(StorageError, match="objects other than tensors; refused"):
+    with pytest.raises(StorageError, match="not a plain array archive"):
         OnsetSurrogate.load(path)
     assert not (tmp_path / "PWNED").exists()
 
 
+def test_a_model_of_the_earlier_format_asks_to_be_retrained(trained, tmp_path):
+    model, _ = trained
+    path = model.save(tmp_path / "m")
+    meta = json.loads((path / "metadata.json").read_text())
+    (path / "metadata.json").write_text(json.dumps({**meta, "format": 1}))
+    with pytest.raises(StorageError, match="retrain it: lvstab surrogate train DIR"):
+        OnsetSurrogate.load(path)
+
+
 def test_training_is_deterministic():
-    a, _ = train(synthetic(120, 7), CONFIG, Settings(epochs=300, patience=300))
-    b, _ = train(synthetic(120, 7), CONFIG, Settings(epochs=300, patience=300))
+    a, _ = train(synthetic(120, 7), SPACE, Settings(epochs=300, patience=300))
+    b, _ = train(synthetic(120, 7), SPACE, Settings(epochs=300, patience=300))
     frame = synthetic(20, 8)
-    pd.testing.assert_frame_equal(a.predict(frame), b.predict(frame))
+    pd.testing.assert_frame_equal(a.predict(frame).frame(), b.predict(frame).frame())

@@ -132,7 +132,7 @@ def test_main_process_killed_then_resumed(tmp_path, reference):
     parts = list((out / "results").glob("part-*.parquet"))
     assert 1 <= len(parts) < 4, "the kill must land mid-campaign"
     before = status(out)
-    assert before["status"] == "incomplete"
+    assert before.status == "incomplete"
     done = subprocess.run([sys.executable, "-m", "workflows.cli", "campaign", "resume", str(out),
                            "--no-progress", "--workers", "1", "--json"], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=300)
@@ -159,8 +159,8 @@ def test_a_failing_sample_is_recorded_and_the_campaign_goes_on(tmp_path, client)
     assert len(results) == 8 and 0 < len(failed) < 8
     assert failed["message"].str.contains("thrust at lift-off").all()
     assert (results.loc[results["status"] == "ok", "onset_mach"] > 0).all()
-    s = summary(campaign.path)
-    assert s["errors"] == len(failed) and s["n"] == 8 - len(failed)
+    s = summary(campaign.path).estimates
+    assert s.errors == len(failed) and s.n == 8 - len(failed)
 
 
 def test_summary_of_a_directory_that_is_not_a_campaign(tmp_path):
@@ -248,7 +248,9 @@ def test_campaigns_of_awkward_sizes_hold_every_sample_once(tmp_path, client, sam
 
     campaign = execute(create(small(samples, chunk), tmp_path / "c"), client, progress=False)
     assert campaign.manifest["n_chunks"] == -(-samples // chunk)
-    assert status(campaign.path)["status"] == "complete" and not campaign.missing()
+    st = status(campaign.path)
+    assert st.status == "complete" and not campaign.missing() and st.computed == samples
+    assert st.errors == 0 and st.healthy
     results = campaign.results()
     assert results["sample"].tolist() == list(range(samples))
     solver = campaign.config.solver.model_dump() | {"model": None}

@@ -46,7 +46,6 @@ def test_predict_from_and_to_files(model, tmp_path):
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (("--set", "stiffness_scale=1.0"), "input: missing parameter 'normal_force_scale'"),
     (("--set", "stiffnes=1.0"), "--set: expected NAME=VALUE with NAME one of stiffness_scale"),
     (("--input", "x.txt"), "--input: expected a .csv or .parquet file"),
     ((), "give either --set NAME=VALUE ... or --input FILE"),
@@ -55,6 +54,25 @@ def test_predict_bad_input(model, args, message):
     path, _ = model
     out = lvstab("surrogate", "predict", str(path), *args)
     assert out.returncode == 2 and message in out.stderr.strip().splitlines()[0], out.stderr
+
+
+def test_predict_fills_left_out_parameters_with_nominal_values(model):
+    """Issue 12: a query naming only some parameters takes the training campaign's means
+    for the others, and says which."""
+    path, _ = model
+    out = lvstab("surrogate", "predict", str(path), "--set", "stiffness_scale=0.95", "--json")
+    assert out.returncode == 0, out.stderr
+    assert "nominal (mean) values for normal_force_scale, nose_drag_scale, friction_scale, " \
+           "chamber_pressure" in out.stderr
+    row = json.loads(out.stdout)[0]
+    assert row["filled"] == ["normal_force_scale", "nose_drag_scale", "friction_scale",
+                             "chamber_pressure"]
+    full = lvstab("surrogate", "predict", str(path), "--set", "stiffness_scale=0.95",
+                  "--set", "normal_force_scale=1", "--set", "nose_drag_scale=1",
+                  "--set", "friction_scale=1", "--set", "chamber_pressure=7e6", "--json")
+    assert json.loads(full.stdout)[0]["onset_mean"] == row["onset_mean"]
+    text = lvstab("surrogate", "predict", str(path), "--set", "stiffness_scale=0.95").stdout
+    assert text.split()[:4] == ["onset_mean", "onset_std", "p_censored", "out_of_domain"]
 
 
 def test_refine_adds_runs_and_reports_before_and_after(campaign, model):

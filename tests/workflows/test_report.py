@@ -142,7 +142,7 @@ def test_summary_numbers_are_consistent(report):
     results = pd.concat(pd.read_parquet(p) for p in parts)
     ok = results[results["status"] == "ok"]
     k = int(((ok["onset_mach"] < s["campaign"]["m_req"]) & ~ok["censored"]).sum())
-    assert s["campaign"]["p_failure"] == k / len(ok) and s["campaign"]["failed"] == k
+    assert s["campaign"]["p_failure"] == k / len(ok) and s["campaign"]["n_below"] == k
     assert 0 <= s["reliability"]["p_failure"] <= 1
     assert s["campaign"]["n"] == 64
     low, high = s["campaign"]["p_failure_ci"]

@@ -1,0 +1,55 @@
+"""The ``lvstab`` command: a thin layer over the library API.
+
+One module per area (:mod:`~workflows.cli.cases`, :mod:`~workflows.cli.vehicle`,
+:mod:`~workflows.cli.campaign`, :mod:`~workflows.cli.surrogate`,
+:mod:`~workflows.cli.report`), each registering its subcommands; an action parses its
+arguments, calls one library function and prints a table or, with ``--json``, one
+JSON document. Actions import what they compute with, so ``lvstab --help`` and the
+commands that only read files start at once. Any :class:`lvstab.errors.LvstabError`
+becomes a one-line message on standard error and exit code 2.
+"""
+
+import argparse
+import os
+import sys
+from collections.abc import Callable, Sequence
+
+from lvstab.errors import LvstabError
+from workflows.cli import campaign, cases, report, surrogate, vehicle
+
+EXIT_INPUT = 2
+AREAS = (cases, vehicle, campaign, surrogate, report)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line errors (exit code 2, no usage dump)."""
+
+    def error(self, message: str):
+        where = self.prog.removeprefix("lvstab").strip()
+        print(f"lvstab: error: {where + ': ' if where else ''}{message} "
+              f"(see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(EXIT_INPUT)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = Parser(prog="lvstab",
+                    description="Probabilistic stability analysis of flexible launch vehicles")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    for area in AREAS:
+        area.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    func: Callable[[argparse.Namespace], int | None] = args.func
+    try:
+        code = int(func(args) or 0)
+        sys.stdout.flush()
+        return code
+    except LvstabError as exc:
+        print(f"lvstab: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except BrokenPipeError:  # output piped into `head` and the like: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1

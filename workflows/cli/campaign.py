@@ -1,0 +1,103 @@
+"""Monte Carlo campaigns: ``campaign run|resume|status|summary`` (docs/campaign-format.md)."""
+
+import argparse
+
+from workflows.cli.options import cluster_kwargs, cluster_options, json_option, print_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser("campaign", help="Monte Carlo campaigns")
+    csub = p.add_subparsers(dest="campaign_command", required=True)
+    p = csub.add_parser("run", help="draw the samples and compute their onset Mach")
+    p.add_argument("config", nargs="?", help="campaign YAML; default: the built-in campaign")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--samples", type=int)
+    p.add_argument("--seed", type=int)
+    p.add_argument("--chunk", type=int, help="samples per task (default 16)")
+    cluster_options(p, dashboard=True, progress=True)
+    json_option(p)
+    p.set_defaults(func=run)
+    p = csub.add_parser("resume", help="compute what an interrupted campaign is missing")
+    p.add_argument("dir")
+    cluster_options(p, dashboard=True, progress=True)
+    json_option(p)
+    p.set_defaults(func=resume)
+    p = csub.add_parser("status", help="what a campaign directory holds")
+    p.add_argument("dir")
+    json_option(p)
+    p.set_defaults(func=status)
+    p = csub.add_parser("summary", help="failure probability and onset statistics")
+    p.add_argument("dir")
+    json_option(p)
+    p.set_defaults(func=summary)
+
+
+def run(args: argparse.Namespace) -> None:
+    from workflows.campaign import run as run_campaign
+    from workflows.config import load_campaign, with_overrides
+
+    config, base = load_campaign(args.config)
+    config = with_overrides(config, samples=args.samples, seed=args.seed, chunk=args.chunk)
+    campaign = run_campaign(config, args.out, base=base, progress=not args.no_progress,
+                            **cluster_kwargs(args))
+    _report(campaign.path, args.json)
+
+
+def resume(args: argparse.Namespace) -> None:
+    from workflows.campaign import resume as resume_campaign
+
+    campaign = resume_campaign(args.dir, progress=not args.no_progress, **cluster_kwargs(args))
+    _report(campaign.path, args.json)
+
+
+def _report(path, as_json: bool) -> None:
+    from workflows.campaign import summary as campaign_summary
+
+    result = campaign_summary(path).as_dict()
+    print_json(result) if as_json else print(format_summary(result, path))
+
+
+def format_summary(s: dict, path=None) -> str:
+    """The summary's text form (docs/campaign-format.md lists the JSON keys)."""
+    low, high = s["p_failure_ci"]
+    lines = [f"campaign {path}" if path else "campaign",
+             f"  samples            {s['n']} computed of {s['samples']}"
+             + (f", {s['errors']} failed solves" if s["errors"] else ""),
+             f"  P(onset < {s['m_req']:g})     {s['p_failure']:.4f}  "
+             f"(95 % Clopper-Pearson {low:.4f} .. {high:.4f}; {s['n_below']} of {s['n']})",
+             f"  onset Mach         mean {s['onset_mean']:.4f} "
+             f"[{s['onset_mean_ci'][0]:.4f}, {s['onset_mean_ci'][1]:.4f}], std "
+             f"{s['onset_std']:.4f} [{s['onset_std_ci'][0]:.4f}, {s['onset_std_ci'][1]:.4f}]"]
+    for name, q in s["onset_quantiles"].items():
+        lines.append(f"  onset {name:<12} {q['value']:.4f} [{q['ci'][0]:.4f}, {q['ci'][1]:.4f}]")
+    sh = s["shares"]
+    lines.append(f"  shares             flutter {sh['flutter']:.3f}, divergence "
+                 f"{sh['divergence']:.3f}, censored {sh['censored']:.3f}, unstable at the "
+                 f"sweep start {sh['at_start']:.3f}")
+    lines.append("  convergence        " + "  ".join(
+        f"N={r['n']}: {r['p_failure']:.3f}" for r in s["convergence"]))
+    if not s["complete"]:
+        lines.append("  (incomplete: lvstab campaign resume DIR computes the rest)")
+    return "\n".join(lines)
+
+
+def status(args: argparse.Namespace) -> int:
+    """Exit code 1 when a part is damaged or an input changed."""
+    from workflows.manifest import status as campaign_status
+
+    s = campaign_status(args.dir)
+    if args.json:
+        print_json(s.as_dict())
+    else:
+        print(f"{s.path}: {s.status}; {s.computed} of {s.samples} samples in "
+              f"{s.chunks - s.chunks_missing} of {s.chunks} chunks, {s.errors} failed solves; "
+              f"design {s.design}, seed {s.seed}, created {s.created}")
+        for label, names in (("missing", s.missing), ("damaged", s.damaged),
+                             ("unverified", s.unverified), ("changed", s.changed_inputs)):
+            if names:
+                print(f"  {label}: {', '.join(names)}")
+    return 0 if s.healthy else 1
+
+
+def summary(args: argparse.Namespace) -> None:
+    _report(args.dir, args.json)

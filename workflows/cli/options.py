@@ -1,0 +1,126 @@
+"""What the commands share: option groups, value parsers, output helpers.
+
+Nothing here imports the numerics: parsing an argument and printing ``--help`` stay
+instant (each action imports what it computes with).
+"""
+
+import argparse
+import json
+import math
+from collections.abc import Sequence
+
+from lvstab.errors import InputError
+
+PRESETS = ("paper", "consistent-loads", "body-frame")  # fem.flight.model_form.PRESET_NAMES
+PARAMETER_NAMES = ("stiffness_scale", "normal_force_scale", "nose_drag_scale",
+                   "friction_scale", "chamber_pressure")  # fem.flight.parameters.NAMES
+
+
+def print_json(data: object) -> None:
+    print(json.dumps(data, indent=2))
+
+
+def parse_range(text: str, option: str = "--range") -> tuple[float, float]:
+    """``"A:B"`` with finite ``A < B``."""
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise InputError(f"{option}: expected A:B with numbers A < B, got {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise InputError(f"{option}: expected A:B with numbers A < B, got {text!r}")
+    return lo, hi
+
+
+def parse_set(items: Sequence[str] | None, names: Sequence[str], *, option: str = "--set",
+              positive: bool = True) -> dict[str, float]:
+    """``["NAME=VALUE", ...]`` for names among ``names``: unknown names and bad values
+    are one-line errors."""
+    values: dict[str, float] = {}
+    for item in items or []:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or name not in names:
+            raise InputError(f"{option}: expected NAME=VALUE with NAME one of "
+                             f"{', '.join(names)}, got {item!r}")
+        try:
+            value = float(text)
+        except ValueError:
+            raise InputError(f"{option} {name}: expected a number, got {text!r}") from None
+        if not math.isfinite(value) or (positive and value <= 0):
+            raise InputError(f"{option} {name}: expected a finite number"
+                             f"{' > 0' if positive else ''}, got {text!r}")
+        values[name] = value
+    return values
+
+
+def model_name(text: str) -> str:
+    """``--model``: a preset name."""
+    if text not in PRESETS:
+        raise argparse.ArgumentTypeError(f"expected one of {', '.join(PRESETS)}, got {text!r}")
+    return text
+
+
+def json_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+
+
+def vehicle_options(p: argparse.ArgumentParser) -> None:
+    """``--vehicle``, ``--set``, ``--model``, ``--json``: every vehicle command's."""
+    p.add_argument("--vehicle", default=None, metavar="FILE",
+                   help="vehicle YAML (docs/vehicle-format.md); default: the built-in one")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="uncertain parameter: " + ", ".join(PARAMETER_NAMES)
+                        + " (chamber_pressure in Pa)")
+    p.add_argument("--model", metavar="NAME", type=model_name,
+                   help="model form: " + ", ".join(PRESETS)
+                        + " (docs/model.md); default: the vehicle file's own")
+    json_option(p)
+
+
+def cluster_options(p: argparse.ArgumentParser, *, dashboard: bool = False,
+                    progress: bool = False) -> None:
+    """``--workers``, ``--scheduler`` (and optionally ``--dashboard``, ``--no-progress``)."""
+    p.add_argument("--workers", type=int, default=2, help="local dask workers (default 2)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing dask scheduler, e.g. tcp://10.0.0.5:8786")
+    if dashboard:
+        p.add_argument("--dashboard", action="store_true", help="local cluster dashboard on")
+    if progress:
+        p.add_argument("--no-progress", action="store_true")
+
+
+def cluster_kwargs(args: argparse.Namespace) -> dict:
+    """The cluster options as keyword arguments of :func:`workflows.cluster.dask_client`."""
+    out = {"workers": args.workers, "scheduler": args.scheduler}
+    if hasattr(args, "dashboard"):
+        out["dashboard"] = args.dashboard
+    return out
+
+
+def vehicle_and_params(args: argparse.Namespace):
+    """The vehicle (``--vehicle``, ``--model``) and the parameters (``--set``)."""
+    from fem.flight.parameters import Parameters
+    from fem.flight.vehicle import load_vehicle
+
+    return (load_vehicle(args.vehicle).with_model(args.model),
+            Parameters(**parse_set(args.set, PARAMETER_NAMES)))
+
+
+def parse_profile(text: str | None):
+    """``--pc-profile "M:ratio,M:ratio,..."``: chamber pressure ratio against Mach."""
+    from fem.flight.trajectory import constant_pressure, tabulated_profile
+
+    if text is None:
+        return constant_pressure
+    try:
+        pairs = [tuple(float(v) for v in item.split(":")) for item in text.split(",")]
+        mach, ratio = zip(*pairs, strict=True)
+    except ValueError:
+        raise InputError("--pc-profile: expected MACH:RATIO pairs separated by commas, "
+                         f"e.g. 0:1,1:1.5, got {text!r}") from None
+    return tabulated_profile(list(mach), list(ratio))
+
+
+def pairs(values) -> list[list[float]]:
+    """Complex numbers as ``[re, im]`` pairs."""
+    return [[float(v.real), float(v.imag)] for v in values]

@@ -1,0 +1,181 @@
+"""The vehicle in flight: ``vehicle show``, ``sweep``, ``model-form``, ``thrust-sweep``,
+``terms`` (docs/vehicle-format.md, docs/analysis-*.md)."""
+
+import argparse
+
+from workflows.cli.options import (
+    parse_profile,
+    parse_range,
+    print_json,
+    vehicle_and_params,
+    vehicle_options,
+)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("vehicle", help="vehicle definitions")
+    vsub = p.add_subparsers(dest="vehicle_command", required=True)
+    p = vsub.add_parser("show", help="mass, centre of mass, thrust, frequencies, assumptions")
+    vehicle_options(p)
+    p.set_defaults(func=show)
+
+    p = sub.add_parser("sweep", help="Mach sweep along the trajectory at maximum thrust")
+    vehicle_options(p)
+    p.add_argument("--mach", default="0.05:2.8", metavar="A:B")
+    p.add_argument("--points", type=int, default=111, help="sweep points for the branches")
+    p.add_argument("--method", choices=("full", "reduced"), default="full",
+                   help="eigen-solver of the onset search")
+    p.add_argument("--pc-profile", metavar="M:RATIO,...",
+                   help="chamber pressure ratio p_c(M)/p_c, piecewise linear")
+    p.add_argument("--plot", metavar="FILE.png")
+    p.set_defaults(func=sweep)
+
+    p = sub.add_parser("model-form", help="the elastic onset, rigid-body onset and rigid "
+                                          "pitch eigenvalue under each model-form preset")
+    vehicle_options(p)
+    p.add_argument("--mach", default="0.05:2.8", metavar="A:B")
+    p.add_argument("--pc-profile", metavar="M:RATIO,...",
+                   help="chamber pressure ratio p_c(M)/p_c, piecewise linear")
+    p.set_defaults(func=model_form)
+
+    p = sub.add_parser("thrust-sweep", help="eigenvalues against thrust at a fixed speed, "
+                                            "with and without the velocity terms")
+    vehicle_options(p)  # of --set, only stiffness_scale matters: aero off, thrust swept
+    p.add_argument("--speed", type=float, required=True, metavar="C", help="m/s")
+    p.add_argument("--q", default="0:12", metavar="A:B", help="range of Q/pi^2")
+    p.add_argument("--points", type=int, default=61)
+    p.add_argument("--plot", metavar="FILE.png")
+    p.set_defaults(func=thrust_sweep)
+
+    p = sub.add_parser("terms", help="non-dimensional matrix term sizes (the paper's Table 3)")
+    vehicle_options(p)
+    p.add_argument("--mach", type=float, required=True, metavar="M")
+    p.set_defaults(func=terms)
+
+
+def show(args: argparse.Namespace) -> None:
+    from fem.flight.states import vehicle_summary
+
+    vehicle, params = vehicle_and_params(args)
+    s = vehicle_summary(vehicle, params)
+    if args.json:
+        print_json(s.as_dict())
+        return
+    rows = [("vehicle", s.name), ("length", f"{s.length:.3f} m, {s.elements} elements"),
+            ("lift-off mass", f"{s.mass:.1f} kg (propellant {s.propellant_mass:.1f} kg)"),
+            ("centre of mass", f"{s.center_of_mass:.3f} m from the nose"),
+            ("lift-off thrust", f"{s.thrust / 1e3:.1f} kN at {s.chamber_pressure / 1e6:.3f} MPa"),
+            ("elastic frequencies", ", ".join(f"{w:.2f}" for w in s.elastic_frequencies)
+             + " rad/s (at rest, undamped)"),
+            ("burnout", f"t = {s.burnout_time:.3f} s, Mach {s.burnout_mach:.3f}"),
+            ("cone half angle", f"{s.cone_half_angle_deg:.2f} deg"),
+            ("damping ratio", f"{s.damping_ratio:.5f}"), ("model form", s.model["name"])]
+    for name, value in rows:
+        print(f"{name:<20} {value}")
+    if s.assumptions:
+        print("assumptions:")
+        for line in s.assumptions:
+            print(f"  - {line}")
+
+
+def format_onset(o: dict) -> str:
+    """An onset dict (``mach, type, branch, frequency, censored, at_start``) in words."""
+    if o["censored"]:
+        return f"none up to Mach {o['mach']:.4f} (censored)"
+    where = (f"Mach {o['mach']:.4f} (unstable at the sweep start)" if o["at_start"]
+             else f"Mach {o['mach']:.4f}")
+    return (f"{where}, {o['type']} of bending mode {o['branch']}, frequency "
+            f"{o['frequency']:.3f} rad/s")
+
+
+def sweep(args: argparse.Namespace) -> None:
+    from fem.flight.sweep import mach_sweep
+
+    lo, hi = parse_range(args.mach, "--mach")
+    vehicle, params = vehicle_and_params(args)
+    result_sweep = mach_sweep(vehicle, params, mach_min=lo, mach_max=hi, n_points=args.points,
+                              method=args.method, profile=parse_profile(args.pc_profile))
+    result = result_sweep.as_dict()
+    if args.plot:
+        from workflows.plots import root_locus
+
+        root_locus(result_sweep, args.plot, title=vehicle.spec.name)
+        result["plot"] = str(args.plot)
+    if args.json:
+        print_json(result)
+        return
+    o, r = result["onset"], result["rigid_onset"]
+    print(f"model form: {vehicle.model.name}")
+    print(f"elastic onset: {format_onset(o)}")
+    print(f"rigid-body onset: Mach {r['mach']:.4f} ({r['type'] or 'none in range'})")
+    print(f"sweep Mach {result['mach_range'][0]:g}..{result['mach_range'][1]:.4f} "
+          f"(burnout at Mach {result['burnout_mach']:.4f})")
+    for b in result["branches"]:
+        name = "rigid body" if b["kind"] == "rigid" else f"bending mode {b['branch']}"
+        spans = ", ".join(f"{i['type']} {i['start']:.3f}..{i['end']:.3f}" for i in b["intervals"])
+        print(f"  {name:<16} {spans or 'stable'}")
+    if args.plot:
+        print(f"plot: {args.plot}")
+
+
+def model_form(args: argparse.Namespace) -> None:
+    from fem.flight.sweep import model_form_table
+
+    lo, hi = parse_range(args.mach, "--mach")
+    vehicle, params = vehicle_and_params(args)
+    rows = [r.as_dict() for r in model_form_table(vehicle, params, mach_min=lo, mach_max=hi,
+                                                  profile=parse_profile(args.pc_profile))]
+    if args.json:
+        print_json({"vehicle": vehicle.spec.name, "mach_range": [lo, hi], "presets": rows})
+        return
+    print(f"model forms of {vehicle.spec.name} (docs/model.md, 'Model form')")
+    print(f"{'preset':<18} {'elastic onset':<58} {'rigid-body onset':<22} rigid pitch at rest")
+    for r in rows:
+        ro, pitch = r["rigid_onset"], r["rigid_pitch_at_rest"]
+        rigid = f"Mach {ro['mach']:.4f} {ro['type'] or 'none'}"
+        print(f"{r['model']:<18} {format_onset(r['onset']):<58} {rigid:<22} "
+              f"{pitch[0]:+.4f} {pitch[1]:+.4f}i rad/s")
+
+
+def thrust_sweep(args: argparse.Namespace) -> None:
+    from fem.flight.sweep import thrust_comparison
+
+    lo, hi = parse_range(args.q, "--q")
+    vehicle, params = vehicle_and_params(args)
+    comparison = thrust_comparison(vehicle, args.speed, (lo, hi), n_points=args.points,
+                                   stiffness_scale=float(params.stiffness_scale))
+    result = comparison.as_dict()
+    if args.plot:
+        from workflows.plots import thrust_locus
+
+        thrust_locus([comparison.with_terms, comparison.without_terms], args.plot,
+                     speed=args.speed)
+        result["plot"] = str(args.plot)
+    if args.json:
+        print_json(result)
+        return
+    for key in ("with_velocity_terms", "without_velocity_terms"):
+        r = result[key]
+        where = ("none in range" if r["critical_q_over_pi2"] is None else
+                 f"Q/pi^2 = {r['critical_q_over_pi2']:.4f} ({r['type']})")
+        print(f"{key.replace('_', ' '):<24} first elastic instability: {where}")
+    if args.plot:
+        print(f"plot: {args.plot}")
+
+
+def terms(args: argparse.Namespace) -> None:
+    from fem.flight.sweep import term_table
+
+    vehicle, params = vehicle_and_params(args)
+    table = term_table(vehicle, args.mach, params)
+    if args.json:
+        print_json({**table.as_dict(), "model": vehicle.model.as_dict()})
+        return
+    print(f"non-dimensional first entries at Mach {args.mach:g} (K / (rhoA c0^2 / l), "
+          f"C / (rhoA c0), M / (rhoA l)), signed as they enter; model form "
+          f"{vehicle.model.name}:")
+    if table.held:
+        print(f"  note: {table.held}")
+    for r in table.rows:
+        value = f"{r['value']:>14.6g}" if r["on"] else f"{'off':>14}"
+        print(f"  {r['term'] + str(tuple(r['entry'])):<14} {value}   {r['element']}")

@@ -1,0 +1,82 @@
+"""The main job on the built-in default: campaign, surrogate, report, headline numbers.
+
+``lvstab demo`` is this function with a progress log on standard error. An existing
+directory holding the same campaign is continued (its missing chunks computed), one
+holding another campaign is refused.
+"""
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from lvstab.errors import InputError
+
+
+@dataclass(frozen=True)
+class DemoResult:
+    """Where the report is, and its ``summary.json`` (every number it shows)."""
+
+    report: Path
+    summary: dict
+
+    def as_dict(self) -> dict:
+        s = self.summary
+        mc, rel, nominal = s["campaign"], s["reliability"], s["nominal"]
+        return {"report": str(self.report), "p_failure": mc["p_failure"],
+                "p_failure_ci": mc["p_failure_ci"], "p_failure_surrogate": rel["p_failure"],
+                "p_failure_surrogate_ci": rel["p_failure_ci"],
+                "nominal_onset": nominal["onset_mach"],
+                "surrogate_rmse": s["surrogate"]["rmse"], "model": s["model"],
+                "model_forms": s["model_forms"]}
+
+    def headline(self) -> list[str]:
+        """The lines ``lvstab demo`` prints."""
+        s = self.summary
+        mc, rel, nominal, sur = s["campaign"], s["reliability"], s["nominal"], s["surrogate"]
+        q = mc["onset_quantiles"]
+        forms = "; ".join(f"{r['model']} " + ("none" if r["onset"]["censored"] else
+                                              f"{r['onset']['mach']:.4f}")
+                          for r in s["model_forms"])
+        return [
+            f"report: {self.report}",
+            f"  P(onset < {mc['m_req']:g})  Monte Carlo {mc['p_failure']:.4f} "
+            f"[{mc['p_failure_ci'][0]:.4f}, {mc['p_failure_ci'][1]:.4f}] ({mc['n']} FE runs); "
+            f"surrogate-assisted {rel['p_failure']:.4f} "
+            f"[{rel['p_failure_ci'][0]:.4f}, {rel['p_failure_ci'][1]:.4f}]",
+            f"  onset Mach: median {q['q50']['value']:.4f}, 5 % below {q['q05']['value']:.4f}; "
+            f"nominal vehicle {nominal['onset_mach']:.4f} ({nominal['type']})",
+            f"  surrogate test RMSE {sur['rmse']:.2e} Mach, coverage {sur['coverage95']:.3f}; "
+            f"most influential: {s['sobol_ranking'][0]}",
+            f"  model form {s['model']['name']}; nominal onset under each preset: {forms}",
+        ]
+
+
+def run_demo(out: str | Path = "runs/default", *, samples: int | None = None,
+             workers: int = 2, log: Callable[[str], None] = lambda line: None) -> DemoResult:
+    """Run (or continue) the default campaign in ``out``, train the surrogate, write the
+    report; ``log`` receives one line per stage."""
+    from workflows.campaign import create, execute, open_campaign
+    from workflows.cluster import dask_client
+    from workflows.config import default_campaign, with_overrides
+    from workflows.report import build
+    from workflows.surrogate_jobs import train_campaign
+
+    out = Path(out)
+    config = with_overrides(default_campaign(), samples=samples)
+    with dask_client(workers=workers) as client:
+        if (out / "manifest.json").is_file():
+            campaign = open_campaign(out)
+            if campaign.config.normalised() != config.normalised():
+                raise InputError(f"--out: {out} holds another campaign; choose another --out")
+            log(f"lvstab demo: continuing the campaign in {out}")
+        else:
+            log(f"lvstab demo: default campaign ({config.design.samples} samples, "
+                f"{workers} local dask workers) -> {out}")
+            campaign = create(config, out)
+        execute(campaign, client)
+        log("lvstab demo: training the surrogate")
+        train_campaign(out)
+        log("lvstab demo: reliability report (10^6 surrogate samples, FE-verified band)")
+        page = build(out, client)
+    return DemoResult(page, json.loads((page.parent / "summary.json").read_text()))

@@ -1,0 +1,146 @@
+"""A campaign directory's manifest, and its status from the manifest alone.
+
+``manifest.json`` records what produced the campaign (hashes of its config, vehicle
+and samples files, seed, design, package versions) and, per result part as it is
+written, the part's SHA-256, row count, sample range and failed solves. Reading the
+status needs no more than that and the files' hashes: no PyTorch, no pandas, no
+parquet reader (``lvstab campaign status`` answers in a fraction of a second).
+"""
+
+import hashlib
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from lvstab.errors import StorageError
+from lvstab.storage import write_json
+
+FORMAT = 3  # 3: per-part records and file hashes in the manifest
+INPUTS = ("config.yaml", "vehicle.yaml", "samples.parquet")
+
+
+def now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
+
+
+def file_digest(path: Path) -> str:
+    """SHA-256 of a file's bytes, read in blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def part_name(index: int) -> str:
+    return f"part-{index:05d}.parquet"
+
+
+def read(path: str | Path) -> dict:
+    """The manifest of a campaign directory, its format checked."""
+    path = Path(path)
+    manifest_path = path / "manifest.json"
+    if not manifest_path.is_file():
+        raise StorageError(f"{path}: not a campaign directory (no manifest.json)")
+    try:
+        manifest = json.loads(manifest_path.read_text())
+    except (OSError, ValueError) as exc:
+        raise StorageError(f"{path}: manifest.json is damaged ({type(exc).__name__})") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+        found = manifest.get("format") if isinstance(manifest, dict) else None
+        raise StorageError(f"{path}: campaign format {found!r}, expected {FORMAT} (made by "
+                           "another lvstab version; run the campaign again in a new "
+                           "directory)")
+    return manifest
+
+
+def update(path: str | Path, **changes: object) -> dict:
+    """Apply ``changes`` to the manifest (atomically) and return it."""
+    manifest = read(path)
+    manifest.update(changes, updated=now())
+    write_json(Path(path) / "manifest.json", manifest)
+    return manifest
+
+
+def record_part(path: str | Path, index: int, *, rows: int, first: int, last: int,
+                errors: int) -> None:
+    """Note a result part as written: its hash, rows, sample range and failed solves."""
+    path = Path(path)
+    manifest = read(path)
+    part = path / "results" / part_name(index)
+    manifest.setdefault("parts", {})[str(index)] = {
+        "file": part_name(index), "sha256": file_digest(part), "rows": rows,
+        "first_sample": first, "last_sample": last, "errors": errors}
+    manifest["updated"] = now()
+    write_json(path / "manifest.json", manifest)
+
+
+@dataclass(frozen=True)
+class CampaignStatus:
+    """What a campaign directory holds.
+
+    ``status``: ``complete``, ``incomplete`` or ``not started``; ``samples``: in the
+    design; ``computed``: rows in verified parts; ``errors``: failed solves among them;
+    ``chunks``, ``chunks_missing``; ``missing``, ``damaged`` (a hash or record that does
+    not match), ``unverified`` (a part without a record: written by a run that stopped
+    before noting it) by file name; and what produced it.
+    """
+
+    path: str
+    status: str
+    samples: int
+    computed: int
+    errors: int
+    chunks: int
+    chunks_missing: int
+    missing: list[str] = field(default_factory=list)
+    damaged: list[str] = field(default_factory=list)
+    unverified: list[str] = field(default_factory=list)
+    changed_inputs: list[str] = field(default_factory=list)
+    config_hash: str = ""
+    created: str = ""
+    seed: int = 0
+    design: str = ""
+    versions: dict = field(default_factory=dict)
+
+    @property
+    def healthy(self) -> bool:
+        return not (self.damaged or self.changed_inputs)
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["failed"] = self.errors  # the old name of "errors", kept for one version
+        return d
+
+
+def status(path: str | Path) -> CampaignStatus:
+    """The status from the manifest and the files' hashes."""
+    path = Path(path)
+    m = read(path)
+    files = m.get("files", {})
+    changed = [name for name in INPUTS
+               if not (path / name).is_file() or file_digest(path / name) != files.get(name)]
+    records = m.get("parts", {})
+    missing, damaged, unverified = [], [], []
+    computed = errors = 0
+    for i in range(int(m["n_chunks"])):
+        name = part_name(i)
+        part = path / "results" / name
+        record = records.get(str(i))
+        if not part.is_file():
+            missing.append(name)
+        elif record is None:
+            unverified.append(name)
+        elif file_digest(part) != record.get("sha256"):
+            damaged.append(name)
+        else:
+            computed += int(record["rows"])
+            errors += int(record["errors"])
+    n_missing = len(missing) + len(damaged) + len(unverified)
+    state = ("complete" if n_missing == 0 else
+             "not started" if len(missing) == int(m["n_chunks"]) else "incomplete")
+    return CampaignStatus(str(path), state, int(m["n_samples"]), computed, errors,
+                          int(m["n_chunks"]), n_missing, missing, damaged, unverified,
+                          changed, m.get("config_hash", ""), m.get("created", ""),
+                          int(m.get("seed", 0)), m.get("design", ""), m.get("versions", {}))

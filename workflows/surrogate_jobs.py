@@ -1,0 +1,181 @@
+"""The surrogate's jobs on campaign directories: train, refine, verified reliability.
+
+Each is one function the command line calls. Finite element runs made here
+(refinement rounds, verification of the surrogate's uncertain band) are campaigns
+of their own inside the campaign directory, so they are stored, resumable and
+hashed like any other. Their random choices come from the campaign's named streams
+(:mod:`workflows.seeds`).
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from lvstab.errors import InputError
+from surrogates.model import OnsetSurrogate, Settings, TrainingReport, metrics, train
+from surrogates.refine import select
+from uq.estimators import clopper_pearson, failures
+from uq.reliability import VerifiedEstimate, surrogate_failure_probability
+from workflows.campaign import Campaign, create, execute, open_campaign
+from workflows.seeds import stream
+
+
+def model_path(campaign_dir: str | Path, out: str | Path | None = None) -> Path:
+    return Path(out) if out is not None else Path(campaign_dir) / "surrogate"
+
+
+def rounds(campaign_path: Path) -> list[Path]:
+    """The refinement rounds of a campaign, in order."""
+    base = Path(campaign_path) / "refine"
+    return sorted(p for p in base.glob("round-*") if (p / "manifest.json").is_file())
+
+
+def all_results(campaign: Campaign) -> pd.DataFrame:
+    """The campaign's runs and those of its refinement rounds."""
+    frames = [campaign.results()]
+    frames += [open_campaign(r).results() for r in rounds(campaign.path)]
+    return pd.concat(frames, ignore_index=True)
+
+
+def train_campaign(path: str | Path, out: str | Path | None = None, *,
+                   test: str | Path | None = None, settings: Settings | None = None
+                   ) -> tuple[TrainingReport, Path]:
+    """Train on a campaign (and its refinement rounds); save; the report and the model's
+    directory. Training's split and initial weights come from the campaign's ``train``
+    stream unless ``settings`` give a seed."""
+    campaign = open_campaign(path)
+    if campaign.missing():
+        raise InputError(f"{path}: the campaign is incomplete; resume it before training")
+    config = campaign.config
+    settings = settings or Settings(seed=stream(config.design.seed, "train"))
+    model, report = train(all_results(campaign), config.space, settings, metadata={
+        "campaign_hash": campaign.manifest["config_hash"], "m_req": float(config.m_req),
+        "mach": config.mach.model_dump()})
+    if test is not None:
+        report = TrainingReport(report.test, report.rmse_quadratic, report.rmse_gp,
+                                report.splits, report.test_samples,
+                                evaluate_on(model, open_campaign(test)))
+        model.metadata["metrics"] = report.as_dict()
+    out = model_path(path, out)
+    model.save(out)
+    return report, out
+
+
+def evaluate_on(model: OnsetSurrogate, campaign: Campaign):
+    """Metrics on another campaign's observed onsets (never used in training)."""
+    results = campaign.results()
+    ok = results[(results["status"] == "ok") & ~results["censored"]]
+    pred = model.predict(ok)
+    return metrics(ok["onset_mach"].to_numpy(), pred.mean, pred.std)
+
+
+def fe_onsets(campaign: Campaign, name: str, x: np.ndarray, client) -> np.ndarray:
+    """Onset Mach of the samples ``x`` (`n x d`, the campaign's parameter order) by the
+    FE model, stored as a campaign at ``campaign/name`` (censored runs: +inf; failed
+    solves: NaN)."""
+    target = campaign.path / name
+    frame = pd.DataFrame(x, columns=campaign.config.names)
+    sub = open_campaign(target) if (target / "manifest.json").is_file() else create(
+        campaign.config, target, samples=frame, vehicle=campaign.vehicle)
+    if sub.missing():
+        sub = execute(sub, client, progress=False)
+    r = sub.results().sort_values("sample")
+    onset = np.where(r["censored"], np.inf, r["onset_mach"].to_numpy(float))
+    return np.where(r["status"].eq("ok"), onset, np.nan)
+
+
+@dataclass(frozen=True)
+class PlainMonteCarlo:
+    """``P(onset < M_req)`` of a campaign's own runs: ``n`` solved, ``n_below`` of them
+    with an onset below ``M_req``, the estimate and its Clopper-Pearson interval."""
+
+    n: int
+    n_below: int
+    p_failure: float
+    p_failure_ci: tuple[float, float]
+
+    def as_dict(self) -> dict:
+        return {"n": self.n, "n_below": self.n_below, "failed": self.n_below,
+                "p_failure": self.p_failure, "p_failure_ci": list(self.p_failure_ci)}
+
+
+@dataclass(frozen=True)
+class Reliability:
+    """The surrogate-assisted estimate beside the campaign's plain Monte Carlo one."""
+
+    verified: VerifiedEstimate
+    plain: PlainMonteCarlo
+
+    def as_dict(self) -> dict:
+        return {**self.verified.as_dict(), "plain_monte_carlo": self.plain.as_dict()}
+
+
+def plain_estimate(campaign: Campaign) -> PlainMonteCarlo:
+    r = campaign.results()
+    ok = r[r["status"] == "ok"]
+    k = int(failures(ok["onset_mach"], ok["censored"], campaign.config.m_req).sum())
+    return PlainMonteCarlo(len(ok), k, k / len(ok), clopper_pearson(k, len(ok)))
+
+
+def reliability(path: str | Path, client, *, model: str | Path | None = None,
+                n: int = 10**6, max_verify: int = 256) -> Reliability:
+    """Surrogate-assisted ``P(onset < M_req)`` beside the plain Monte Carlo estimate;
+    the samples and the verified subset come from the campaign's ``verify`` stream."""
+    campaign = open_campaign(path)
+    surrogate = OnsetSurrogate.load(model_path(path, model))
+    seed = stream(campaign.config.design.seed, "verify")
+    verify = lambda x: fe_onsets(campaign, f"verify/seed-{seed}", x, client)  # noqa: E731
+    estimate = surrogate_failure_probability(surrogate, campaign.config.space,
+                                             campaign.config.m_req, n=n, seed=seed,
+                                             verify=verify, max_verify=max_verify)
+    return Reliability(estimate, plain_estimate(campaign))
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """One round of active learning: the estimate before and after, the retrained
+    model's test metrics."""
+
+    round: int
+    added_runs: int
+    runs_total: int
+    before: VerifiedEstimate
+    after: VerifiedEstimate
+    test: dict
+
+    def as_dict(self) -> dict:
+        def brief(e: VerifiedEstimate) -> dict:  # the surrogate-only estimate and its band
+            return {"p_surrogate": e.p_surrogate, "p_failure_ci": list(e.p_failure_ci),
+                    "band": e.p_band}
+        return {"round": self.round, "added_runs": self.added_runs,
+                "runs_total": self.runs_total, "before": brief(self.before),
+                "after": brief(self.after), "test": self.test}
+
+
+def refine(path: str | Path, budget: int, client, *, model: str | Path | None = None,
+           n: int = 200_000) -> Refinement:
+    """One round of active learning; the estimate and interval before and after."""
+    if budget < 1:
+        raise InputError(f"--budget: expected an integer >= 1, got {budget}")
+    campaign = open_campaign(path)
+    config = campaign.config
+    mpath = model_path(path, model)
+    if not (mpath / "metadata.json").is_file():
+        train_campaign(path, mpath)
+    before = OnsetSurrogate.load(mpath)
+    k = len(rounds(campaign.path))
+    root = config.design.seed
+    chosen = select(before, config.space, config.m_req, budget,
+                    seed=stream(root, f"refine/{k}"))
+    fe_onsets(campaign, f"refine/round-{k:03d}", chosen, client)
+    estimate_seed = stream(root, "refine")
+    estimate_before = surrogate_failure_probability(before, config.space, config.m_req, n=n,
+                                                    seed=estimate_seed)
+    report, _ = train_campaign(path, mpath)
+    after = OnsetSurrogate.load(mpath)
+    estimate_after = surrogate_failure_probability(after, config.space, config.m_req, n=n,
+                                                   seed=estimate_seed)
+    return Refinement(k, int(budget), len(all_results(campaign)), estimate_before,
+                      estimate_after, report.test.as_dict())
