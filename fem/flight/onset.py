@@ -35,6 +35,8 @@ import torch
 
 from fem.assembly import Properties
 from fem.eigen import ReducedBasis, eigenvalues, near_axis_correction, sort_by_modulus, state_matrix
+from fem.flight.gradient import NAMES as GRADIENT_NAMES
+from fem.flight.gradient import onset_gradients
 from fem.flight.parameters import Parameters
 from fem.flight.reduced import ReducedFlight
 from fem.flight.states import flight_system, trajectories
@@ -75,7 +77,9 @@ class Onset:
     (an elastic branch unstable at the sweep start: onset = start), ``width`` (of the
     final bracket the onset was located in: at most ``tol``; 0 at the start or
     censored), sweep end, rigid-body onset Mach and type, status (``ok`` or ``failed``)
-    and message.
+    and message; with ``onset_mach(..., gradient=True)`` also ``gradient``:
+    ``dM*/dtheta`` (`n_samples x 5`, columns :data:`GRADIENT_NAMES`; NaN where there
+    is no crossing to differentiate: censored, at the start, failed).
     """
 
     mach: np.ndarray
@@ -90,12 +94,26 @@ class Onset:
     rigid_type: np.ndarray
     status: np.ndarray
     message: np.ndarray
+    gradient: np.ndarray | None = None
 
     def as_dict(self, i: int = 0) -> dict:
-        """Sample ``i`` as plain Python values."""
+        """Sample ``i`` as plain Python values (``gradient``: by parameter name, NaN
+        where undefined; left out when not computed)."""
         def plain(value):
             return value.item() if isinstance(value, np.generic) else value
-        return {f.name: plain(np.asarray(getattr(self, f.name))[i]) for f in fields(self)}
+        out = {f.name: plain(np.asarray(getattr(self, f.name))[i]) for f in fields(self)
+               if f.name != "gradient"}
+        if self.gradient is not None:
+            out["gradient"] = dict(zip(GRADIENT_NAMES, map(float, self.gradient[i]),
+                                       strict=True))
+        return out
+
+    @property
+    def has_gradient(self) -> np.ndarray:
+        """Per sample: whether ``dM*/dtheta`` is defined (a located crossing)."""
+        if self.gradient is None:
+            return np.zeros(np.shape(self.mach), dtype=bool)
+        return np.isfinite(self.gradient).all(axis=1)
 
 
 class Solver:
@@ -164,7 +182,7 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
                mach_max: float = 2.8, w_min: float = W_MIN, tol: float = 1e-3,
                method: str = "reduced", k: int = MODES,
                profile: PressureProfile = constant_pressure, terms=ALL_TERMS,
-               chunk: int = 2048) -> Onset:
+               chunk: int = 2048, gradient: bool = False) -> Onset:
     """Elastic and rigid-body onset Mach of every sample of ``params``.
 
     A sample that cannot be computed (a parameter that is not a positive number, a
@@ -182,6 +200,7 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
     method, k : ``reduced`` (stationary modal basis of ``k`` modes) or ``full``.
     profile : chamber pressure ratio ``p_c(M) / p_c``.
     chunk : flight states per eigen-solution batch (bounds memory).
+    gradient : also ``dM*/dtheta`` of every parameter (:mod:`fem.flight.gradient`).
     """
     if not (0 <= mach_min < mach_max):
         raise InputError(f"mach: expected 0 <= min < max, got {mach_min}:{mach_max}")
@@ -191,11 +210,11 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
     p, message = params.screened(vehicle.chamber_pressure)
     lifts = liftoff_acceleration(vehicle, p.chamber_pressure, profile) > 0
     message[(message == "") & ~lifts] = LIFTOFF_MESSAGE
-    out = _Result(p.size)
+    out = _Result(p.size, gradient)
     out.message[:] = message
     good = np.flatnonzero(message == "")
     kwargs = {"mach_min": mach_min, "mach_max": mach_max, "w_min": w_min, "tol": tol,
-              "profile": profile, "chunk": chunk}
+              "profile": profile, "chunk": chunk, "gradient": gradient}
     try:  # all samples' trajectories together (the same numbers however they are chunked)
         groups = [(good, trajectories(vehicle, p.take(good), profile=profile,
                                       max_mach=mach_max))] if good.size else []
@@ -217,6 +236,7 @@ class _Result:
     """The arrays of an :class:`Onset` while they are filled in, failed by default."""
 
     n: int
+    gradient: bool = False
 
     def __post_init__(self) -> None:
         n = self.n
@@ -227,6 +247,8 @@ class _Result:
                        "rigid_mach": np.full(n, np.nan),
                        "rigid_type": np.full(n, None, dtype=object)}
         self.message = np.full(n, "", dtype=object)
+        if self.gradient:
+            self.values["gradient"] = np.full((n, len(GRADIENT_NAMES)), np.nan)
 
     def fill(self, rows: np.ndarray, part: Onset) -> None:
         for name, array in self.values.items():
@@ -240,7 +262,7 @@ class _Result:
 
 def _onsets(solver: Solver, p: Parameters, traj: Trajectories, *, mach_min: float,
             mach_max: float, w_min: float, tol: float, profile: PressureProfile,
-            chunk: int) -> Onset:
+            chunk: int, gradient: bool = False) -> Onset:
     """The kernel's stages 2 and 3 for samples whose trajectories are integrated."""
     end = np.minimum(mach_max, traj.burnout_mach)
     early = end <= mach_min
@@ -265,9 +287,30 @@ def _onsets(solver: Solver, p: Parameters, traj: Trajectories, *, mach_min: floa
     failed = march.status != "ok"
     for name, value in (("mach", np.nan), ("censored", False), ("rigid_mach", np.nan)):
         result[name][failed] = value
+    slopes = None
+    if gradient:
+        slopes = _gradients(solver, p, traj, [b for b in brackets if not failed[b.row]],
+                            result["mach"], profile=profile, max_mach=mach_max)
     return Onset(result["mach"], result["type"], result["branch"], result["frequency"],
                  result["censored"], result["at_start"], result["width"], end,
-                 result["rigid_mach"], result["rigid_type"], march.status, march.message)
+                 result["rigid_mach"], result["rigid_type"], march.status, march.message,
+                 slopes)
+
+
+def _gradients(solver: Solver, p: Parameters, traj: Trajectories, brackets: list[Bracket],
+               onset: np.ndarray, **kwargs) -> np.ndarray:
+    """:func:`fem.flight.gradient.onset_gradients`, sample by sample if the batch fails
+    (a moved sample's trajectory that cannot be integrated): NaN for those that fail."""
+    try:
+        return onset_gradients(solver, p, traj, brackets, onset, **kwargs)
+    except LvstabError:
+        out = np.full((p.size, len(GRADIENT_NAMES)), np.nan)
+        for b in brackets:
+            try:
+                out[b.row] = onset_gradients(solver, p, traj, [b], onset, **kwargs)[b.row]
+            except LvstabError:
+                pass  # undefined: NaN, as documented
+        return out
 
 
 class _March:

@@ -1,0 +1,65 @@
+"""Onset sensitivities dM*/dtheta (fem.flight.gradient) against central differences of
+the onset itself, and NaN (never 0) where no crossing exists to differentiate."""
+
+import numpy as np
+import pytest
+
+from fem.flight.onset import GRADIENT_NAMES, onset_mach
+from fem.flight.parameters import Parameters
+from fem.flight.vehicle import default_vehicle
+
+NOMINAL = {"stiffness_scale": 1.0, "normal_force_scale": 1.0, "nose_drag_scale": 1.0,
+           "friction_scale": 1.0, "chamber_pressure": 7.0e6}
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return default_vehicle()
+
+
+def perturbed(n: int, seed: int = 20261215) -> dict[str, np.ndarray]:
+    """The default vehicle (row 0) and ``n - 1`` others, every parameter moved by a
+    few percent (the spread of the default campaign)."""
+    rng = np.random.default_rng(seed)
+    values = {k: v * (1 + rng.normal(0, 0.05, n)) for k, v in NOMINAL.items()}
+    for k, v in NOMINAL.items():
+        values[k][0] = v
+    return values
+
+
+def test_gradients_match_central_differences_of_the_onset(vehicle):
+    """Relative error <= 1e-3 (the issue's bar) for every parameter, default + 5 others.
+
+    Reference: ``(M*(theta + h) - M*(theta - h)) / 2h`` with ``h = 1e-3`` of the value:
+    the onset moves by about 1e-3 Mach, the central difference's truncation error is
+    of order ``h^2`` relative (1e-6), and the onsets are located with ``tol = 1e-9``
+    (bisection, then the secant step) so that their error, divided by the step, stays
+    near 1e-9. Each parameter's ``+h`` and ``-h`` samples are one batch: their
+    trajectories share the integrator's steps.
+    """
+    n, h = 6, 1e-3
+    values = perturbed(n)
+    got = onset_mach(vehicle, Parameters(**values), gradient=True)
+    assert got.has_gradient.all() and not got.censored.any()
+    for j, name in enumerate(GRADIENT_NAMES):
+        moved = {k: np.concatenate([v, v]) for k, v in values.items()}
+        moved[name] = np.concatenate([values[name] * (1 + h), values[name] * (1 - h)])
+        o = onset_mach(vehicle, Parameters(**moved), tol=1e-9)
+        reference = (o.mach[:n] - o.mach[n:]) / (2 * h * values[name])
+        np.testing.assert_allclose(got.gradient[:, j], reference, rtol=1e-3, err_msg=name)
+    # signs a reader can check: stiffer and larger normal force slope (the follower
+    # load's lever) both raise the onset here, a higher chamber pressure lowers it
+    assert (got.gradient[:, 0] > 0).all() and (got.gradient[:, -1] < 0).all()
+
+
+def test_undefined_gradients_are_nan_and_flagged(vehicle):
+    """Censored (no crossing below mach.max) and at-start (unstable already where the
+    sweep starts) samples have no crossing to differentiate."""
+    censored = onset_mach(vehicle, Parameters(), mach_max=0.9, gradient=True)
+    assert censored.censored[0] and not censored.has_gradient[0]
+    assert np.isnan(censored.gradient[0]).all()
+    start = onset_mach(vehicle, Parameters(stiffness_scale=0.1), gradient=True)
+    assert start.at_start[0] and np.isnan(start.gradient[0]).all()
+    plain = onset_mach(vehicle, Parameters(), mach_max=0.9)
+    assert plain.gradient is None and not plain.has_gradient.any()
+    assert "gradient" in censored.as_dict() and "gradient" not in plain.as_dict()
