@@ -170,3 +170,25 @@ def test_readme_model_form_table_quotes_the_computed_numbers():
             assert cells[2] == f"{pitch[0]:.3f} ± {pitch[1]:.3f}i 1/s"
         else:
             assert cells[2].startswith(f"{pitch[0]:.3f}")
+
+
+def test_architecture_page_lists_every_module_and_the_status_keys(tmp_path):
+    """The layer table names exactly the modules each package has, and the documented
+    keys of ``campaign status --json`` are the ones it prints."""
+    page = (ROOT / "docs/architecture.md").read_text()
+    rows = table_rows(page, 3)
+    for layer in ("lvstab", "fem", "fem.flight", "uq", "surrogates", "workflows"):
+        folder = ROOT.joinpath(*layer.split("."))
+        have = {p.stem for p in folder.glob("*.py") if p.stem != "__init__"}
+        have |= {p.name + "/" for p in folder.iterdir()
+                 if (p / "__init__.py").is_file() and p.name != "flight"}
+        listed = set(re.findall(r"`([a-z_]+/?)`", rows[f"`{layer}`"][1]))
+        assert listed == have, layer
+    from workflows.campaign import create
+    from workflows.config import default_campaign
+    from workflows.manifest import status
+    create(default_campaign().model_copy(update={"design": default_campaign().design.model_copy(
+        update={"samples": 4})}), tmp_path / "c")
+    keys = set(status(tmp_path / "c").as_dict()) - {"failed"}
+    documented = set(re.findall(r"`([a-z_]+)`", table_rows(page, 2)["`campaign status`"][1]))
+    assert keys <= documented

@@ -11,8 +11,14 @@ from lvstab.errors import InputError
 from tests.workflows.test_campaign import small
 from workflows.campaign import create, execute, open_campaign, summary
 from workflows.cluster import local_cluster
-from workflows.surrogate_jobs import (all_results, fe_onsets, plain_estimate, refine, rounds,
-                                      train_campaign)
+from workflows.surrogate_jobs import (
+    all_results,
+    fe_onsets,
+    plain_estimate,
+    refine,
+    rounds,
+    train_campaign,
+)
 
 
 @pytest.fixture(scope="module")
