@@ -20,6 +20,7 @@ class Frozen(Protocol):
 
     def cdf(self, x: np.ndarray) -> np.ndarray: ...  # noqa: D102
     def ppf(self, q: np.ndarray) -> np.ndarray: ...  # noqa: D102
+    def pdf(self, x: np.ndarray) -> np.ndarray: ...  # noqa: D102
     def mean(self) -> float: ...  # noqa: D102
     def std(self) -> float: ...  # noqa: D102
 

@@ -114,6 +114,21 @@ class InputSpace:
             z = np.linalg.solve(self._cholesky, z.T).T
         return z
 
+    def jacobian(self, z: np.ndarray) -> np.ndarray:
+        """``dx/dz`` of :meth:`from_standard_normal` at ``z`` (`n x d`): `n x d x d`.
+
+        ``x_i = F_i^-1(Phi(y_i))`` with ``y = L z``, so ``dx/dz = diag(phi(y) / f(x)) L``:
+        the chain rule that takes a model's gradient in physical units to standard
+        normal space (``dg/dz = (dx/dz)^T dg/dx``).
+        """
+        z = np.atleast_2d(np.asarray(z, dtype=float))
+        y = z @ self._cholesky.T if self._cholesky is not None else z
+        x = self._marginal_ppf(np.clip(stats.norm.cdf(y), CLIP, 1 - CLIP))
+        density = np.column_stack([f.pdf(x[:, j]) for j, f in enumerate(self.frozen)])
+        scale = stats.norm.pdf(y) / density
+        chol = self._cholesky if self._cholesky is not None else np.eye(self.dimension)
+        return scale[:, :, None] * chol[None]
+
     def _marginal_ppf(self, u: np.ndarray) -> np.ndarray:
         return np.column_stack([f.ppf(u[:, j]) for j, f in enumerate(self.frozen)])
 
