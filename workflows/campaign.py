@@ -32,7 +32,7 @@ from fem.flight.spec import VehicleSpec, default_vehicle_spec, load_vehicle_spec
 from lvstab.errors import InputError, StorageError
 from lvstab.storage import atomic_path, write_json
 from uq.estimators import Summary, convergence, summarise
-from workflows.columns import RESULT_COLUMNS
+from workflows.columns import result_columns
 from workflows.config import CampaignConfig
 from workflows.manifest import FORMAT, INPUTS, CampaignStatus, file_digest, now, record_part
 from workflows.manifest import read as read_manifest
@@ -112,7 +112,7 @@ class Campaign:
                                    "the directory is damaged or mixed with another campaign")
             frames.append(frame)
         if not frames:
-            return pd.DataFrame(columns=list(RESULT_COLUMNS))
+            return pd.DataFrame(columns=list(result_columns(self.config.solver.gradients)))
         return pd.concat(frames, ignore_index=True)
 
 

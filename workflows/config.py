@@ -39,6 +39,7 @@ class Solver(Strict):
     method: Literal["reduced", "full"] = "reduced"
     modes: int = Field(16, ge=4, le=100)
     chunk: int = Field(16, ge=1, le=4096)  # samples per task
+    gradients: bool = False  # also store dM*/dtheta (columns d_onset_d_<name>)
 
 
 class CampaignConfig(Strict):
@@ -87,8 +88,15 @@ class CampaignConfig(Strict):
                           self.correlation_matrix())
 
     def normalised(self) -> dict:
-        """Every field explicit, in a canonical form (what a campaign directory stores)."""
-        return json.loads(self.model_dump_json())
+        """Every field explicit, in a canonical form (what a campaign directory stores).
+
+        ``solver.gradients`` appears only when on, so that campaigns made before it
+        existed keep their hash.
+        """
+        data = json.loads(self.model_dump_json())
+        if not data["solver"]["gradients"]:
+            del data["solver"]["gradients"]
+        return data
 
     def digest(self, vehicle: dict) -> str:
         """SHA-256 of the normalised config and the vehicle it runs on."""
@@ -126,9 +134,13 @@ def load_campaign(path: str | Path | None) -> tuple[CampaignConfig, Path | None]
 
 
 def with_overrides(config: CampaignConfig, *, samples: int | None = None,
-                   seed: int | None = None, chunk: int | None = None) -> CampaignConfig:
-    """The config with ``--samples``, ``--seed`` and ``--chunk`` applied (validated)."""
+                   seed: int | None = None, chunk: int | None = None,
+                   gradients: bool | None = None) -> CampaignConfig:
+    """The config with ``--samples``, ``--seed``, ``--chunk`` and ``--gradients`` applied
+    (validated)."""
     data = config.normalised()
+    if gradients is not None:
+        data["solver"]["gradients"] = gradients
     if samples is not None:
         data["design"]["samples"] = samples
     if seed is not None:

@@ -10,12 +10,13 @@ import pandas as pd
 from fem.flight.onset import onset_mach
 from fem.flight.parameters import NAMES, Parameters, nominal_values
 from fem.flight.vehicle import Vehicle, VehicleSpec
-from workflows.columns import RESULT_COLUMNS
+from workflows.columns import GRADIENT_COLUMNS, result_columns
 
 
 def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.DataFrame
                    ) -> pd.DataFrame:
-    """One row per sample with the columns :data:`RESULT_COLUMNS`.
+    """One row per sample with the columns :data:`workflows.columns.RESULT_COLUMNS` (and, with
+    ``solver["gradients"]``, the onset's derivatives :data:`GRADIENT_COLUMNS`).
 
     ``samples`` has the column ``sample`` and one column per uncertain parameter (the
     others stay nominal); ``solver`` may name a model form (``model``) that replaces
@@ -28,8 +29,9 @@ def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.Dat
     torch.set_num_threads(1)
     vehicle = Vehicle(VehicleSpec.model_validate(vehicle_spec)).with_model(solver.get("model"))
     params = Parameters(**{n: samples[n].to_numpy() for n in NAMES if n in samples})
+    gradients = bool(solver.get("gradients", False))
     onset = onset_mach(vehicle, params, mach_min=mach["min"], mach_max=mach["max"],
-                       method=solver["method"], k=solver["modes"])
+                       method=solver["method"], k=solver["modes"], gradient=gradients)
     frame = pd.DataFrame({
         "sample": samples["sample"].to_numpy(), "onset_mach": onset.mach,
         "onset_type": onset.type, "censored": onset.censored,
@@ -40,4 +42,7 @@ def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.Dat
     nominal = nominal_values(vehicle.chamber_pressure)
     for name in NAMES:  # every parameter's value, nominal where not sampled
         frame[name] = samples[name].to_numpy() if name in samples else nominal[name]
-    return frame[list(RESULT_COLUMNS)]
+    if gradients:  # dM*/dtheta (NaN where undefined: censored, at the start, failed)
+        for j, column in enumerate(GRADIENT_COLUMNS):
+            frame[column] = onset.gradient[:, j]
+    return frame[list(result_columns(gradients))]

@@ -54,7 +54,10 @@ class MachSweep:
             "onset": {"mach": o["mach"], "type": o["type"] or None,
                       "branch": o["branch"] if o["branch"] >= 0 else None,
                       "frequency": None if o["censored"] else o["frequency"],
-                      "censored": o["censored"], "at_start": o["at_start"]},
+                      "censored": o["censored"], "at_start": o["at_start"],
+                      **({"gradient": {k: None if np.isnan(v) else v
+                                       for k, v in o["gradient"].items()}}
+                         if "gradient" in o else {})},
             "rigid_onset": {"mach": o["rigid_mach"], "type": o["rigid_type"] or None},
             "mach_range": [float(s.params[0]), float(s.params[-1])],
             "burnout_mach": self.burnout_mach,
@@ -65,8 +68,10 @@ class MachSweep:
 
 def mach_sweep(vehicle: Vehicle, params: Parameters | None = None, *, mach_min: float = 0.05,
                mach_max: float = 2.8, n_points: int = 111, method: str = "full",
-               profile: PressureProfile = constant_pressure) -> MachSweep:
-    """Tracked eigenvalues of one vehicle along its trajectory, and its onsets."""
+               profile: PressureProfile = constant_pressure, gradient: bool = False
+               ) -> MachSweep:
+    """Tracked eigenvalues of one vehicle along its trajectory, and its onsets (with
+    ``gradient``, the onset's ``dM*/dtheta`` too)."""
     p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
     traj = trajectories(vehicle, p, profile=profile)
     end = float(min(mach_max, traj.burnout_mach[0]))
@@ -78,7 +83,7 @@ def mach_sweep(vehicle: Vehicle, params: Parameters | None = None, *, mach_min: 
     sweep = track(evaluate, np.linspace(mach_min, end, n_points), n_rigid=vehicle.mesh.n_rigid,
                   watch=24)
     onset = onset_mach(vehicle, p, mach_min=mach_min, mach_max=mach_max, method=method,
-                       profile=profile)
+                       profile=profile, gradient=gradient)
     return MachSweep(sweep, onset, float(traj.burnout_mach[0]))
 
 

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -218,7 +219,8 @@ def test_a_chunk_runs_under_the_campaign_model_form_and_flags_at_start():
     (body frame: no elastic onset), and a sample unstable at the sweep start carries
     at_start with its onset at mach.min."""
     from fem.flight.vehicle import default_vehicle
-    from workflows.evaluate import RESULT_COLUMNS, evaluate_chunk
+    from workflows.columns import RESULT_COLUMNS
+    from workflows.evaluate import evaluate_chunk
 
     spec = default_vehicle().spec.model_dump(mode="json")
     samples = pd.DataFrame({"sample": [0, 1], "stiffness_scale": [1.0, 0.1]})
@@ -230,6 +232,32 @@ def test_a_chunk_runs_under_the_campaign_model_form_and_flags_at_start():
     body = evaluate_chunk(spec, {"method": "reduced", "modes": 16, "model": "body-frame"}, mach,
                           samples.iloc[:1])
     assert bool(body["censored"][0]) and body["onset_mach"][0] == 2.8
+
+
+def test_a_campaign_with_gradients_stores_them_and_keeps_old_hashes(client, tmp_path):
+    """``solver.gradients``: the parts carry d_onset_d_<name> (NaN where there is no
+    crossing), equal to the kernel's own; a config without it hashes as before the
+    field existed, so older campaign directories still open."""
+    from fem.flight.onset import onset_mach
+    from fem.flight.parameters import Parameters
+    from fem.flight.vehicle import default_vehicle
+    from workflows.columns import GRADIENT_COLUMNS, result_columns
+
+    config = small(samples=8, chunk=4, solver={"chunk": 4, "gradients": True})
+    campaign = execute(create(config, tmp_path / "g"), client, progress=False)
+    r = campaign.results().sort_values("sample")
+    assert list(r.columns) == list(result_columns(True))
+    names = config.names
+    direct = onset_mach(default_vehicle(), Parameters(**{n: r[n].to_numpy() for n in names}),
+                        gradient=True)
+    # the moved samples' trajectories are integrated in other batches (4 samples, not
+    # 8): the integrator's tolerance (1e-10) over the step (1e-4) is ~1e-6 relative
+    np.testing.assert_allclose(r[list(GRADIENT_COLUMNS)].to_numpy(), direct.gradient,
+                               rtol=1e-5, equal_nan=True)
+    defined = ~(r["censored"] | r["at_start"])
+    assert (r[list(GRADIENT_COLUMNS)].notna().all(axis=1) == defined).all()
+    assert "gradients" not in small().normalised()["solver"]
+    assert config.normalised()["solver"]["gradients"] is True
 
 
 def test_campaign_config_carries_the_model_form():

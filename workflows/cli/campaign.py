@@ -14,6 +14,8 @@ def register(sub) -> None:
     p.add_argument("--samples", type=int)
     p.add_argument("--seed", type=int)
     p.add_argument("--chunk", type=int, help="samples per task (default 16)")
+    p.add_argument("--gradients", action="store_true", default=None,
+                   help="also store dM*/dtheta per sample (columns d_onset_d_<name>)")
     cluster_options(p, dashboard=True, progress=True)
     json_option(p)
     p.set_defaults(func=run)
@@ -37,7 +39,8 @@ def run(args: argparse.Namespace) -> None:
     from workflows.config import load_campaign, with_overrides
 
     config, base = load_campaign(args.config)
-    config = with_overrides(config, samples=args.samples, seed=args.seed, chunk=args.chunk)
+    config = with_overrides(config, samples=args.samples, seed=args.seed, chunk=args.chunk,
+                            gradients=args.gradients)
     campaign = run_campaign(config, args.out, base=base, progress=not args.no_progress,
                             **cluster_kwargs(args))
     _report(campaign.path, args.json)

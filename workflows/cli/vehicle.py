@@ -28,6 +28,8 @@ def register(sub) -> None:
     p.add_argument("--pc-profile", metavar="M:RATIO,...",
                    help="chamber pressure ratio p_c(M)/p_c, piecewise linear")
     p.add_argument("--plot", metavar="FILE.png")
+    p.add_argument("--gradient", action="store_true",
+                   help="also dM*/dtheta of the onset for every parameter")
     p.set_defaults(func=sweep)
 
     p = sub.add_parser("model-form", help="the elastic onset, rigid-body onset and rigid "
@@ -94,7 +96,8 @@ def sweep(args: argparse.Namespace) -> None:
     lo, hi = parse_range(args.mach, "--mach")
     vehicle, params = vehicle_and_params(args)
     result_sweep = mach_sweep(vehicle, params, mach_min=lo, mach_max=hi, n_points=args.points,
-                              method=args.method, profile=parse_profile(args.pc_profile))
+                              method=args.method, profile=parse_profile(args.pc_profile),
+                              gradient=args.gradient)
     result = result_sweep.as_dict()
     if args.plot:
         from workflows.plots import root_locus
@@ -107,6 +110,9 @@ def sweep(args: argparse.Namespace) -> None:
     o, r = result["onset"], result["rigid_onset"]
     print(f"model form: {vehicle.model.name}")
     print(f"elastic onset: {format_onset(o)}")
+    if "gradient" in o:
+        print("  dM*/dtheta: " + ("undefined (no crossing)" if None in o["gradient"].values()
+                                  else ", ".join(f"{k} {v:.6g}" for k, v in o["gradient"].items())))
     print(f"rigid-body onset: Mach {r['mach']:.4f} ({r['type'] or 'none in range'})")
     print(f"sweep Mach {result['mach_range'][0]:g}..{result['mach_range'][1]:.4f} "
           f"(burnout at Mach {result['burnout_mach']:.4f})")
