@@ -39,3 +39,12 @@ def test_assembly_targets():
     r = bench("assembly.py")
     assert r["assembly_speedup"] >= 50 and r["assembly_overhead"] <= 0.20
     assert r["reduced_speedup"] >= 20 and r["reduced_max_rel_error"] <= 1e-4
+
+
+@pytest.mark.slow
+def test_reliability_targets():
+    r = bench("reliability.py")
+    assert r["form_fe_calls"] <= 50 and r["gradient_cost_ratio"] <= 1.5
+    assert min(r["is_cov"], r["subset_cov"]) <= 0.10 and r["fe_calls"] <= 2000
+    assert r["is_inside_reference"]
+    assert 0.5 <= r["form_ratio"] <= 2 and 0.5 <= r["sorm_ratio"] <= 2

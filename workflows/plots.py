@@ -149,6 +149,18 @@ def sobol_bars(indices: dict, path) -> Path:
     return _save(fig, path)
 
 
+def importance_bars(importance: dict, path) -> Path:
+    """FORM's importance factors ``alpha_i^2`` by parameter (they sum to one)."""
+    names = sorted(importance, key=lambda n: -importance[n])
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.bar(np.arange(len(names)), [importance[n] for n in names], 0.6, color=PALETTE[0])
+    ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right", fontsize=8)
+    ax.set_ylabel("importance factor alpha^2 (-)")
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3, axis="y")
+    return _save(fig, path)
+
+
 def parity(fe: np.ndarray, mean: np.ndarray, std: np.ndarray, path) -> Path:
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
     ax.errorbar(fe, mean, yerr=1.96 * std, fmt="o", ms=3, alpha=0.7, color=PALETTE[0],

@@ -22,6 +22,7 @@ from surrogates.model import OnsetSurrogate
 from uq.sensitivity import sobol_indices
 from workflows import plots
 from workflows.campaign import open_campaign, summary
+from workflows.rare_events import Study
 from workflows.seeds import stream
 from workflows.surrogate_jobs import model_path, reliability, train_campaign
 
@@ -73,6 +74,28 @@ def model_form_sentence(s: dict) -> list[dict]:
     return parts
 
 
+RARE_METHODS = ("form", "sorm", "is")
+
+
+def rare_events(campaign, model, client, out: Path) -> dict:
+    """FORM (with the onset's gradients, started at the surrogate's design point), SORM
+    and surrogate-assisted importance sampling at the campaign's ``m_req``, every FE
+    onset counted; the importance factors' chart. A FORM search that does not converge
+    is reported as such, not hidden."""
+    from uq.rare_events import NotConverged
+
+    study = Study(campaign.config, client, surrogate=model, vehicle=campaign.vehicle)
+    try:
+        rows = [study.run(method).as_dict() for method in RARE_METHODS]
+    except NotConverged as exc:
+        return {"converged": False, "message": str(exc)}
+    first = rows[0]
+    plots.importance_bars(first["importance"], out / "importance.png")
+    return {"converged": True, "m_req": study.m_req, "beta": first["beta"],
+            "design_point": first["design_point"], "importance": first["importance"],
+            "curvatures": rows[1]["details"]["curvatures"], "methods": rows}
+
+
 def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int = 256,
           sweep_points: int = 111) -> Path:
     """Write ``DIR/report/``; train the surrogate first if the campaign has none."""
@@ -92,6 +115,7 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
     sobol = sobol_indices(model, campaign.config.space,
                           seed=stream(campaign.config.design.seed, "sobol"))
     s["sobol"], s["sobol_ranking"] = sobol.as_dict(), sobol.ranking()
+    s["rare_events"] = rare_events(campaign, model, client, out)
     metrics = model.metadata["metrics"]
     s["surrogate"] = {**metrics["test"], "rmse_quadratic": metrics["rmse_quadratic"],
                       "rmse_gp": metrics["rmse_gp"], "splits": metrics["splits"]}
@@ -167,9 +191,12 @@ def fmt(key: str, value) -> str:
         return str(value)
     if isinstance(value, int):
         return f"{value:d}"
+    if key.startswith("rare_events.methods.") and (last == "p_failure" or ".ci." in key):
+        return f"{value:.3e}"  # probabilities that may be small
     if key.startswith(("campaign.p_failure", "reliability.p_")) or last in ("p_failure",):
         return f"{value:.4f}"
-    if key.startswith("sobol.") or last in ("r2", "coverage95") or "shares" in key:
+    if key.startswith(("sobol.", "rare_events.importance.")) or last in (
+            "r2", "coverage95", "cov") or "shares" in key:
         return f"{value:.4f}" if last == "r2" else f"{value:.3f}"
     if last in ("rmse", "mae", "max_error", "rmse_quadratic", "rmse_gp"):
         return f"{value:.2e}"

@@ -2,7 +2,8 @@
 
 Every random choice a campaign's later jobs make (which surrogate samples to verify,
 the Sobol design, the active-learning candidates, the training split and initial
-weights) comes from a stream ``numpy.random.SeedSequence(root, spawn_key=(key,))``
+weights, the rare-event methods' samples) comes from a stream
+``numpy.random.SeedSequence(root, spawn_key=(key,))``
 with ``key`` a stable number for the stream's name, so the results are reproducible
 from the campaign directory alone (its ``design.seed``) and no two streams overlap.
 
@@ -14,7 +15,7 @@ import zlib
 
 import numpy as np
 
-STREAMS = ("verify", "sobol", "refine", "train", "report")
+STREAMS = ("verify", "sobol", "refine", "train", "report", "rare")
 
 
 def _key(name: str) -> int:

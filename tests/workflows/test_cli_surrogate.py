@@ -97,6 +97,23 @@ def test_reliability_and_sobol(campaign, model):
     assert max(s, key=lambda k: s[k]["ST"]) == "stiffness_scale"
 
 
+def test_rare_event_reliability_of_a_campaign_directory_uses_its_surrogate(campaign, model):
+    """``lvstab reliability DIR``: the trained surrogate starts FORM and decides the
+    importance samples it is sure of; the FE model verifies the rest. Without it
+    (``--no-surrogate``) the same estimate costs FE onsets only."""
+    out = lvstab("reliability", str(campaign), "--method", "is", "--json")
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout)
+    assert r["n_surrogate"] > 0 and 0 < r["n_fe"] < r["details"]["samples"]
+    plain = lvstab("reliability", str(campaign), "--method", "form", "--no-surrogate",
+                   "--json")
+    p = json.loads(plain.stdout)
+    assert p["n_surrogate"] == 0 and p["m_req"] == r["m_req"] == 0.9
+    # the same design point, found from two starts, to the search's tolerance
+    for name, value in p["design_point"].items():
+        assert r["design_point"][name] == pytest.approx(value, rel=1e-2), name
+
+
 def test_campaign_status_and_summary_of_a_complete_campaign(campaign):
     """status and summary on the success path, the summary checked against the stored
     results with the test's own arithmetic (Clopper-Pearson from scipy's binomtest)."""

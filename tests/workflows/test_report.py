@@ -21,17 +21,21 @@ def value_at(summary: dict, key: str):
 
 def shown(key: str, value) -> str:
     """How docs/report.md says a number is shown, restated here: probabilities with four
-    decimals, Sobol indices, shares and coverage with three, R^2 with four, errors in
-    Mach as x.xxe-yy, counts as integers, other numbers with four decimals (four
+    decimals (the rare-event ones as x.xxxe-yy), Sobol indices, importance factors,
+    coefficients of variation, shares and coverage with three, R^2 with four, errors
+    in Mach as x.xxe-yy, counts as integers, other numbers with four decimals (four
     significant digits from 1e5 up)."""
     last = key.rsplit(".", 1)[-1]
     if value is None or isinstance(value, bool):
         return str(value)
     if isinstance(value, int):
         return str(value)
+    if key.startswith("rare_events.methods.") and (last == "p_failure" or ".ci." in key):
+        return f"{value:.3e}"
     if key.startswith(("campaign.p_failure", "reliability.p_")) or last == "p_failure":
         return f"{value:.4f}"
-    if key.startswith("sobol.") or "shares" in key or last == "coverage95":
+    if (key.startswith(("sobol.", "rare_events.importance.")) or "shares" in key
+            or last in ("coverage95", "cov")):
         return f"{value:.3f}"
     if last == "r2":
         return f"{value:.4f}"
@@ -94,7 +98,8 @@ def parse(page: Path) -> Page:
 def test_every_figure_is_a_png(report):
     page, _ = report
     images = parse(page).images
-    assert len(images) == 7  # distribution, convergence, parameters, Sobol, parity, locus, mode
+    # distribution, convergence, parameters, importance, Sobol, parity, locus, mode
+    assert len(images) == 8
     assert sorted(images) == sorted(p.name for p in page.parent.glob("*.png"))
     for name in images:
         data = (page.parent / name).read_bytes()
@@ -131,6 +136,33 @@ def test_model_form_section_and_conclusions_name_the_form(report):
     assert {f"model_forms.{i}.onset.mach" for i in range(3)} <= keys
     conclusion = "".join(part.get("text", "") for part in s["conclusions"])
     assert "computed under the model form 'paper'" in conclusion
+
+
+def test_rare_events_section(report):
+    """Issue 11: beta, the design point, the importance factors and every method's
+    estimate with its interval and FE cost; the methods agree with each other and
+    with the Monte Carlo estimates (the default limit state is nearly linear)."""
+    from scipy import stats
+
+    page, s = report
+    r = s["rare_events"]
+    assert r["converged"] and [m["method"] for m in r["methods"]] == ["form", "sorm", "is"]
+    assert "<h2>Rare events</h2>" in page.read_text()
+    form, sorm, is_ = r["methods"]
+    assert form["p_failure"] == pytest.approx(stats.norm.sf(r["beta"]))
+    assert sum(r["importance"].values()) == pytest.approx(1.0)
+    assert set(r["design_point"]) == set(s["inputs"]["parameters"])
+    assert 0 < form["n_fe"] <= 50 and sorm["n_fe"] == form["n_fe"] + 2 * len(r["importance"])
+    assert is_["n_surrogate"] > 0 and is_["cov"] <= 0.1
+    # SORM's correction is small for small curvatures: within 10 %
+    assert sorm["p_failure"] == pytest.approx(form["p_failure"], rel=0.1)
+    # importance sampling (surrogate-assisted, FE near the limit state) inside the plain
+    # Monte Carlo interval of the campaign's own FE runs
+    low, high = s["campaign"]["p_failure_ci"]
+    assert low <= is_["p_failure"] <= high
+    keys = {k for k, _, _ in parse(page).numbers}
+    assert {"rare_events.beta", "rare_events.methods.2.ci.0",
+            "rare_events.importance.stiffness_scale"} <= keys
 
 
 def test_summary_numbers_are_consistent(report):

@@ -2,7 +2,8 @@
 
 One module per area (:mod:`~workflows.cli.cases`, :mod:`~workflows.cli.vehicle`,
 :mod:`~workflows.cli.campaign`, :mod:`~workflows.cli.surrogate`,
-:mod:`~workflows.cli.report`), each registering its subcommands; an action parses its
+:mod:`~workflows.cli.reliability`, :mod:`~workflows.cli.report`), each registering its
+subcommands; an action parses its
 arguments, calls one library function and prints a table or, with ``--json``, one
 JSON document. Actions import what they compute with, so ``lvstab --help`` and the
 commands that only read files start at once. Any :class:`lvstab.errors.LvstabError`
@@ -15,10 +16,10 @@ import sys
 from collections.abc import Callable, Sequence
 
 from lvstab.errors import LvstabError
-from workflows.cli import campaign, cases, report, surrogate, vehicle
+from workflows.cli import campaign, cases, reliability, report, surrogate, vehicle
 
 EXIT_INPUT = 2
-AREAS = (cases, vehicle, campaign, surrogate, report)
+AREAS = (cases, vehicle, campaign, surrogate, reliability, report)
 
 
 class Parser(argparse.ArgumentParser):

@@ -1,0 +1,128 @@
+"""Rare-event methods wired to the FE model (workflows.rare_events) and the
+``lvstab reliability`` command. The methods themselves are checked against exact
+answers and OpenTURNS in tests/uq/test_rare_events.py; here: the limit state is the
+FE onset, its gradient reaches standard normal space correctly through a
+non-normal marginal, the sampling methods run on it, and the command's contract."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from fem.flight.onset import onset_mach
+from fem.flight.parameters import Parameters
+from fem.flight.vehicle import default_vehicle
+from lvstab.schema import validate
+from tests.workflows.test_cli import lvstab
+from uq.rare_events import form
+from workflows.cluster import local_cluster
+from workflows.config import CampaignConfig
+from workflows.rare_events import FiniteElementOnsets, _margin, fe_limit_state, reliability
+
+TWO = """\
+vehicle: default
+parameters:
+  stiffness_scale: {dist: normal, mean: 1.0, std: 0.05}
+  chamber_pressure: {dist: lognormal, mean: 7.0e6, std: 2.45e5}
+design: {method: lhs, samples: 64, seed: 2026}
+m_req: 0.85
+"""
+
+
+@pytest.fixture(scope="module")
+def config() -> CampaignConfig:
+    return validate(CampaignConfig, yaml.safe_load(TWO))
+
+
+@pytest.fixture(scope="module")
+def client():
+    from distributed import Client
+    with local_cluster(2) as cluster, Client(cluster) as c:
+        yield c
+
+
+def test_form_with_onset_gradients_finds_the_design_point_of_the_fe_model(config, client):
+    """The limit state's gradient in ``u`` (the onset's dM*/dtheta through the lognormal
+    marginal's Jacobian) matches central differences of the FE limit state, and FORM's
+    design point is on the limit state of the FE model (an independent onset there is
+    ``m_req``)."""
+    onsets = FiniteElementOnsets(config, client)
+    g = fe_limit_state(onsets, config.m_req)
+    u0 = np.array([-1.0, 0.5])
+    _, grad = g.with_gradient(u0[None])
+    # h in u: truncation error of order h^2 times the third derivative (1e-5 relative);
+    # the onsets' location error (1e-7 Mach or less: bisection to 1e-3, a secant step)
+    # adds about 1e-5 / h
+    h = 1e-2
+    moved = np.concatenate([u0 + h * np.eye(2), u0 - h * np.eye(2)])
+    values = g(moved)
+    central = (values[:2] - values[2:]) / (2 * h)
+    np.testing.assert_allclose(grad[0], central, rtol=1e-3)
+    f = form(g, tol=1e-5)
+    assert f.calls <= 50  # the issue's bar for FORM with gradients
+    x = config.space.from_standard_normal(f.design_point)[0]
+    o = onset_mach(default_vehicle(), Parameters(stiffness_scale=x[0], chamber_pressure=x[1]))
+    # the search stops at |g| <= 1e-5 |g(0)|; the onset is located to about 1e-7 Mach
+    assert o.mach[0] == pytest.approx(config.m_req, abs=1e-5)
+
+
+def test_sampling_methods_agree_with_form_on_the_fe_model(config, client):
+    """With ``m_req = 0.85`` the onset is nearly linear in ``u`` here (SORM's curvatures
+    are small), so importance sampling must land within three of its standard errors
+    of SORM's answer, widened by SORM's own asymptotic error (a few percent at
+    ``beta`` near 2.5: the 10 % allowed below); subset simulation within three of
+    its (much larger) standard errors."""
+    s = reliability(config, "sorm", client)
+    assert max(abs(k) for k in s.estimate.details["curvatures"]) < 0.1
+    is_ = reliability(config, "is", client, budget=600)
+    assert is_.estimate.cov < 0.1 and is_.n_fe <= 600
+    p, sd = is_.estimate.p_failure, is_.estimate.cov * is_.estimate.p_failure
+    assert abs(p - s.estimate.p_failure) <= 3 * sd + 0.1 * s.estimate.p_failure
+    sub = reliability(config, "subset", client, budget=1400)
+    assert sub.n_fe <= 1400
+    assert abs(sub.estimate.p_failure - p) <= 3 * sub.estimate.cov * sub.estimate.p_failure + 3 * sd
+    d = is_.as_dict()
+    assert set(d) >= {"method", "p_failure", "ci", "cov", "beta", "design_point", "importance",
+                      "n_fe", "n_surrogate", "m_req"}
+    assert set(d["design_point"]) == {"stiffness_scale", "chamber_pressure"}
+    assert sum(d["importance"].values()) == pytest.approx(1.0)
+
+
+def test_reliability_command_json_and_refusals(tmp_path):
+    config = tmp_path / "two.yaml"
+    config.write_text(TWO)
+    out = tmp_path / "form.json"
+    r = lvstab("reliability", str(config), "--method", "form", "--json", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data == json.loads(out.read_text())
+    assert data["method"] == "form" and data["ci"] is None and data["cov"] is None
+    assert data["p_failure"] == pytest.approx(
+        float(__import__("scipy.stats").stats.norm.sf(data["beta"])))
+    assert data["n_fe"] <= 50 and data["n_surrogate"] == 0 and data["m_req"] == 0.85
+    for args, message in ((["--method", "form", "--m-req", "2.9"], "--m-req"),
+                          (["--method", "is", "--budget", "0"], "--budget"),
+                          (["--method", "sideways"], "--method")):
+        bad = lvstab("reliability", str(config), *args)
+        assert bad.returncode == 2 and message in bad.stderr
+        assert len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_a_form_search_that_does_not_converge_exits_1_and_writes_nothing(tmp_path):
+    out = tmp_path / "form.json"
+    r = lvstab("reliability", "--method", "form", "--m-req", "0.65", "--budget", "2",
+               "--out", str(out))
+    assert r.returncode == 1
+    assert "no convergence" in r.stderr and "last iterate: stiffness_scale=" in r.stderr
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_the_limit_state_counts_failed_solves_as_failures(config, client):
+    """A sample the kernel cannot compute is never safe: ``g = -inf``."""
+    onsets = FiniteElementOnsets(config, client)
+    r = onsets(np.array([[1.0, 7.0e6], [-1.0, 7.0e6]]))  # a negative stiffness: failed
+    assert list(r["status"]) == ["ok", "failed"] and onsets.calls == 2
+    g = _margin(r, config.m_req)
+    assert np.isfinite(g[0]) and g[1] == -np.inf
+    assert np.isnan(onsets.onset(np.array([[-1.0, 7.0e6]]))[0])

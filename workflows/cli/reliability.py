@@ -1,0 +1,100 @@
+"""Small failure probabilities: ``lvstab reliability [CONFIG | DIR] --method ...``
+(docs/reliability.md)."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from workflows.cli.options import cluster_kwargs, cluster_options, json_option, print_json
+
+EXIT_NOT_CONVERGED = 1
+METHODS = ("form", "sorm", "is", "subset", "mc")  # workflows.rare_events.METHODS
+
+
+def register(sub) -> None:
+    p = sub.add_parser("reliability", help="FORM, SORM, importance sampling, subset "
+                       "simulation or Monte Carlo on the FE model")
+    p.add_argument("source", nargs="?", metavar="CONFIG | DIR",
+                   help="campaign YAML or campaign directory (its surrogate assists, if "
+                        "trained); default: the built-in campaign")
+    p.add_argument("--method", required=True, choices=METHODS)
+    p.add_argument("--m-req", type=float, metavar="M", help="default: the campaign's m_req")
+    p.add_argument("--budget", type=int, metavar="N",
+                   help="FE onsets allowed (default form 50, sorm 100, is 2000, subset 4000, "
+                        "mc 10000)")
+    p.add_argument("--seed", type=int, metavar="S",
+                   help="root seed of the random streams (default: the campaign's)")
+    p.add_argument("--no-surrogate", action="store_true",
+                   help="FE model only, even where DIR has a trained surrogate")
+    p.add_argument("--out", metavar="FILE.json", help="also write the JSON result there")
+    cluster_options(p)
+    json_option(p)
+    p.set_defaults(func=reliability)
+
+
+def _source(args: argparse.Namespace):
+    """The config, its base directory, the vehicle spec and the surrogate (or None)."""
+    from workflows.config import load_campaign
+
+    source = Path(args.source) if args.source else None
+    if source is not None and source.is_dir():
+        from workflows.campaign import open_campaign
+
+        campaign = open_campaign(source)
+        model = None
+        if not args.no_surrogate and (source / "surrogate" / "metadata.json").is_file():
+            from surrogates.model import OnsetSurrogate
+
+            model = OnsetSurrogate.load(source / "surrogate")
+        return campaign.config, source, campaign.vehicle, model
+    config, base = load_campaign(args.source)
+    return config, base, None, None
+
+
+def reliability(args: argparse.Namespace) -> int:
+    from uq.rare_events import NotConverged
+    from workflows.cluster import dask_client
+    from workflows.rare_events import BUDGET, check_request
+    from workflows.rare_events import reliability as estimate
+
+    config, base, vehicle, model = _source(args)
+    m_req = config.m_req if args.m_req is None else args.m_req
+    check_request(config, args.method, m_req, BUDGET[args.method] if args.budget is None
+                  else args.budget)  # bad input: one line, exit 2, before any cluster
+    try:
+        with dask_client(**cluster_kwargs(args)) as client:
+            result = estimate(config, args.method, client, m_req=m_req, budget=args.budget,
+                              seed=args.seed, surrogate=model, base=base, vehicle=vehicle)
+    except NotConverged as exc:
+        last = config.space.from_standard_normal(exc.last)[0]
+        where = ", ".join(f"{n}={v:.6g}" for n, v in zip(config.space.names, last,
+                                                          strict=True))
+        print(f"lvstab: reliability: {exc}; last iterate: {where}", file=sys.stderr)
+        return EXIT_NOT_CONVERGED
+    data = result.as_dict()
+    if args.out:
+        from lvstab.storage import write_json
+
+        write_json(args.out, data)
+    if args.json:
+        print_json(data)
+        return 0
+    print(format_result(data))
+    return 0
+
+
+def format_result(r: dict) -> str:
+    """The result as the text the command prints."""
+    def num(value, spec=".4g"):
+        return "-" if value is None else format(value, spec)
+
+    lines = [f"P(onset < {r['m_req']:g}) by {r['method']}: {num(r['p_failure'], '.4e')}"
+             + (f"  [{r['ci'][0]:.4e}, {r['ci'][1]:.4e}]" if r["ci"] else "")
+             + (f"  CoV {r['cov']:.3f}" if r["cov"] is not None else ""),
+             f"  reliability index beta {num(r['beta'], '.4f')}; FE onsets {r['n_fe']}"
+             + (f", surrogate predictions {r['n_surrogate']}" if r["n_surrogate"] else "")]
+    if r["design_point"]:
+        lines.append(f"  {'design point':<20} {'value':>14} {'importance':>11}")
+        for name, value in r["design_point"].items():
+            lines.append(f"  {name:<20} {value:>14.6g} {r['importance'][name]:>11.4f}")
+    return "\n".join(lines)

@@ -1,0 +1,263 @@
+"""Small failure probabilities of a campaign's vehicle: uq's rare-event methods on the
+finite element model (on dask, like the campaigns), optionally assisted by a trained
+surrogate whose undecided rows the FE model verifies.
+
+The limit state is ``g(u) = M*(x(u)) - m_req`` with ``x(u)`` the campaign's Nataf
+transform (:class:`uq.space.InputSpace`): failure where the elastic onset is below
+``m_req``. A censored run counts at its sweep end (above ``m_req``: safe), a run
+unstable at the sweep start at the start (a failure below ``m_req``), and a failed
+solve as a failure (``g = -inf``), so an unknown never passes for safe. FORM's
+gradients are the onset's own (:mod:`fem.flight.gradient`) taken to ``u`` by the
+transform's Jacobian.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from lvstab.errors import InputError
+from uq.rare_events import (
+    AssistedLimitState,
+    Estimate,
+    Form,
+    LimitState,
+    NotConverged,
+    form,
+    importance_sampling,
+    monte_carlo,
+    sorm,
+    subset_simulation,
+)
+from workflows.campaign import resolve_vehicle
+from workflows.config import CampaignConfig
+from workflows.seeds import generator
+
+METHODS = ("form", "sorm", "is", "subset", "mc")
+BUDGET = {"form": 50, "sorm": 100, "is": 2000, "subset": 4000, "mc": 10_000}  # FE onsets
+LEVEL_SAMPLES = 500  # subset simulation: samples per level
+SURROGATE_MC = 10**6  # surrogate-assisted Monte Carlo: samples of the surrogate
+
+
+class FiniteElementOnsets:
+    """Onsets of rows of parameter values (`n x d`, the config's names), computed in
+    chunks on a dask client by the campaigns' task; ``calls`` counts the rows."""
+
+    def __init__(self, config: CampaignConfig, client: object, *,
+                 base: Path | None = None, vehicle: dict | None = None) -> None:
+        self.config, self.client = config, client
+        self.vehicle = vehicle if vehicle is not None else resolve_vehicle(config, base)
+        self.solver = config.solver.model_dump()
+        self.solver["model"] = None if config.model is None else config.model.model_dump()
+        self.mach = config.mach.model_dump()
+        self.calls = 0
+
+    def __call__(self, x: np.ndarray, *, gradients: bool = False) -> pd.DataFrame:
+        from workflows.evaluate import evaluate_chunk
+
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        frame = pd.DataFrame(x, columns=list(self.config.names))
+        frame.insert(0, "sample", np.arange(len(frame)))
+        solver = {**self.solver, "gradients": gradients}
+        size = self.solver["chunk"]
+        # the vehicle spec (a few kB) goes with each task: no scattered data whose
+        # lifetime another study on the same client could end
+        futures = [self.client.submit(evaluate_chunk, self.vehicle, solver, self.mach,
+                                      frame.iloc[a : a + size].reset_index(drop=True),
+                                      pure=False)
+                   for a in range(0, len(frame), size)]
+        self.calls += len(frame)
+        return pd.concat(self.client.gather(futures), ignore_index=True).sort_values("sample")
+
+    def onset(self, x: np.ndarray) -> np.ndarray:
+        """Onset Mach per row: censored at +inf, failed solves NaN."""
+        r = self(x)
+        onset = np.where(r["censored"], np.inf, r["onset_mach"].to_numpy(float))
+        return np.where(r["status"].eq("ok"), onset, np.nan)
+
+
+def _margin(r: pd.DataFrame, m_req: float) -> np.ndarray:
+    """``g`` of result rows: the onset (censored: the sweep's end) minus ``m_req``;
+    failed solves ``-inf``."""
+    onset = np.where(r["censored"], r["end_mach"], r["onset_mach"]).astype(float)
+    return np.where(r["status"].eq("ok"), onset - m_req, -np.inf)
+
+
+def fe_limit_state(onsets: FiniteElementOnsets, m_req: float) -> LimitState:
+    """``g(u)`` of the FE model, with its gradient."""
+    space = onsets.config.space
+    columns = [f"d_onset_d_{name}" for name in space.names]  # GRADIENT_COLUMNS' names
+
+    def values(u: np.ndarray) -> np.ndarray:
+        return _margin(onsets(space.from_standard_normal(u)), m_req)
+
+    def with_gradient(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r = onsets(space.from_standard_normal(u), gradients=True)
+        grad_x = r[columns].to_numpy(float)
+        return _margin(r, m_req), np.einsum("nij,ni->nj", space.jacobian(u), grad_x)
+
+    return LimitState(values, space.dimension, with_gradient)
+
+
+@dataclass(frozen=True)
+class RareEventResult:
+    """One method's estimate for a campaign's vehicle.
+
+    ``estimate`` (:class:`uq.rare_events.Estimate`, in standard normal space);
+    ``design_point`` and ``importance`` by parameter name (physical units; ``None``
+    without a FORM search); ``n_fe``: finite element onsets computed; ``n_surrogate``:
+    surrogate predictions; ``m_req``; ``form``: FORM's estimate where one was made.
+    """
+
+    method: str
+    estimate: Estimate
+    design_point: dict[str, float] | None
+    importance: dict[str, float] | None
+    n_fe: int
+    n_surrogate: int
+    m_req: float
+    form: Estimate | None = None
+    details: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        """The JSON keys of ``lvstab reliability --json``."""
+        e = self.estimate
+        return {"method": self.method, "p_failure": e.p_failure,
+                "ci": None if e.ci is None else list(e.ci), "cov": e.cov, "beta": e.beta,
+                "design_point": self.design_point, "importance": self.importance,
+                "n_fe": self.n_fe, "n_surrogate": self.n_surrogate, "m_req": self.m_req,
+                "details": {**{k: v for k, v in e.details.items() if k != "importance"},
+                            **self.details}}
+
+
+def check_request(config: CampaignConfig, method: str, m_req: float, budget: int) -> None:
+    """One-line errors for what ``lvstab reliability`` cannot run."""
+    if method not in METHODS:
+        raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+    lo, hi = config.mach.min, config.mach.max
+    if not (lo < m_req < hi):
+        raise InputError(f"--m-req: expected a Mach number inside the sweep range "
+                         f"({lo}, {hi}), got {m_req}")
+    if budget < 1:
+        raise InputError(f"--budget: expected an integer >= 1, got {budget}")
+
+
+class Study:
+    """The rare-event methods on one config's vehicle, sharing one FORM search.
+
+    ``onsets`` counts the FE onsets of every method run; ``surrogate`` (optional)
+    assists: FORM starts from its design point, and the sampling methods use it where
+    its 95 % interval decides (:class:`uq.rare_events.AssistedLimitState`).
+    """
+
+    def __init__(self, config: CampaignConfig, client: object, *, m_req: float | None = None,
+                 seed: int | None = None, surrogate: object | None = None,
+                 base: Path | None = None, vehicle: dict | None = None) -> None:
+        self.config, self.space = config, config.space
+        self.m_req = float(config.m_req if m_req is None else m_req)
+        self.root = config.design.seed if seed is None else seed
+        self.onsets = FiniteElementOnsets(config, client, base=base, vehicle=vehicle)
+        self.g = fe_limit_state(self.onsets, self.m_req)
+        self.surrogate = surrogate
+        self.assisted = (AssistedLimitState(surrogate, self.space, self.m_req,
+                                            self.onsets.onset)
+                         if surrogate is not None else None)
+        self.surrogate_mean = (LimitState(self._surrogate_margin, self.space.dimension,
+                                          step=1e-3)  # float32 weights: not finer
+                               if surrogate is not None else None)
+        self._form: Form | None = None
+        self.form_fe = 0  # FE onsets the FORM search took
+
+    def _surrogate_margin(self, u: np.ndarray) -> np.ndarray:
+        x = self.space.from_standard_normal(u)
+        return np.asarray(self.surrogate.predict(x).mean, dtype=float) - self.m_req
+
+    @property
+    def n_surrogate(self) -> int:
+        return sum(g.calls for g in (self.assisted, self.surrogate_mean) if g is not None)
+
+    def form(self, budget: int = BUDGET["form"]) -> Form:
+        """FORM on the FE model (once; later calls return the same search)."""
+        if self._form is None:
+            start = None
+            if self.surrogate_mean is not None:  # a start a few FE steps from the answer
+                try:
+                    start = form(self.surrogate_mean, max_iterations=100).design_point
+                except NotConverged:
+                    start = None  # only a warm start: the FE search begins at the origin
+            before = self.onsets.calls
+            self._form = form(self.g, start=start, max_iterations=max(budget // 2, 1))
+            self.form_fe = self.onsets.calls - before
+        return self._form
+
+    def run(self, method: str, budget: int | None = None) -> RareEventResult:
+        """One method's estimate; ``budget``: FE onsets allowed (default :data:`BUDGET`)."""
+        budget = int(BUDGET[method] if budget is None else budget)
+        check_request(self.config, method, self.m_req, budget)
+        before = self.onsets.calls
+        rng = generator(self.root, f"rare/{method}")
+        sampled = self.assisted if self.assisted is not None else self.g
+        uses_form = method in ("form", "sorm", "is")
+        reused = uses_form and self._form is not None  # its FE cost was counted before
+        found = self.form(budget) if uses_form else None
+        if method == "form":
+            estimate = found.estimate()
+        elif method == "sorm":
+            estimate = sorm(self.g, found)
+        elif method == "is":
+            left = budget - (self.onsets.calls - before)
+            estimate = importance_sampling(sampled, found.design_point, seed=rng,
+                                           budget=budget if self.assisted else max(left, 1))
+        elif method == "subset":
+            levels = 1 + max((budget - LEVEL_SAMPLES) // int(0.9 * LEVEL_SAMPLES), 0)
+            estimate = subset_simulation(sampled, samples=LEVEL_SAMPLES, max_levels=levels,
+                                         seed=rng)
+        else:
+            estimate = (monte_carlo(sampled, SURROGATE_MC, seed=rng) if self.assisted
+                        else monte_carlo(sampled, budget, batch=256, seed=rng))
+        design = importance = None
+        if found is not None:
+            x = self.space.from_standard_normal(found.design_point)[0]
+            design = dict(zip(self.space.names, map(float, x), strict=True))
+            importance = dict(zip(self.space.names, map(float, found.importance), strict=True))
+        n_fe = self.onsets.calls - before + (self.form_fe if reused else 0)
+        return RareEventResult(method, estimate, design, importance, n_fe,
+                               self.n_surrogate, self.m_req,
+                               found.estimate() if found is not None else None)
+
+
+def reliability(config: CampaignConfig, method: str, client: object, *,
+                m_req: float | None = None, budget: int | None = None, seed: int | None = None,
+                surrogate: object | None = None, base: Path | None = None,
+                vehicle: dict | None = None) -> RareEventResult:
+    """``P(onset < m_req)`` of the config's vehicle by ``method`` (:data:`METHODS`).
+
+    Parameters
+    ----------
+    config : CampaignConfig
+        The uncertain parameters (marginals, correlation), the sweep, the solver.
+    method : str
+        ``form``, ``sorm``, ``is`` (importance sampling at FORM's design point),
+        ``subset`` (subset simulation) or ``mc`` (Monte Carlo).
+    client : distributed.Client
+        Where the FE onsets run.
+    m_req, budget, seed : optional
+        Threshold (default the config's), FE onsets allowed (default :data:`BUDGET`),
+        root seed of the random streams (default the config's ``design.seed``).
+    surrogate : uq.model.Model, optional
+        A trained onset surrogate: FORM starts from the surrogate's design point, and
+        the sampling methods use it where its 95 % interval decides, verifying the
+        other rows with the FE model.
+
+    Returns
+    -------
+    RareEventResult
+        ``n_fe`` counts every FE onset the method needed (FORM's included for SORM and
+        importance sampling).
+    """
+    m = float(config.m_req if m_req is None else m_req)
+    check_request(config, method, m, int(BUDGET.get(method, 1) if budget is None else budget))
+    study = Study(config, client, m_req=m, seed=seed, surrogate=surrogate, base=base,
+                  vehicle=vehicle)
+    return study.run(method, budget)
