@@ -28,7 +28,7 @@ class DemoResult:
                 "p_failure_surrogate_ci": rel["p_failure_ci"],
                 "nominal_onset": nominal["onset_mach"],
                 "surrogate_rmse": s["surrogate"]["rmse"], "model": s["model"],
-                "model_forms": s["model_forms"]}
+                "model_forms": s["model_forms"], "rare_events": s["rare_events"]}
 
     def headline(self) -> list[str]:
         """The lines ``lvstab demo`` prints."""
@@ -49,7 +49,17 @@ class DemoResult:
             f"  surrogate test RMSE {sur['rmse']:.2e} Mach, coverage {sur['coverage95']:.3f}; "
             f"most influential: {s['sobol_ranking'][0]}",
             f"  model form {s['model']['name']}; nominal onset under each preset: {forms}",
+            *self._rare_events(),
         ]
+
+    def _rare_events(self) -> list[str]:
+        r = self.summary["rare_events"]
+        if not r["converged"]:
+            return [f"  rare events: {r['message']}"]
+        form, _, is_ = r["methods"]
+        return [f"  rare events: FORM beta {r['beta']:.3f} (P {form['p_failure']:.4f}, "
+                f"{form['n_fe']} FE onsets); importance sampling {is_['p_failure']:.4f} "
+                f"[{is_['ci'][0]:.4f}, {is_['ci'][1]:.4f}] ({is_['n_fe']} FE onsets)"]
 
 
 def run_demo(out: str | Path = "runs/default", *, samples: int | None = None,

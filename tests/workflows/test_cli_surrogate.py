@@ -171,3 +171,8 @@ def test_demo_runs_the_main_job_end_to_end(tmp_path):
     assert r["nominal_onset"] == pytest.approx(1.0525, abs=5e-4)  # the full model's, 4 digits
     assert [f["model"] for f in r["model_forms"]] == ["paper", "consistent-loads", "body-frame"]
     assert "lvstab demo: training the surrogate" in out.stderr  # progress, not on stdout
+    assert r["rare_events"]["converged"] and r["rare_events"]["beta"] > 0
+    text = lvstab("demo", "--samples", "32", "--out", str(out_dir))  # continues: no new runs
+    assert text.returncode == 0, text.stderr
+    lines = text.stdout.splitlines()
+    assert lines[-1].startswith("  rare events: FORM beta ") and "importance sampling" in lines[-1]
