@@ -31,3 +31,49 @@ def write_json(path: str | Path, data: object) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(data, indent=2, default=float) + "\n")
     return Path(path)
+
+
+LOCK_FILE = ".lock"
+_held: dict[Path, list] = {}  # directories this process holds: [file object, depth]
+
+
+@contextmanager
+def directory_lock(path: str | Path, what: str = "directory") -> Iterator[None]:
+    """Hold the one-writer lock of directory ``path`` (``path/.lock``, ``fcntl.flock``).
+
+    The operating system drops the lock when its holder exits, however it exits, so a
+    killed writer never leaves a stale lock. Re-entrant within a process. A second
+    writer is refused at once (:class:`lvstab.errors.StorageError`) with the holder's
+    PID, which the holder writes into the lock file.
+    """
+    import fcntl
+
+    from lvstab.errors import StorageError
+
+    key = Path(path).resolve()
+    if key in _held:
+        _held[key][1] += 1
+        try:
+            yield
+        finally:
+            _held[key][1] -= 1
+        return
+    lock = open(key / LOCK_FILE, "a+")  # held until the block ends
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        lock.seek(0)
+        holder = lock.read().strip() or "unknown"
+        lock.close()
+        raise StorageError(f"{path}: another process (PID {holder}) is writing this {what}; "
+                           "wait for it to finish or stop it") from None
+    lock.seek(0)
+    lock.truncate()
+    lock.write(f"{os.getpid()}\n")
+    lock.flush()
+    _held[key] = [lock, 1]
+    try:
+        yield
+    finally:
+        del _held[key]
+        lock.close()  # releases the lock

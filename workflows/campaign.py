@@ -30,11 +30,20 @@ import yaml
 
 from fem.flight.spec import VehicleSpec, default_vehicle_spec, load_vehicle_spec
 from lvstab.errors import InputError, StorageError
-from lvstab.storage import atomic_path, write_json
+from lvstab.storage import atomic_path, directory_lock, write_json
 from uq.estimators import Summary, convergence, summarise
 from workflows.columns import result_columns
 from workflows.config import CampaignConfig
-from workflows.manifest import FORMAT, INPUTS, CampaignStatus, file_digest, now, record_part
+from workflows.manifest import (
+    FORMAT,
+    INPUTS,
+    CampaignStatus,
+    damage_message,
+    file_digest,
+    now,
+    part_problems,
+    record_part,
+)
 from workflows.manifest import read as read_manifest
 from workflows.manifest import status as campaign_status
 from workflows.manifest import update as update_manifest
@@ -98,8 +107,21 @@ class Campaign:
     def missing(self) -> list[int]:
         return [i for i in range(self.manifest["n_chunks"]) if not self.part_path(i).is_file()]
 
+    def damaged(self) -> dict[int, str]:
+        """Present parts that do not verify against the manifest, with the reason."""
+        return part_problems(self.path, self.manifest)
+
     def results(self) -> pd.DataFrame:
-        """All stored result rows, checked: each sample at most once, in its own chunk."""
+        """All stored result rows, verified: every part's SHA-256 as recorded when it was
+        written, its columns the campaign's, each sample once and in its own chunk.
+
+        A damaged campaign is refused with one line naming the parts and the command
+        that repairs them (:class:`lvstab.errors.StorageError`).
+        """
+        problems = self.damaged()
+        if problems:
+            raise StorageError(damage_message(self.path, problems))
+        columns = list(result_columns(self.config.solver.gradients))
         frames = []
         for i in range(self.manifest["n_chunks"]):
             part = self.part_path(i)
@@ -107,12 +129,14 @@ class Campaign:
                 continue
             frame = pd.read_parquet(part)
             expected = self.samples["sample"].to_numpy()[self.chunk_rows(i)]
-            if not np.array_equal(frame["sample"].to_numpy(), expected):
-                raise StorageError(f"{part}: holds samples that are not those of chunk {i}; "
-                                   "the directory is damaged or mixed with another campaign")
+            if list(frame.columns) != columns or not np.array_equal(
+                    frame["sample"].to_numpy(), expected):
+                raise StorageError(f"{part}: not a part of chunk {i} of this campaign (its "
+                                   "columns or samples differ); the directory is mixed with "
+                                   "another campaign")
             frames.append(frame)
         if not frames:
-            return pd.DataFrame(columns=list(result_columns(self.config.solver.gradients)))
+            return pd.DataFrame(columns=columns)
         return pd.concat(frames, ignore_index=True)
 
 
@@ -142,19 +166,8 @@ def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
         (staging / "vehicle.yaml").write_text(yaml.safe_dump(vehicle, sort_keys=False))
         samples.to_parquet(staging / "samples.parquet", index=False)
         (staging / "results").mkdir()
-        n = len(samples)
-        manifest = {
-            "format": FORMAT,
-            "config_hash": config.digest(vehicle),
-            "samples_hash": file_digest(staging / "samples.parquet"),
-            "files": {name: file_digest(staging / name) for name in INPUTS},
-            "seed": config.design.seed, "design": config.design.method,
-            "n_samples": n, "chunk": config.solver.chunk,
-            "n_chunks": -(-n // config.solver.chunk), "parameters": config.names,
-            "created": now(), "versions": _versions(),
-            "status": "created", "parts": {},
-        }
-        write_json(staging / "manifest.json", manifest)
+        write_json(staging / "manifest.json", new_manifest(staging, config, vehicle,
+                                                            len(samples)))
         os.chmod(staging, 0o777 & ~_umask())
         if out.exists():
             out.rmdir()
@@ -163,6 +176,28 @@ def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
         shutil.rmtree(staging, ignore_errors=True)
         raise
     return open_campaign(out)
+
+
+def new_manifest(path: Path, config: CampaignConfig, vehicle: dict, n: int, *,
+                 created: str | None = None) -> dict:
+    """The manifest of a campaign directory's inputs (no parts recorded yet)."""
+    return {
+        "format": FORMAT,
+        "config_hash": config.digest(vehicle),
+        "samples_hash": file_digest(path / "samples.parquet"),
+        "files": {name: file_digest(path / name) for name in INPUTS},
+        "seed": config.design.seed, "design": config.design.method,
+        "n_samples": n, "chunk": config.solver.chunk,
+        "n_chunks": -(-n // config.solver.chunk), "parameters": config.names,
+        "created": created or now(), "versions": _versions(),
+        "status": "created", "parts": {},
+    }
+
+
+def write_part(path: Path, frame: pd.DataFrame) -> None:
+    """One result part, atomically: the whole file or none."""
+    with atomic_path(path) as tmp:
+        frame.to_parquet(tmp, index=False)
 
 
 def _umask() -> int:
@@ -195,12 +230,23 @@ def open_campaign(path: str | Path) -> Campaign:
 def execute(campaign: Campaign, client, *, progress: bool = True,
             on_chunk: Callable[[int], None] | None = None) -> Campaign:
     """Compute the missing chunks on ``client``'s cluster, writing each part as it lands
-    and recording it in the manifest (hash, rows, sample range, failed solves)."""
+    and recording it in the manifest (hash, rows, sample range, failed solves).
+
+    Holds the directory's one-writer lock throughout (a second writer is refused
+    with the holder's PID). A part that cannot be written (no space left, no
+    permission) stops the run with one line naming the file; nothing partial is
+    left, and ``resume`` completes the campaign later.
+    """
+    with directory_lock(campaign.path, "campaign"):
+        return _execute(campaign, client, progress=progress, on_chunk=on_chunk)
+
+
+def _execute(campaign: Campaign, client, *, progress: bool,
+             on_chunk: Callable[[int], None] | None) -> Campaign:
     from distributed import as_completed
     from tqdm import tqdm
 
     from workflows.evaluate import evaluate_chunk  # the kernel: PyTorch, only when computing
-
 
     todo = campaign.missing()
     config = campaign.config
@@ -223,16 +269,24 @@ def execute(campaign: Campaign, client, *, progress: bool = True,
     try:
         for future, frame in as_completed(futures, with_results=True):
             i = futures[future]
-            with atomic_path(campaign.part_path(i)) as tmp:
-                frame.to_parquet(tmp, index=False)
-            record_part(campaign.path, i, rows=len(frame), first=int(frame["sample"].iloc[0]),
-                        last=int(frame["sample"].iloc[-1]),
-                        errors=int((frame["status"] != "ok").sum()))
+            part = campaign.part_path(i)
+            try:
+                write_part(part, frame)
+                record_part(campaign.path, i, rows=len(frame),
+                            first=int(frame["sample"].iloc[0]),
+                            last=int(frame["sample"].iloc[-1]),
+                            errors=int((frame["status"] != "ok").sum()))
+            except OSError as exc:
+                raise StorageError(
+                    f"{part}: cannot write ({exc.strerror or exc}); no partial part is left, "
+                    f"and `lvstab campaign resume {campaign.path}` completes the campaign "
+                    "once the problem is fixed") from None
             bar.update(len(frame))
             if on_chunk is not None:
                 on_chunk(i)
     finally:
         bar.close()
+        client.cancel(list(futures))  # a stopped run leaves no work behind
     update_manifest(campaign.path, status="complete" if not campaign.missing() else
                     "incomplete")
     return open_campaign(campaign.path)
@@ -251,14 +305,24 @@ def run(config: CampaignConfig, out: str | Path, *, base: Path | None = None, wo
 
 def resume(path: str | Path, *, workers: int = 2, scheduler: str | None = None,
            dashboard: bool = False, progress: bool = True) -> Campaign:
-    """Compute what an interrupted campaign is missing."""
-    from workflows.cluster import dask_client
+    """Compute what an interrupted or damaged campaign is missing.
 
-    campaign = open_campaign(path)
-    if not campaign.missing():
-        return campaign
-    with dask_client(workers=workers, scheduler=scheduler, dashboard=dashboard) as client:
-        return execute(campaign, client, progress=progress)
+    Under the directory's lock: a missing or damaged manifest is rebuilt, parts that
+    do not verify are moved to ``results/damaged/`` (kept, never deleted), and every
+    missing part is computed (:mod:`workflows.recovery`).
+    """
+    from workflows.cluster import dask_client
+    from workflows.recovery import repair
+
+    path = Path(path)
+    if not path.is_dir():
+        raise StorageError(f"{path}: not a campaign directory")
+    with directory_lock(path, "campaign"):
+        campaign = repair(path)
+        if not campaign.missing():
+            return campaign
+        with dask_client(workers=workers, scheduler=scheduler, dashboard=dashboard) as client:
+            return execute(campaign, client, progress=progress)
 
 
 def status(path: str | Path) -> CampaignStatus:

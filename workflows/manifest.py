@@ -37,16 +37,30 @@ def part_name(index: int) -> str:
     return f"part-{index:05d}.parquet"
 
 
+REBUILD_HINT = ("`lvstab campaign resume {path}` rebuilds it from config.yaml, "
+                "samples.parquet and the parts that verify")
+
+
+class ManifestDamaged(StorageError):
+    """The manifest is missing or unreadable in a directory that holds a campaign."""
+
+
 def read(path: str | Path) -> dict:
     """The manifest of a campaign directory, its format checked."""
     path = Path(path)
     manifest_path = path / "manifest.json"
     if not manifest_path.is_file():
+        if (path / "config.yaml").is_file() and (path / "samples.parquet").is_file():
+            raise ManifestDamaged(f"{path}: manifest.json is missing; "
+                                  + REBUILD_HINT.format(path=path))
         raise StorageError(f"{path}: not a campaign directory (no manifest.json)")
     try:
         manifest = json.loads(manifest_path.read_text())
+        if not isinstance(manifest, dict) or not isinstance(manifest.get("n_chunks"), int):
+            raise ValueError("not a manifest")
     except (OSError, ValueError) as exc:
-        raise StorageError(f"{path}: manifest.json is damaged ({type(exc).__name__})") from None
+        raise ManifestDamaged(f"{path}: manifest.json is damaged ({type(exc).__name__}); "
+                              + REBUILD_HINT.format(path=path)) from None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         found = manifest.get("format") if isinstance(manifest, dict) else None
         raise StorageError(f"{path}: campaign format {found!r}, expected {FORMAT} (made by "
@@ -74,6 +88,30 @@ def record_part(path: str | Path, index: int, *, rows: int, first: int, last: in
         "first_sample": first, "last_sample": last, "errors": errors}
     manifest["updated"] = now()
     write_json(path / "manifest.json", manifest)
+
+
+def part_problems(path: str | Path, manifest: dict) -> dict[int, str]:
+    """The present result parts that do not verify, by chunk index, with the reason:
+    no record in the manifest (written by a run that stopped before noting it), or
+    bytes that are not those recorded (truncated, changed, copied from elsewhere)."""
+    path, records, out = Path(path), manifest.get("parts", {}), {}
+    for i in range(int(manifest["n_chunks"])):
+        part = path / "results" / part_name(i)
+        if not part.is_file():
+            continue
+        record = records.get(str(i))
+        if record is None:
+            out[i] = "not recorded in the manifest"
+        elif file_digest(part) != record.get("sha256"):
+            out[i] = "its bytes are not those recorded (SHA-256 differs)"
+    return out
+
+
+def damage_message(path: str | Path, problems: dict[int, str]) -> str:
+    """One line naming the parts that do not verify and the command that repairs them."""
+    names = ", ".join(f"{part_name(i)} ({why})" for i, why in sorted(problems.items()))
+    return (f"{path}: damaged result parts: {names}; `lvstab campaign resume {path}` moves "
+            "them to results/damaged/ and recomputes them")
 
 
 @dataclass(frozen=True)
@@ -106,7 +144,8 @@ class CampaignStatus:
 
     @property
     def healthy(self) -> bool:
-        return not (self.damaged or self.changed_inputs)
+        """Complete and sound: every part present and verified, no input changed."""
+        return not (self.missing or self.damaged or self.unverified or self.changed_inputs)
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -122,21 +161,18 @@ def status(path: str | Path) -> CampaignStatus:
     changed = [name for name in INPUTS
                if not (path / name).is_file() or file_digest(path / name) != files.get(name)]
     records = m.get("parts", {})
+    problems = part_problems(path, m)
     missing, damaged, unverified = [], [], []
     computed = errors = 0
     for i in range(int(m["n_chunks"])):
         name = part_name(i)
-        part = path / "results" / name
-        record = records.get(str(i))
-        if not part.is_file():
+        if not (path / "results" / name).is_file():
             missing.append(name)
-        elif record is None:
-            unverified.append(name)
-        elif file_digest(part) != record.get("sha256"):
-            damaged.append(name)
+        elif i in problems:
+            (unverified if str(i) not in records else damaged).append(name)
         else:
-            computed += int(record["rows"])
-            errors += int(record["errors"])
+            computed += int(records[str(i)]["rows"])
+            errors += int(records[str(i)]["errors"])
     n_missing = len(missing) + len(damaged) + len(unverified)
     state = ("complete" if n_missing == 0 else
              "not started" if len(missing) == int(m["n_chunks"]) else "incomplete")

@@ -311,5 +311,5 @@ def test_integrity_checks_refuse_changed_inputs_and_mixed_parts(tmp_path, client
     # mixed parts: chunk 1's rows stored as chunk 0
     (path / "results" / "part-00000.parquet").write_bytes(
         (path / "results" / "part-00001.parquet").read_bytes())
-    with pytest.raises(StorageError, match="holds samples that are not those of chunk 0"):
+    with pytest.raises(StorageError, match=r"damaged result parts: part-00000\.parquet"):
         open_campaign(path).results()

@@ -1,0 +1,190 @@
+"""Campaign directories that survive damage (issue 14): every kind of damage ends in a
+clear one-line message and, after ``resume``, in results identical to an undamaged
+run's; one writer at a time; a failing write leaves nothing partial."""
+
+import json
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from lvstab.errors import StorageError
+from lvstab.storage import directory_lock
+from tests.workflows.test_campaign import ROOT, small, sorted_results
+from tests.workflows.test_cli import lvstab
+from workflows.campaign import create, execute, open_campaign, resume
+from workflows.cluster import local_cluster
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with local_cluster(2) as c:
+        yield c
+
+
+@pytest.fixture
+def client(cluster):
+    from distributed import Client
+    with Client(cluster) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def undamaged(cluster, tmp_path_factory):
+    """A complete small campaign (12 samples, 3 parts) and its results."""
+    from distributed import Client
+    out = tmp_path_factory.mktemp("ok") / "campaign"
+    with Client(cluster) as c:
+        execute(create(small(12, 4), out), c, progress=False)
+    return out, sorted_results(out)
+
+
+def copy(undamaged, tmp_path):
+    import shutil
+    out = tmp_path / "c"
+    shutil.copytree(undamaged[0], out)
+    return out
+
+
+def truncate(part):
+    part.write_bytes(part.read_bytes()[:100])  # what a full disk or a bad copy leaves
+
+
+def flip_byte(part):
+    data = bytearray(part.read_bytes())
+    data[len(data) // 2] ^= 0x01
+    part.write_bytes(bytes(data))
+
+
+def wrong_schema(part):
+    frame = pd.read_parquet(part)
+    frame.drop(columns=["rigid_type"]).to_parquet(part, index=False)
+
+
+def other_campaigns_part(part):
+    other = pd.read_parquet(part)
+    other["onset_mach"] += 0.01  # a part of the same shape with another campaign's values
+    other.to_parquet(part, index=False)
+
+
+DAMAGE = {"truncated": truncate, "flipped byte": flip_byte, "wrong schema": wrong_schema,
+          "another campaign's part": other_campaigns_part}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGE))
+def test_damaged_part_is_named_refused_and_repaired_by_resume(damage, undamaged, tmp_path):
+    out = copy(undamaged, tmp_path)
+    part = out / "results" / "part-00001.parquet"
+    DAMAGE[damage](part)
+    status = lvstab("campaign", "status", str(out), "--json")
+    assert status.returncode == 1
+    assert json.loads(status.stdout)["damaged"] == ["part-00001.parquet"]
+    summary = lvstab("campaign", "summary", str(out))
+    assert summary.returncode == 2
+    line = summary.stderr.strip()
+    assert "\n" not in line and "part-00001.parquet" in line and "campaign resume" in line
+    train = lvstab("surrogate", "train", str(out))
+    assert train.returncode == 2 and "part-00001.parquet" in train.stderr
+    repaired = lvstab("campaign", "resume", str(out), "--no-progress")
+    assert repaired.returncode == 0, repaired.stderr
+    kept = list((out / "results" / "damaged").iterdir())
+    assert [p.name.split(".parquet")[0] for p in kept] == ["part-00001"]  # kept, not deleted
+    pd.testing.assert_frame_equal(sorted_results(out), undamaged[1])
+    assert lvstab("campaign", "status", str(out)).returncode == 0
+
+
+def test_missing_part_is_listed_and_recomputed(undamaged, tmp_path):
+    out = copy(undamaged, tmp_path)
+    (out / "results" / "part-00002.parquet").unlink()
+    status = json.loads(lvstab("campaign", "status", str(out), "--json").stdout)
+    assert status["missing"] == ["part-00002.parquet"] and status["status"] == "incomplete"
+    assert lvstab("campaign", "resume", str(out), "--no-progress").returncode == 0
+    pd.testing.assert_frame_equal(sorted_results(out), undamaged[1])
+
+
+@pytest.mark.parametrize("manifest", ["missing", "garbage"])
+def test_manifest_is_rebuilt_from_inputs_and_verified_parts(manifest, undamaged, tmp_path,
+                                                             client):
+    """The parts whose content is this campaign's are kept (not recomputed); one that
+    is not (truncated here) is set aside and recomputed."""
+    out = copy(undamaged, tmp_path)
+    if manifest == "missing":
+        (out / "manifest.json").unlink()
+    else:
+        (out / "manifest.json").write_text("{not json")
+    truncate(out / "results" / "part-00000.parquet")
+    kept = (out / "results" / "part-00002.parquet").stat().st_mtime_ns
+    refused = lvstab("campaign", "summary", str(out))
+    assert refused.returncode == 2 and "campaign resume" in refused.stderr
+    assert "rebuilds it" in refused.stderr
+    repaired = resume(out, progress=False)
+    assert (out / "results" / "part-00002.parquet").stat().st_mtime_ns == kept
+    assert len(list((out / "results" / "damaged").iterdir())) == 1
+    pd.testing.assert_frame_equal(sorted_results(out), undamaged[1])
+    assert repaired.manifest["created"].startswith("unknown (manifest rebuilt")
+
+
+def test_a_manifest_without_its_inputs_is_refused_with_the_reason(undamaged, tmp_path):
+    out = copy(undamaged, tmp_path)
+    (out / "manifest.json").unlink()
+    (out / "samples.parquet").write_bytes(b"not parquet")
+    r = lvstab("campaign", "resume", str(out))
+    assert r.returncode == 2
+    assert "cannot be rebuilt" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_one_writer_at_a_time(undamaged, tmp_path):
+    """A second writer is refused at once with the holder's PID; readers go on; the
+    lock dies with its holder."""
+    out = copy(undamaged, tmp_path)
+    (out / "results" / "part-00002.parquet").unlink()
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from lvstab.storage import directory_lock\n"
+         "with directory_lock(sys.argv[1]):\n    print('held', flush=True); time.sleep(60)",
+         str(out)], stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        start = time.perf_counter()
+        second = lvstab("campaign", "resume", str(out))
+        assert second.returncode == 2 and time.perf_counter() - start < 30  # at once
+        assert f"PID {holder.pid}" in second.stderr and "writing this campaign" in second.stderr
+        assert lvstab("campaign", "status", str(out)).returncode == 1  # readers need no lock
+    finally:
+        holder.kill()
+        holder.wait()
+    with directory_lock(out):  # the killed holder's lock is gone
+        pass
+    assert lvstab("campaign", "resume", str(out), "--no-progress").returncode == 0
+
+
+def test_a_failing_write_stops_the_run_leaves_nothing_partial_and_resume_completes(
+        undamaged, tmp_path, client, monkeypatch):
+    from workflows import campaign as campaign_module
+
+    real = campaign_module.write_part
+    calls = []
+
+    def full_disk(path, frame):
+        calls.append(path.name)
+        if len(calls) == 2:  # the second part: the atomic writer's temporary file fails
+            with campaign_module.atomic_path(path) as tmp:
+                tmp.write_bytes(b"PAR1")  # a few bytes land, then the disk is full
+                raise OSError(28, "No space left on device")
+        real(path, frame)
+
+    monkeypatch.setattr(campaign_module, "write_part", full_disk)
+    out = tmp_path / "c"
+    c = create(small(12, 4), out)
+    with pytest.raises(StorageError) as info:
+        execute(c, client, progress=False)
+    message = str(info.value)
+    assert calls[1] in message and "No space left on device" in message
+    assert "campaign resume" in message and "\n" not in message
+    names = sorted(p.name for p in (out / "results").iterdir())
+    assert len(names) == 1 and not any(n.startswith(".") for n in names)  # no partial part
+    assert open_campaign(out).damaged() == {}
+    monkeypatch.setattr(campaign_module, "write_part", real)
+    assert lvstab("campaign", "resume", str(out), "--no-progress").returncode == 0
+    pd.testing.assert_frame_equal(sorted_results(out), sorted_results(undamaged[0]))
