@@ -206,14 +206,16 @@ def fmt(key: str, value) -> str:
 
 
 def render(s: dict) -> str:
+    from markupsafe import Markup, escape
+
+    # every template is HTML, whatever its file name says (``.html.j2``): escape all
     env = jinja2.Environment(loader=jinja2.PackageLoader("workflows", "templates"),
-                             autoescape=jinja2.select_autoescape(["html"]),
-                             undefined=jinja2.StrictUndefined)
+                             autoescape=True, undefined=jinja2.StrictUndefined)
 
     def num(key: str) -> str:
         value = lookup(s, key)
-        return jinja2.utils.markupsafe.Markup(
-            f'<span class="num" data-key="{key}" data-value="{json.dumps(value)}">'
-            f"{jinja2.utils.markupsafe.escape(fmt(key, value))}</span>")
+        return Markup(f'<span class="num" data-key="{escape(key)}" '
+                      f'data-value="{escape(json.dumps(value))}">'
+                      f"{escape(fmt(key, value))}</span>")
 
     return env.get_template("report.html.j2").render(s=s, num=num)

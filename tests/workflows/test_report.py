@@ -206,3 +206,42 @@ def test_page_renders_in_headless_chromium(report, tmp_path):
     # an error page or a black render nearly all (the rendered report measures ~0.1)
     ink = (pixels < 200).mean()
     assert 0.02 < ink < 0.6 and pixels.std() > 20
+
+
+HOSTILE = "<script>document.body.appendChild(document.createElement('pwned'))</script>"
+HOSTILE_KEY = '"><img src=x onerror=alert(1)>'  # no dots: it travels inside a number's key
+
+
+def test_hostile_names_and_manifest_fields_are_shown_not_run(report, tmp_path):
+    """Issue 16: a vehicle name, an edited manifest field, a model name and a parameter
+    name that carry markup are escaped, in text and in the attributes of the number
+    spans; Chromium's DOM after loading holds none of the elements they would add."""
+    from workflows.report import render
+
+    _, s = report
+    hostile = json.loads(json.dumps(s))
+    hostile["inputs"]["vehicle"] = HOSTILE
+    hostile["inputs"]["created"] = HOSTILE  # manifest fields are covered by no hash
+    hostile["inputs"]["versions"]["python"] = HOSTILE
+    hostile["model"]["name"] = HOSTILE
+    hostile["inputs"]["parameters"] = {HOSTILE_KEY: {"dist": "normal", "mean": 1.0,
+                                                     "std": 0.1}}
+    html = render(hostile)
+    assert "<script>" not in html and "<img src=x" not in html
+    target = tmp_path / "index.html"
+    target.write_text(html)
+    browser = shutil.which("chromium")
+    assert browser, "chromium is missing: `make browser` installs it (Debian's package)"
+    out = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",
+                          "--no-first-run", "--disable-background-networking",
+                          f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom",
+                          target.resolve().as_uri()], capture_output=True, text=True,
+                         timeout=120)
+    dom = out.stdout
+    assert "</html>" in dom, out.stderr[-1000:]
+    assert "<pwned" not in dom and "<script" not in dom
+    assert re.search(r"<img[^>]*onerror", dom) is None
+    assert "&lt;script&gt;" in dom  # shown as text
+    # the parameter's numbers are still found by their (escaped) keys
+    keys = {k for k, _, _ in parse(target).numbers}
+    assert f"inputs.parameters.{HOSTILE_KEY}.mean" in keys
