@@ -293,18 +293,20 @@ def _execute(campaign: Campaign, client, *, progress: bool,
 
 
 def run(config: CampaignConfig, out: str | Path, *, base: Path | None = None, workers: int = 2,
-        scheduler: str | None = None, dashboard: bool = False, progress: bool = True
-        ) -> Campaign:
+        scheduler: str | None = None, dashboard: bool = False, progress: bool = True,
+        security: str | Path | None = None) -> Campaign:
     """Create a campaign directory and compute it on a dask cluster."""
     from workflows.cluster import dask_client
 
     campaign = create(config, out, base=base)
-    with dask_client(workers=workers, scheduler=scheduler, dashboard=dashboard) as client:
+    with dask_client(workers=workers, scheduler=scheduler, dashboard=dashboard,
+                     security=security) as client:
         return execute(campaign, client, progress=progress)
 
 
 def resume(path: str | Path, *, workers: int = 2, scheduler: str | None = None,
-           dashboard: bool = False, progress: bool = True) -> Campaign:
+           dashboard: bool = False, progress: bool = True,
+           security: str | Path | None = None) -> Campaign:
     """Compute what an interrupted or damaged campaign is missing.
 
     Under the directory's lock: a missing or damaged manifest is rebuilt, parts that
@@ -321,7 +323,8 @@ def resume(path: str | Path, *, workers: int = 2, scheduler: str | None = None,
         campaign = repair(path)
         if not campaign.missing():
             return campaign
-        with dask_client(workers=workers, scheduler=scheduler, dashboard=dashboard) as client:
+        with dask_client(workers=workers, scheduler=scheduler, dashboard=dashboard,
+                         security=security) as client:
             return execute(campaign, client, progress=progress)
 
 

@@ -1,12 +1,20 @@
 """The dask client a campaign runs on: a local cluster by default, any by address.
 
 The local cluster has worker processes with one thread each (and one BLAS and torch
-thread each) and listens on 127.0.0.1 only. Its dashboard is off unless asked for:
-the scheduler's small HTTP server (health and metrics routes) still runs, on a
-random loopback port, so it never collides with another cluster's 8787.
+thread each), listens on 127.0.0.1 only, and speaks TLS with credentials made for
+it alone (``distributed.security.Security.temporary()``): another local user who
+finds its port cannot connect, let alone run code as the campaign's user. Its HTTP
+endpoints (dashboard, JSON identity, metrics) are off unless ``dashboard`` is asked
+for; the HTTP servers that remain answer no route, on random loopback ports.
+
+An external cluster is reached by ``scheduler`` address; ``security`` (a dask
+security configuration: a YAML file with the ``distributed.comm.tls`` keys) gives
+its credentials (docs/campaign-format.md).
 """
 
+import os
 from contextlib import contextmanager
+from pathlib import Path
 
 from lvstab.errors import InputError
 
@@ -27,37 +35,88 @@ NUMERIC_WORKERS = {
 }
 
 
+NO_HTTP = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+
+
 def local_cluster(workers: int, *, dashboard: bool = False):
-    """A ``LocalCluster`` of ``workers`` single-threaded processes on 127.0.0.1."""
+    """A ``LocalCluster`` of ``workers`` single-threaded processes on 127.0.0.1, TLS
+    with temporary credentials; a ``Client(cluster)`` takes them from the cluster."""
     import dask
     from distributed import LocalCluster
+    from distributed.security import Security
 
-    with dask.config.set(NUMERIC_WORKERS):
+    settings = dict(NUMERIC_WORKERS)
+    if not dashboard:
+        settings.update(NO_HTTP)
+    with dask.config.set(settings):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                            host="127.0.0.1",
+                            host="127.0.0.1", protocol="tls://",
+                            security=Security.temporary(),
                             dashboard_address="127.0.0.1:8787" if dashboard else "127.0.0.1:0",
                             scheduler_kwargs={"dashboard": dashboard}, env=SINGLE_THREADED,
                             silence_logs=40)
 
 
+WORKERS_PER_CPU = 2  # --workers is at most this many times the machine's CPUs
+SECURITY_KEYS = ("tls_ca_file", "tls_client_cert", "tls_client_key")
+
+
+def max_workers() -> int:
+    return WORKERS_PER_CPU * (os.cpu_count() or 1)
+
+
+def load_security(path: str | Path):
+    """A ``distributed.security.Security`` from a YAML file with the keys
+    ``tls_ca_file``, ``tls_client_cert`` and ``tls_client_key`` (paths, relative to
+    the file), encryption required."""
+    from distributed.security import Security
+
+    from lvstab.schema import read_yaml
+
+    path = Path(path)
+    data = read_yaml(path)
+    if not isinstance(data, dict) or set(data) - set(SECURITY_KEYS) or not data:
+        raise InputError(f"--security: {path}: expected a mapping with the keys "
+                         f"{', '.join(SECURITY_KEYS)}")
+    files = {}
+    for key, value in data.items():
+        file = (path.parent / str(value)) if not Path(str(value)).is_absolute() else Path(value)
+        if not file.is_file():
+            raise InputError(f"--security: {path}: {key}: no such file {str(file)[:200]!r}")
+        files[key] = str(file)
+    return Security(**files, require_encryption=True)
+
+
 @contextmanager
-def dask_client(*, workers: int = 2, scheduler: str | None = None, dashboard: bool = False):
-    """Yield a ``distributed.Client``; close it (and a local cluster) afterwards."""
+def dask_client(*, workers: int = 2, scheduler: str | None = None, dashboard: bool = False,
+                security: str | Path | None = None):
+    """Yield a ``distributed.Client``; close it (and a local cluster) afterwards.
+
+    ``scheduler``: an external cluster's address, with ``security`` (a YAML file, see
+    :func:`load_security`) when it speaks TLS; otherwise a local cluster of
+    ``workers`` processes (at most :data:`WORKERS_PER_CPU` per CPU).
+    """
     from distributed import Client
 
+    if security is not None and scheduler is None:
+        raise InputError("--security: only with --scheduler (the local cluster makes its "
+                         "own credentials)")
     if scheduler is not None:
+        sec = load_security(security) if security is not None else None
         try:
-            client = Client(scheduler, timeout="20s")
-        except OSError as exc:
-            raise InputError(f"--scheduler: cannot reach a dask scheduler at {scheduler!r} "
-                             f"({exc})") from None
+            client = Client(scheduler, timeout="20s", security=sec)
+        except (OSError, ValueError, TypeError) as exc:
+            reason = " ".join(str(exc).split())[:200]
+            raise InputError(f"--scheduler: cannot reach a dask scheduler at "
+                             f"{scheduler[:200]!r} ({type(exc).__name__}: {reason})") from None
         try:
             yield client
         finally:
             client.close()
         return
-    if workers < 1:
-        raise InputError(f"--workers: expected an integer >= 1, got {workers}")
+    if not 1 <= workers <= max_workers():
+        raise InputError(f"--workers: expected an integer from 1 to {max_workers()} "
+                         f"({WORKERS_PER_CPU} per CPU of this machine), got {workers}")
     cluster = local_cluster(workers, dashboard=dashboard)
     client = Client(cluster)
     try:

@@ -94,8 +94,21 @@ def test_same_results_on_one_worker_and_through_a_scheduler_address(tmp_path, re
     with local_cluster(1) as one, Client(one) as c:
         execute(create(small(), tmp_path / "one"), c, progress=False)
     pd.testing.assert_frame_equal(sorted_results(tmp_path / "one"), reference)
-    run(small(), tmp_path / "remote", scheduler=cluster.scheduler_address, progress=False)
+    run(small(), tmp_path / "remote", scheduler=cluster.scheduler_address,
+        security=security_file(cluster, tmp_path), progress=False)
     pd.testing.assert_frame_equal(sorted_results(tmp_path / "remote"), reference)
+
+
+def security_file(cluster, folder):
+    """The cluster's client credentials as an external cluster's user gets them: PEM
+    files and the YAML that ``--security`` reads."""
+    sec = cluster.security
+    (folder / "ca.pem").write_text(sec.tls_ca_file)
+    (folder / "client.pem").write_text(sec.tls_client_cert)
+    (folder / "client.key").write_text(sec.tls_client_key)
+    (folder / "security.yaml").write_text(
+        "tls_ca_file: ca.pem\ntls_client_cert: client.pem\ntls_client_key: client.key\n")
+    return folder / "security.yaml"
 
 
 def test_worker_killed_mid_campaign(tmp_path, client, reference):
@@ -204,7 +217,7 @@ def test_local_cluster_listens_on_loopback_dashboard_only_when_asked(dashboard):
     import urllib.request
 
     with local_cluster(1, dashboard=dashboard) as c:
-        assert c.scheduler_address.startswith("tcp://127.0.0.1:")
+        assert c.scheduler_address.startswith("tls://127.0.0.1:")
         port = c.scheduler.http_server.port
         assert (port == 8787) == dashboard
         try:

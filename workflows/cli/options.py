@@ -82,7 +82,10 @@ def cluster_options(p: argparse.ArgumentParser, *, dashboard: bool = False,
     """``--workers``, ``--scheduler`` (and optionally ``--dashboard``, ``--no-progress``)."""
     p.add_argument("--workers", type=int, default=2, help="local dask workers (default 2)")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="an existing dask scheduler, e.g. tcp://10.0.0.5:8786")
+                   help="an existing dask scheduler, e.g. tls://10.0.0.5:8786")
+    p.add_argument("--security", metavar="FILE.yaml",
+                   help="TLS credentials of that scheduler: tls_ca_file, tls_client_cert, "
+                        "tls_client_key")
     if dashboard:
         p.add_argument("--dashboard", action="store_true", help="local cluster dashboard on")
     if progress:
@@ -91,7 +94,7 @@ def cluster_options(p: argparse.ArgumentParser, *, dashboard: bool = False,
 
 def cluster_kwargs(args: argparse.Namespace) -> dict:
     """The cluster options as keyword arguments of :func:`workflows.cluster.dask_client`."""
-    out = {"workers": args.workers, "scheduler": args.scheduler}
+    out = {"workers": args.workers, "scheduler": args.scheduler, "security": args.security}
     if hasattr(args, "dashboard"):
         out["dashboard"] = args.dashboard
     return out
