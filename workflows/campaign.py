@@ -30,6 +30,7 @@ import yaml
 
 from fem.flight.spec import VehicleSpec, default_vehicle_spec, load_vehicle_spec
 from lvstab.errors import InputError, StorageError
+from lvstab.schema import dump_yaml, parse_yaml
 from lvstab.storage import atomic_path, directory_lock, write_json
 from uq.estimators import Summary, convergence, summarise
 from workflows.columns import result_columns
@@ -162,8 +163,8 @@ def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        (staging / "config.yaml").write_text(yaml.safe_dump(config.normalised(), sort_keys=False))
-        (staging / "vehicle.yaml").write_text(yaml.safe_dump(vehicle, sort_keys=False))
+        (staging / "config.yaml").write_text(dump_yaml(config.normalised()))
+        (staging / "vehicle.yaml").write_text(dump_yaml(vehicle))
         samples.to_parquet(staging / "samples.parquet", index=False)
         (staging / "results").mkdir()
         write_json(staging / "manifest.json", new_manifest(staging, config, vehicle,
@@ -211,8 +212,9 @@ def open_campaign(path: str | Path) -> Campaign:
     path = Path(path)
     manifest = read_manifest(path)
     try:
-        config = CampaignConfig.model_validate(yaml.safe_load((path / "config.yaml").read_text()))
-        vehicle = yaml.safe_load((path / "vehicle.yaml").read_text())
+        config = CampaignConfig.model_validate(parse_yaml(
+            (path / "config.yaml").read_text(), "config.yaml"))
+        vehicle = parse_yaml((path / "vehicle.yaml").read_text(), "vehicle.yaml")
         VehicleSpec.model_validate(vehicle)
     except (OSError, ValueError, yaml.YAMLError) as exc:
         raise StorageError(f"{path}: damaged campaign directory ({type(exc).__name__}: "

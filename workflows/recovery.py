@@ -25,6 +25,7 @@ import yaml
 
 from fem.flight.spec import VehicleSpec
 from lvstab.errors import StorageError
+from lvstab.schema import parse_yaml
 from lvstab.storage import write_json
 from workflows.campaign import Campaign, new_manifest, open_campaign
 from workflows.columns import result_columns
@@ -66,8 +67,9 @@ def repair(path: str | Path) -> Campaign:
 
 def _inputs(path: Path) -> tuple[CampaignConfig, dict, pd.DataFrame]:
     try:
-        config = CampaignConfig.model_validate(yaml.safe_load((path / "config.yaml").read_text()))
-        vehicle = yaml.safe_load((path / "vehicle.yaml").read_text())
+        config = CampaignConfig.model_validate(parse_yaml(
+            (path / "config.yaml").read_text(), "config.yaml"))
+        vehicle = parse_yaml((path / "vehicle.yaml").read_text(), "vehicle.yaml")
         VehicleSpec.model_validate(vehicle)
         samples = pd.read_parquet(path / "samples.parquet")
     except (OSError, ValueError, yaml.YAMLError) as exc:
