@@ -15,6 +15,8 @@ from fem.elements import P_MAX, P_MIN, n_local
 from fem.quadrature import element_rule
 from lvstab.errors import field_error
 
+MAX_DOF = 2000  # dense matrices: a state matrix of 2000 dofs is 4000 x 4000 complex, 256 MiB
+
 END_CONDITIONS = ("free", "pinned", "clamped")
 _CONSTRAINED = {"free": (), "pinned": (0,), "clamped": (0, 1)}
 
@@ -61,6 +63,14 @@ class Mesh:
         for end in ("nose", "tail"):
             if getattr(self, end) not in END_CONDITIONS:
                 raise field_error(f"ends.{end}", " | ".join(END_CONDITIONS), getattr(self, end))
+        elements = sum(int(s.elements) for s in self.segments)
+        dofs = 2 * (elements + 1) + elements * (self.p - 3)
+        if dofs > MAX_DOF:  # before anything is allocated
+            need = 16 * (2 * dofs) ** 2 / 2**30
+            raise field_error("segments", f"at most {MAX_DOF} degrees of freedom (the dense "
+                              f"complex state matrix of {dofs} would need {need:.3g} GiB per "
+                              "flight state); fewer elements or a lower p",
+                              f"{elements} elements of degree {self.p}")
 
     # -- elements ---------------------------------------------------------------------
     @cached_property

@@ -182,14 +182,23 @@ class OnsetSurrogate:
                 "y_mean": self.y_mean, "y_scale": self.y_scale, "calibration": self.calibration,
                 "members": int(w1.shape[0]), "hidden": int(w1.shape[2]),
                 "weights_sha256": digest}
+        meta.pop("model_sha256", None)
+        meta = json.loads(json.dumps(meta, default=float))  # as the file will hold it
+        meta["model_sha256"] = _model_digest(meta)
         write_json(path / "metadata.json", meta)
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> "OnsetSurrogate":
+        """A saved model, checked before anything is built from it: the metadata's
+        types and its hash (which covers every number in it and the weights' hash),
+        the weights' hash, their arrays and shapes against the metadata."""
         path = Path(path)
         try:
-            meta = json.loads((path / "metadata.json").read_text())
+            meta_file = path / "metadata.json"
+            if meta_file.stat().st_size > 1 << 20:
+                raise ValueError("larger than 1 MiB")
+            meta = json.loads(meta_file.read_text())
         except (OSError, ValueError) as exc:
             raise StorageError(f"{path}: not a surrogate model directory "
                                f"({type(exc).__name__})") from None
@@ -198,6 +207,10 @@ class OnsetSurrogate:
             hint = "; retrain it: lvstab surrogate train DIR" if found == 1 else ""
             raise StorageError(f"{path}: not an lvstab onset surrogate of format {FORMAT} "
                                f"(found format {found!r}){hint}")
+        if meta.get("model_sha256") != _model_digest(meta):
+            raise StorageError(f"{path}: metadata.json does not match its hash (edited or "
+                               "damaged); retrain: lvstab surrogate train DIR")
+        _check_metadata(path, meta)
         weights = path / "weights.npz"
         if not weights.is_file() or hashlib.sha256(weights.read_bytes()).hexdigest() \
                 != meta.get("weights_sha256"):
@@ -212,8 +225,49 @@ class OnsetSurrogate:
         if set(arrays) != set(PARAMETERS):
             raise StorageError(f"{path}: weights.npz holds {sorted(arrays)}, expected "
                                f"{list(PARAMETERS)}")
+        m, h, d = meta["members"], meta["hidden"], len(meta["domain"]["names"])
+        shapes = {"w1": (m, d, h), "b1": (m, 1, h), "w2": (m, h, h), "b2": (m, 1, h),
+                  "w3": (m, h, 2), "b3": (m, 1, 2), "wq": (m, 1 + d + d * (d + 1) // 2, 1)}
+        for name, shape in shapes.items():
+            if arrays[name].shape != shape or not np.all(np.isfinite(arrays[name])):
+                raise StorageError(f"{path}: weights.npz: {name} has shape "
+                                   f"{arrays[name].shape}, expected {shape} (finite)")
         return cls(Domain.from_dict(meta["domain"]), arrays, meta["y_mean"], meta["y_scale"],
                    meta["calibration"], meta)
+
+
+def _model_digest(meta: dict) -> str:
+    """SHA-256 of the metadata (every key but this hash), canonical JSON: covers the
+    domain, scaling and calibration that change the answer, and the weights' hash."""
+    rest = {k: v for k, v in meta.items() if k != "model_sha256"}
+    return hashlib.sha256(json.dumps(rest, sort_keys=True).encode()).hexdigest()
+
+
+def _check_metadata(path: Path, meta: dict) -> None:
+    """Types and ranges of the metadata a model is built from (one-line errors)."""
+    def bad(what: str) -> StorageError:
+        return StorageError(f"{path}: metadata.json: {what}")
+
+    for key in ("members", "hidden"):
+        if not isinstance(meta.get(key), int) or not 1 <= meta[key] <= 1024:
+            raise bad(f"{key}: expected an integer in 1..1024")
+    for key in ("y_mean", "y_scale", "calibration"):
+        value = meta.get(key)
+        if not isinstance(value, int | float) or not np.isfinite(value) or (
+                key != "y_mean" and value <= 0):
+            raise bad(f"{key}: expected a finite number" + (" > 0" if key != "y_mean" else ""))
+    domain = meta.get("domain")
+    if not isinstance(domain, dict) or not isinstance(domain.get("names"), list) or not (
+            1 <= len(domain["names"]) <= 256):
+        raise bad("domain: expected names and their mean, scale, low, high")
+    d = len(domain["names"])
+    for key in ("mean", "scale", "low", "high"):
+        values = domain.get(key)
+        if not isinstance(values, list) or len(values) != d or not all(
+                isinstance(v, int | float) and np.isfinite(v) for v in values):
+            raise bad(f"domain.{key}: expected {d} finite numbers")
+    if not all(v > 0 for v in domain["scale"]):
+        raise bad("domain.scale: expected numbers > 0")
 
 
 # -- training -------------------------------------------------------------------------

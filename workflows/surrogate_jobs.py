@@ -7,6 +7,7 @@ hashed like any other. Their random choices come from the campaign's named strea
 (:mod:`workflows.seeds`).
 """
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,7 +15,8 @@ import numpy as np
 import pandas as pd
 
 from lvstab.errors import InputError
-from surrogates.model import OnsetSurrogate, Settings, TrainingReport, metrics, train
+from lvstab.storage import atomic_path
+from surrogates.model import KIND, OnsetSurrogate, Settings, TrainingReport, metrics, train
 from surrogates.refine import select
 from uq.estimators import clopper_pearson, failures
 from uq.reliability import VerifiedEstimate, surrogate_failure_probability
@@ -24,6 +26,36 @@ from workflows.seeds import stream
 
 def model_path(campaign_dir: str | Path, out: str | Path | None = None) -> Path:
     return Path(out) if out is not None else Path(campaign_dir) / "surrogate"
+
+
+def check_model_target(out: Path) -> None:
+    """Refuse, before any training, a target that is not empty and not a model (as
+    ``campaign run`` refuses a non-empty ``--out``), or one that cannot be written."""
+    try:
+        _check_target(out)
+    except OSError as exc:
+        raise InputError(f"--out: cannot write {str(out)[:200]} "
+                         f"({exc.strerror or type(exc).__name__})") from None
+
+
+def _check_target(out: Path) -> None:
+    if out.is_symlink() and not out.exists():
+        raise InputError(f"--out: {out} is a dangling symbolic link")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: {out} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()):
+        meta = out / "metadata.json"
+        try:
+            ours = json.loads(meta.read_text()).get("kind") == KIND
+        except (OSError, ValueError, AttributeError):
+            ours = False
+        if not ours:
+            raise InputError(f"--out: {out} exists, is not empty and is not an lvstab "
+                             "surrogate; choose a new or empty directory")
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out / ".write-test") as tmp:
+        tmp.write_text("")
+    (out / ".write-test").unlink()
 
 
 def rounds(campaign_path: Path) -> list[Path]:
@@ -49,6 +81,7 @@ def train_campaign(path: str | Path, out: str | Path | None = None, *,
     if campaign.missing():
         raise InputError(f"{path}: the campaign is incomplete; resume it before training")
     config = campaign.config
+    check_model_target(model_path(path, out))
     settings = settings or Settings(seed=stream(config.design.seed, "train"))
     model, report = train(all_results(campaign), config.space, settings, metadata={
         "campaign_hash": campaign.manifest["config_hash"], "m_req": float(config.m_req),

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from lvstab.errors import StorageError
-from surrogates.model import OnsetSurrogate, Settings, train
+from surrogates.model import OnsetSurrogate, Settings, _model_digest, train
 from uq.distributions import Normal, Uniform
 from uq.space import InputSpace
 
@@ -131,11 +131,40 @@ def test_loading_never_runs_pickled_code(trained, tmp_path, monkeypatch):
     np.savez(path / "weights.npz", w1=np.array([Payload()], dtype=object))
     meta = json.loads((path / "metadata.json").read_text())
     meta["weights_sha256"] = hashlib.sha256((path / "weights.npz").read_bytes()).hexdigest()
+    meta["model_sha256"] = _model_digest(meta)  # the hashes say who wrote it, not what it is
     (path / "metadata.json").write_text(json.dumps(meta))
     monkeypatch.chdir(tmp_path)
     with pytest.raises(StorageError, match="not a plain array archive"):
         OnsetSurrogate.load(path)
     assert not (tmp_path / "PWNED").exists()
+
+
+def test_metadata_that_changes_the_answer_is_refused(trained, tmp_path):
+    """Issue 16: the metadata's numbers are covered by the model's hash (an edited
+    calibration or scale is refused), and metadata made consistent again by someone
+    who recomputes the hash is still checked against the weights before any use."""
+    model, _ = trained
+    path = model.save(tmp_path / "m")
+    meta = json.loads((path / "metadata.json").read_text())
+    (path / "metadata.json").write_text(json.dumps({**meta, "y_scale": -meta["y_scale"]}))
+    with pytest.raises(StorageError, match="does not match its hash"):
+        OnsetSurrogate.load(path)
+    for change, message in (({"hidden": 12000}, "hidden: expected an integer in 1..1024"),
+                            ({"hidden": 16}, "w1 has shape"),
+                            ({"calibration": "x"}, "calibration: expected a finite number"),
+                            ({"domain": [1, 2]}, "domain: expected names")):
+        edited = {**meta, **change}
+        edited["model_sha256"] = _model_digest(edited)
+        (path / "metadata.json").write_text(json.dumps(edited))
+        with pytest.raises(StorageError, match=message):
+            OnsetSurrogate.load(path)
+    (path / "metadata.json").write_text(json.dumps([1, 2, 3]))
+    with pytest.raises(StorageError, match="not an lvstab onset surrogate"):
+        OnsetSurrogate.load(path)
+    (path / "metadata.json").write_text(json.dumps(meta))
+    (path / "weights.npz").write_bytes(b"")
+    with pytest.raises(StorageError, match="does not match its metadata"):
+        OnsetSurrogate.load(path)
 
 
 def test_a_model_of_the_earlier_format_asks_to_be_retrained(trained, tmp_path):

@@ -174,3 +174,18 @@ def test_validate_markdown_is_the_documented_table():
     for line in lines[2:]:
         name = line.split("|")[1].strip()
         assert f"| {name} |" in page and line.endswith("| yes |")
+
+
+@pytest.mark.parametrize(("elements", "message"), [
+    ("100000", "GiB per flight state"), ("1.0e+26", "elements: Unable to parse")])
+def test_a_case_too_large_for_dense_matrices_is_refused_at_once(elements, message, tmp_path):
+    """Issue 16: `elements: 100000` under `critical` passed 5 GB in 12 s; now one line
+    with the memory it would need, before anything is allocated."""
+    import time
+    case = tmp_path / "big.yaml"
+    case.write_text(SECTION_9.replace("elements: 40", f"elements: {elements}"))
+    start = time.perf_counter()
+    r = lvstab("critical", str(case), "--vary", "load", "--range", "1:2")
+    assert r.returncode == 2 and message in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert time.perf_counter() - start < 30

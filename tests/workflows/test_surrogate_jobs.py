@@ -97,3 +97,26 @@ def test_refusals(campaign, tmp_path):
     unfinished = create(small(samples=8, chunk=4), tmp_path / "u")
     with pytest.raises(InputError, match="incomplete"):
         train_campaign(unfinished.path)
+
+
+def test_train_refuses_an_unusable_out_before_training(campaign, tmp_path):
+    """Issue 16, point 7: a non-empty directory that is not a model is never written
+    into (``/`` as root would be), and an unusable target is found before training."""
+    import time
+
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    dangling = tmp_path / "dangling"
+    dangling.symlink_to(tmp_path / "nowhere" / "x")
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    for out, message in ((other, "is not empty and is not an lvstab surrogate"),
+                         (dangling, "dangling symbolic link"),
+                         (a_file / "model", "cannot write"),
+                         (tmp_path / ("n" * 300), "cannot write")):  # over NAME_MAX
+        start = time.perf_counter()
+        with pytest.raises(InputError, match=message):
+            train_campaign(campaign.path, out)
+        assert time.perf_counter() - start < 2  # before any training
+    assert (other / "notes.txt").read_text() == "mine" and len(list(other.iterdir())) == 1

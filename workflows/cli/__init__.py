@@ -54,3 +54,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and the like: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    except OSError as exc:  # a path that cannot be used: one line, not a traceback
+        where = exc.filename if exc.filename is not None else ""
+        print(f"lvstab: error: {str(where)[:200]}{': ' if where else ''}"
+              f"{exc.strerror or type(exc).__name__}", file=sys.stderr)
+        return EXIT_INPUT
