@@ -75,3 +75,13 @@ def test_command_line_refuses_an_alias_bomb_in_one_line(tmp_path):
         assert r.returncode == 2 and "aliases are not allowed" in r.stderr, command
         assert len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "c").exists()
+
+
+def test_duplicate_segment_names_are_refused():
+    from fem.flight.spec import VehicleSpec, default_vehicle_spec
+    from lvstab.schema import validate
+
+    spec = default_vehicle_spec().model_dump(mode="json")
+    spec["segments"][1]["name"] = spec["segments"][0]["name"]
+    with pytest.raises(InputError, match="segments: names must be unique"):
+        validate(VehicleSpec, spec)

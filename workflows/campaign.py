@@ -49,6 +49,7 @@ from workflows.manifest import read as read_manifest
 from workflows.manifest import status as campaign_status
 from workflows.manifest import update as update_manifest
 
+WINDOW_PER_WORKER = 4  # chunks in flight per worker (enough to keep each one busy)
 PACKAGES = ("lvstab", "torch", "numpy", "scipy", "pandas", "pyarrow", "dask", "distributed")
 
 
@@ -261,16 +262,32 @@ def _execute(campaign: Campaign, client, *, progress: bool,
         from workflows.cluster import warm_up
         warm_up(client)
     vehicle = client.scatter(campaign.vehicle, broadcast=True) if todo else None
-    futures = {}
-    for i in todo:
+    futures: dict = {}
+    queue = iter(todo)
+
+    def submit_next() -> object | None:
+        i = next(queue, None)
+        if i is None:
+            return None
         chunk = campaign.samples.iloc[campaign.chunk_rows(i)].reset_index(drop=True)
-        futures[client.submit(evaluate_chunk, vehicle, solver, mach, chunk, pure=False,
-                              key=f"chunk-{campaign.manifest['config_hash'][:12]}-{i}")] = i
+        future = client.submit(evaluate_chunk, vehicle, solver, mach, chunk, pure=False,
+                               key=f"chunk-{campaign.manifest['config_hash'][:12]}-{i}")
+        futures[future] = i
+        return future
+
+    # a bounded window of tasks in flight: the submitting process holds a few chunks
+    # per worker, not the whole campaign, however many samples it has
+    window = WINDOW_PER_WORKER * max(1, len(client.scheduler_info().get("workers", {})))
+    first = [f for f in (submit_next() for _ in range(window)) if f is not None]
+    running = as_completed(first, with_results=True)
     bar = tqdm(total=len(campaign.samples), initial=done_samples, unit="sample",
                desc="campaign", disable=not progress, smoothing=0.1)
     try:
-        for future, frame in as_completed(futures, with_results=True):
-            i = futures[future]
+        for future, frame in running:
+            i = futures.pop(future)
+            following = submit_next()
+            if following is not None:
+                running.add(following)
             part = campaign.part_path(i)
             try:
                 write_part(part, frame)

@@ -21,7 +21,7 @@ from uq.space import InputSpace
 
 class Design(Strict):
     method: Literal["mc", "lhs", "sobol"] = "lhs"
-    samples: int = Field(512, ge=1)
+    samples: int = Field(512, ge=1, le=10**8)  # parts on disk; the cluster sets the pace
     seed: int = Field(2026, ge=0)
 
 

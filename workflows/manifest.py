@@ -56,8 +56,13 @@ def read(path: str | Path) -> dict:
         raise StorageError(f"{path}: not a campaign directory (no manifest.json)")
     try:
         manifest = json.loads(manifest_path.read_text())
-        if not isinstance(manifest, dict) or not isinstance(manifest.get("n_chunks"), int):
+        if not isinstance(manifest, dict):
             raise ValueError("not a manifest")
+        n, chunk, n_chunks = (manifest.get(k) for k in ("n_samples", "chunk", "n_chunks"))
+        if manifest.get("format") == FORMAT and not (  # counts a reader loops over
+                all(isinstance(v, int) and not isinstance(v, bool) for v in (n, chunk, n_chunks))
+                and 1 <= n <= 10**8 and 1 <= chunk <= 4096 and n_chunks == -(-n // chunk)):
+            raise ValueError("its sample and chunk counts are inconsistent")
     except (OSError, ValueError) as exc:
         raise ManifestDamaged(f"{path}: manifest.json is damaged ({type(exc).__name__}); "
                               + REBUILD_HINT.format(path=path)) from None

@@ -94,6 +94,10 @@ class VehicleSpec(Strict):
     @model_validator(mode="after")
     def _burning_exist(self) -> "VehicleSpec":
         names = [s.name for s in self.segments]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:  # segments are referred to by name (burning segments, parameter paths)
+            raise ValueError(f"segments: names must be unique; {twice[0]!r} appears "
+                             f"{names.count(twice[0])} times")
         for name in self.motor.burning_segments:
             if name not in names:
                 raise ValueError(f"motor.burning_segments: no segment named {name!r}; "
@@ -104,7 +108,6 @@ class VehicleSpec(Strict):
         if not any(self.segments[i].propellant_fraction > 0 for i in burning):
             raise ValueError("motor.burning_segments: no propellant_fraction > 0 in them")
         return self
-
 
 
 

@@ -326,3 +326,31 @@ def test_integrity_checks_refuse_changed_inputs_and_mixed_parts(tmp_path, client
         (path / "results" / "part-00001.parquet").read_bytes())
     with pytest.raises(StorageError, match=r"damaged result parts: part-00000\.parquet"):
         open_campaign(path).results()
+
+
+def test_tasks_are_submitted_in_a_bounded_window(tmp_path, cluster, reference):
+    """Issue 16: the submitting process never holds the whole campaign in flight (10^7
+    samples were 625,000 tasks and 4.2 GB before a result); at most 4 chunks per worker
+    are submitted and not yet written, and the results are the same."""
+    from distributed import Client
+
+    from workflows.campaign import WINDOW_PER_WORKER
+
+    with Client(cluster) as c:
+        workers = len(c.scheduler_info()["workers"])
+        submitted, written = [], []
+        real_submit = c.submit
+
+        def counting_submit(*args, **kwargs):
+            submitted.append(len(submitted) - len(written))  # in flight before this one
+            return real_submit(*args, **kwargs)
+
+        c.submit = counting_submit
+        execute(create(small(16, 1), tmp_path / "w"), c, progress=False,
+                on_chunk=lambda i: written.append(i))
+    assert len(submitted) == 16 and max(submitted) <= WINDOW_PER_WORKER * workers
+    got = sorted_results(tmp_path / "w")
+    assert got["sample"].tolist() == reference["sample"].tolist()
+    # one sample per chunk here, four in the reference: the trajectories' batches differ,
+    # which moves onsets at the integrator's tolerance (1e-10) times the secant's gain
+    np.testing.assert_allclose(got["onset_mach"], reference["onset_mach"], rtol=0, atol=1e-7)

@@ -30,3 +30,44 @@ def test_ranges():
 def test_the_names_the_command_line_mirrors_are_the_library_s():
     """Mirrored so that --help imports no numerics; they must not drift."""
     assert PARAMETER_NAMES == NAMES and PRESETS == PRESET_NAMES
+
+
+@pytest.mark.parametrize("args", [
+    ["sweep", "--points", "0"], ["sweep", "--points", "100000000"],
+    ["thrust-sweep", "--speed", "1", "--points", "1"],
+    ["surrogate", "sobol", "DIR", "--samples", "1000000000"],
+    ["surrogate", "reliability", "DIR", "--samples", "10000000000"],
+    ["report", "DIR", "--verify", "0"], ["campaign", "run", "--out", "X", "--samples", "0"],
+    ["campaign", "run", "--out", "X", "--samples", "1000000000"],
+    ["reliability", "--method", "is", "--budget", "10000000"],
+    ["demo", "--workers", "100000"], ["eig", "CASE", "--reduced", "100000"],
+])
+def test_sizes_are_bounded_with_one_line(args):
+    """Issue 16, point 4: sizes that would allocate tens of GB are refused by the
+    parser, before anything is read or computed."""
+    from tests.workflows.test_cli import lvstab
+    r = lvstab(*args)
+    assert r.returncode == 2 and "expected an integer from" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_control_characters_never_reach_the_terminal_raw(tmp_path):
+    """Issue 16: a vehicle name with terminal escape sequences, and a path with a
+    newline in an error, are printed escaped (the error stays one line)."""
+    from tests.workflows.test_cli import lvstab
+    from workflows.cli.options import printable
+
+    assert printable("a\x1b[2Jb\x07\r") == "a\\x1b[2Jb\\x07\\r"
+    assert printable("x\ny", lines=False) == "x\\ny" and printable("x\ny") == "x\ny"
+    from fem.flight.spec import default_vehicle_spec
+    from lvstab.schema import dump_yaml
+    spec = default_vehicle_spec().model_dump(mode="json")
+    spec["name"] = "evil\x1b]0;owned\x07\x1b[2J"
+    vehicle = tmp_path / "v.yaml"
+    vehicle.write_text(dump_yaml(spec))
+    r = lvstab("vehicle", "show", "--vehicle", str(vehicle))
+    assert r.returncode == 0, r.stderr
+    assert "\x1b" not in r.stdout and "\x07" not in r.stdout and "evil\\x1b]0;owned" in r.stdout
+    bad = lvstab("eig", str(tmp_path / "no\nsuch\x1b[2J.yaml"))
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert "\x1b" not in bad.stderr

@@ -188,3 +188,17 @@ def test_a_failing_write_stops_the_run_leaves_nothing_partial_and_resume_complet
     monkeypatch.setattr(campaign_module, "write_part", real)
     assert lvstab("campaign", "resume", str(out), "--no-progress").returncode == 0
     pd.testing.assert_frame_equal(sorted_results(out), sorted_results(undamaged[0]))
+
+
+def test_damaged_manifest_counts_are_refused_not_looped_over(undamaged, tmp_path):
+    """Issue 16: `n_chunks: 1e12` in an edited manifest hung `status`."""
+    out = copy(undamaged, tmp_path)
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["n_chunks"] = 10**12
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    start = time.perf_counter()
+    r = lvstab("campaign", "status", str(out))
+    assert r.returncode == 2 and "manifest.json is damaged" in r.stderr
+    assert time.perf_counter() - start < 10
+    assert lvstab("campaign", "resume", str(out), "--no-progress").returncode == 0
+    pd.testing.assert_frame_equal(sorted_results(out), undamaged[1])

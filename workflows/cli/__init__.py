@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 
 from lvstab.errors import LvstabError
 from workflows.cli import campaign, cases, reliability, report, surrogate, vehicle
+from workflows.cli.options import printable
 
 EXIT_INPUT = 2
 AREAS = (cases, vehicle, campaign, surrogate, reliability, report)
@@ -49,13 +50,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()
         return code
     except LvstabError as exc:
-        print(f"lvstab: error: {exc}", file=sys.stderr)
+        print(f"lvstab: error: {printable(exc, lines=False)}", file=sys.stderr)
         return EXIT_INPUT
     except BrokenPipeError:  # output piped into `head` and the like: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except OSError as exc:  # a path that cannot be used: one line, not a traceback
         where = exc.filename if exc.filename is not None else ""
-        print(f"lvstab: error: {str(where)[:200]}{': ' if where else ''}"
-              f"{exc.strerror or type(exc).__name__}", file=sys.stderr)
+        print(printable(f"lvstab: error: {str(where)[:200]}{': ' if where else ''}"
+                        f"{exc.strerror or type(exc).__name__}", lines=False), file=sys.stderr)
         return EXIT_INPUT

@@ -2,7 +2,14 @@
 
 import argparse
 
-from workflows.cli.options import cluster_kwargs, cluster_options, json_option, print_json
+from workflows.cli.options import (
+    MAX_SAMPLES,
+    bounded,
+    cluster_kwargs,
+    cluster_options,
+    json_option,
+    print_json,
+)
 
 
 def register(sub) -> None:
@@ -11,9 +18,9 @@ def register(sub) -> None:
     p = csub.add_parser("run", help="draw the samples and compute their onset Mach")
     p.add_argument("config", nargs="?", help="campaign YAML; default: the built-in campaign")
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--samples", type=int)
+    p.add_argument("--samples", type=bounded(1, MAX_SAMPLES))
     p.add_argument("--seed", type=int)
-    p.add_argument("--chunk", type=int, help="samples per task (default 16)")
+    p.add_argument("--chunk", type=bounded(1, 4096), help="samples per task (default 16)")
     p.add_argument("--gradients", action="store_true", default=None,
                    help="also store dM*/dtheta per sample (columns d_onset_d_<name>)")
     cluster_options(p, dashboard=True, progress=True)

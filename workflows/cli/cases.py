@@ -2,15 +2,16 @@
 
 import argparse
 
-from workflows.cli.options import json_option, pairs, parse_range, print_json
+from workflows.cli.options import bounded, json_option, pairs, parse_range, print_json
 
 
 def register(sub) -> None:
     p = sub.add_parser("eig", help="state-space eigenvalues of a case file, by modulus")
     p.add_argument("case", help="case YAML file (docs/case-format.md)")
     json_option(p)
-    p.add_argument("--count", type=int, default=20, help="rows to print (table only)")
-    p.add_argument("--reduced", type=int, default=None, metavar="K",
+    p.add_argument("--count", type=bounded(1, 100_000), default=20,
+                   help="rows to print (table only)")
+    p.add_argument("--reduced", type=bounded(1, 1000), default=None, metavar="K",
                    help="solve in the first K undamped stationary modes, with the "
                         "truncation correction and its error estimate")
     p.set_defaults(func=eig)

@@ -16,6 +16,31 @@ PARAMETER_NAMES = ("stiffness_scale", "normal_force_scale", "nose_drag_scale",
                    "friction_scale", "chamber_pressure")  # fem.flight.parameters.NAMES
 
 
+MAX_SAMPLES = 10**8  # a campaign's samples (written in parts; the cluster sets the pace)
+MAX_SURROGATE_SAMPLES = 10**7  # surrogate samples of one estimate (0.4 GB of inputs)
+
+
+def bounded(low: int, high: int):
+    """An argparse ``type``: an integer in ``low..high`` (else one line, exit 2)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text[:40]!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected an integer from {low} to {high}, "
+                                             f"got {value}")
+        return value
+    return parse
+
+
+def printable(text: object, *, lines: bool = True) -> str:
+    """``text`` for a terminal: control characters (escape sequences, carriage
+    returns, bells; newlines too unless ``lines``) shown as escapes, never sent raw."""
+    keep = "\n\t" if lines else ""
+    return "".join(c if c.isprintable() or c in keep else repr(c)[1:-1] for c in str(text))
+
+
 def print_json(data: object) -> None:
     print(json.dumps(data, indent=2))
 
@@ -80,7 +105,8 @@ def vehicle_options(p: argparse.ArgumentParser) -> None:
 def cluster_options(p: argparse.ArgumentParser, *, dashboard: bool = False,
                     progress: bool = False) -> None:
     """``--workers``, ``--scheduler`` (and optionally ``--dashboard``, ``--no-progress``)."""
-    p.add_argument("--workers", type=int, default=2, help="local dask workers (default 2)")
+    p.add_argument("--workers", type=bounded(1, 4096), default=2,
+                   help="local dask workers (default 2; at most 2 per CPU)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing dask scheduler, e.g. tls://10.0.0.5:8786")
     p.add_argument("--security", metavar="FILE.yaml",

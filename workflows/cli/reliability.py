@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from workflows.cli.options import cluster_kwargs, cluster_options, json_option, print_json
+from workflows.cli.options import bounded, cluster_kwargs, cluster_options, json_option, print_json
 
 EXIT_NOT_CONVERGED = 1
 METHODS = ("form", "sorm", "is", "subset", "mc")  # workflows.rare_events.METHODS
@@ -19,7 +19,7 @@ def register(sub) -> None:
                         "trained); default: the built-in campaign")
     p.add_argument("--method", required=True, choices=METHODS)
     p.add_argument("--m-req", type=float, metavar="M", help="default: the campaign's m_req")
-    p.add_argument("--budget", type=int, metavar="N",
+    p.add_argument("--budget", type=bounded(1, 10**6), metavar="N",
                    help="FE onsets allowed (default form 50, sorm 100, is 2000, subset 4000, "
                         "mc 10000)")
     p.add_argument("--seed", type=int, metavar="S",

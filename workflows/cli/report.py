@@ -3,21 +3,30 @@
 import argparse
 import sys
 
-from workflows.cli.options import cluster_kwargs, cluster_options, json_option, print_json
+from workflows.cli.options import (
+    MAX_SURROGATE_SAMPLES,
+    bounded,
+    cluster_kwargs,
+    cluster_options,
+    json_option,
+    print_json,
+)
 
 
 def register(sub) -> None:
     p = sub.add_parser("report", help="reliability report: DIR/report/index.html")
     p.add_argument("dir", help="campaign directory")
-    p.add_argument("--samples", type=int, default=10**6, help="surrogate samples")
-    p.add_argument("--verify", type=int, default=256, help="FE runs in the uncertain band")
+    p.add_argument("--samples", type=bounded(1000, MAX_SURROGATE_SAMPLES), default=10**6,
+                   help="surrogate samples")
+    p.add_argument("--verify", type=bounded(1, 10_000), default=256,
+                   help="FE runs in the uncertain band")
     cluster_options(p)
     p.set_defaults(func=report)
 
     p = sub.add_parser("demo", help="the main job on the built-in defaults")
     p.add_argument("--out", default="runs/default", metavar="DIR")
-    p.add_argument("--samples", type=int, help="scale the default 512 samples")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--samples", type=bounded(8, 10**6), help="scale the default 512 samples")
+    p.add_argument("--workers", type=bounded(1, 4096), default=2)
     json_option(p)
     p.set_defaults(func=demo)
 

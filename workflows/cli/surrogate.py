@@ -6,6 +6,8 @@ import sys
 
 from lvstab.errors import InputError
 from workflows.cli.options import (
+    MAX_SURROGATE_SAMPLES,
+    bounded,
     cluster_kwargs,
     cluster_options,
     json_option,
@@ -33,7 +35,7 @@ def register(sub) -> None:
     p = ssub.add_parser("refine", help="active learning: FE runs where it is unsure")
     p.add_argument("dir", help="campaign directory")
     p.add_argument("--model", metavar="MODEL")
-    p.add_argument("--budget", type=int, required=True, metavar="N")
+    p.add_argument("--budget", type=bounded(1, 100_000), required=True, metavar="N")
     cluster_options(p)
     json_option(p)
     p.set_defaults(func=refine)
@@ -41,15 +43,16 @@ def register(sub) -> None:
                         help="failure probability from 10^6 surrogate samples, verified by FE")
     p.add_argument("dir", help="campaign directory")
     p.add_argument("--model", metavar="MODEL")
-    p.add_argument("--samples", type=int, default=10**6)
-    p.add_argument("--verify", type=int, default=256, help="FE runs in the band")
+    p.add_argument("--samples", type=bounded(1000, MAX_SURROGATE_SAMPLES), default=10**6)
+    p.add_argument("--verify", type=bounded(1, 10_000), default=256,
+                   help="FE runs in the band")
     cluster_options(p)
     json_option(p)
     p.set_defaults(func=reliability)
     p = ssub.add_parser("sobol", help="first and total order Sobol indices (SALib)")
     p.add_argument("dir", help="campaign directory")
     p.add_argument("--model", metavar="MODEL")
-    p.add_argument("--samples", type=int, default=8192)
+    p.add_argument("--samples", type=bounded(64, 2**20), default=8192)
     json_option(p)
     p.set_defaults(func=sobol)
 

@@ -4,9 +4,11 @@
 import argparse
 
 from workflows.cli.options import (
+    bounded,
     parse_profile,
     parse_range,
     print_json,
+    printable,
     vehicle_and_params,
     vehicle_options,
 )
@@ -22,7 +24,8 @@ def register(sub) -> None:
     p = sub.add_parser("sweep", help="Mach sweep along the trajectory at maximum thrust")
     vehicle_options(p)
     p.add_argument("--mach", default="0.05:2.8", metavar="A:B")
-    p.add_argument("--points", type=int, default=111, help="sweep points for the branches")
+    p.add_argument("--points", type=bounded(2, 10_000), default=111,
+                   help="sweep points for the branches")
     p.add_argument("--method", choices=("full", "reduced"), default="full",
                    help="eigen-solver of the onset search")
     p.add_argument("--pc-profile", metavar="M:RATIO,...",
@@ -45,7 +48,7 @@ def register(sub) -> None:
     vehicle_options(p)  # of --set, only stiffness_scale matters: aero off, thrust swept
     p.add_argument("--speed", type=float, required=True, metavar="C", help="m/s")
     p.add_argument("--q", default="0:12", metavar="A:B", help="range of Q/pi^2")
-    p.add_argument("--points", type=int, default=61)
+    p.add_argument("--points", type=bounded(2, 10_000), default=61)
     p.add_argument("--plot", metavar="FILE.png")
     p.set_defaults(func=thrust_sweep)
 
@@ -73,11 +76,11 @@ def show(args: argparse.Namespace) -> None:
             ("cone half angle", f"{s.cone_half_angle_deg:.2f} deg"),
             ("damping ratio", f"{s.damping_ratio:.5f}"), ("model form", s.model["name"])]
     for name, value in rows:
-        print(f"{name:<20} {value}")
+        print(f"{name:<20} {printable(value)}")
     if s.assumptions:
         print("assumptions:")
         for line in s.assumptions:
-            print(f"  - {line}")
+            print(f"  - {printable(line)}")
 
 
 def format_onset(o: dict) -> str:
