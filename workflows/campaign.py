@@ -192,7 +192,7 @@ def new_manifest(path: Path, config: CampaignConfig, vehicle: dict, n: int, *,
         "n_samples": n, "chunk": config.solver.chunk,
         "n_chunks": -(-n // config.solver.chunk), "parameters": config.names,
         "created": created or now(), "versions": _versions(),
-        "status": "created", "parts": {},
+        "status": "created",  # part records: results/records.jsonl
     }
 
 

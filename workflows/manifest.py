@@ -1,20 +1,22 @@
 """A campaign directory's manifest, and its status from the manifest alone.
 
 ``manifest.json`` records what produced the campaign (hashes of its config, vehicle
-and samples files, seed, design, package versions) and, per result part as it is
-written, the part's SHA-256, row count, sample range and failed solves. Reading the
+and samples files, seed, design, package versions); ``results/records.jsonl`` gets
+one line per result part as it is written: the part's SHA-256, row count, sample
+range and failed solves. Reading the
 status needs no more than that and the files' hashes: no PyTorch, no pandas, no
 parquet reader (``lvstab campaign status`` answers in a fraction of a second).
 """
 
 import hashlib
 import json
+import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from lvstab.errors import StorageError
-from lvstab.storage import write_json
+from lvstab.storage import atomic_path, write_json
 
 FORMAT = 3  # 3: per-part records and file hashes in the manifest
 INPUTS = ("config.yaml", "vehicle.yaml", "samples.parquet")
@@ -82,31 +84,71 @@ def update(path: str | Path, **changes: object) -> dict:
     return manifest
 
 
+RECORDS = "records.jsonl"  # in results/: one line per part written, appended
+
+
+def records(path: str | Path, manifest: dict | None = None) -> dict[str, dict]:
+    """The part records by chunk index (as a string): those of a format-3 manifest
+    that kept them inside, then the append-only ``results/records.jsonl`` (a later
+    line for a part wins; a torn last line, from a process killed while appending,
+    is skipped, so that part counts as unverified and is recomputed)."""
+    out = dict((manifest or {}).get("parts", {}))
+    log = Path(path) / "results" / RECORDS
+    if log.is_file():
+        for line in log.read_text(errors="replace").splitlines():
+            try:
+                record = json.loads(line)
+                out[str(int(record["index"]))] = record
+            except (ValueError, KeyError, TypeError):
+                continue
+    return out
+
+
 def record_part(path: str | Path, index: int, *, rows: int, first: int, last: int,
                 errors: int) -> None:
-    """Note a result part as written: its hash, rows, sample range and failed solves."""
+    """Note a result part as written: its hash, rows, sample range and failed solves.
+
+    One line appended to ``results/records.jsonl`` (and flushed to disk), so noting a
+    part costs the same however many came before it: a campaign of 10^7 samples is
+    limited by its cluster, not by rewriting a growing manifest.
+    """
     path = Path(path)
-    manifest = read(path)
     part = path / "results" / part_name(index)
-    manifest.setdefault("parts", {})[str(index)] = {
-        "file": part_name(index), "sha256": file_digest(part), "rows": rows,
-        "first_sample": first, "last_sample": last, "errors": errors}
-    manifest["updated"] = now()
-    write_json(path / "manifest.json", manifest)
+    record = {"index": int(index), "file": part_name(index), "sha256": file_digest(part),
+              "rows": int(rows), "first_sample": int(first), "last_sample": int(last),
+              "errors": int(errors)}
+    with open(path / "results" / RECORDS, "a") as log:
+        log.write(json.dumps(record) + "\n")
+        log.flush()
+        os.fsync(log.fileno())
+
+
+def forget_parts(path: str | Path, indices: list[int]) -> None:
+    """Drop the records of parts set aside (the log rewritten atomically)."""
+    path, drop = Path(path), {str(i) for i in indices}
+    manifest = read(path)
+    keep = {k: v for k, v in records(path, manifest).items() if k not in drop}
+    if "parts" in manifest:  # a format-3 manifest's own records move to the log
+        manifest.pop("parts")
+        write_json(path / "manifest.json", manifest)
+    with atomic_path(path / "results" / RECORDS) as tmp:
+        tmp.write_text("".join(json.dumps({**r, "index": int(k)}) + "\n"
+                               for k, r in sorted(keep.items(), key=lambda kv: int(kv[0]))))
 
 
 def part_problems(path: str | Path, manifest: dict) -> dict[int, str]:
     """The present result parts that do not verify, by chunk index, with the reason:
     no record in the manifest (written by a run that stopped before noting it), or
     bytes that are not those recorded (truncated, changed, copied from elsewhere)."""
-    path, records, out = Path(path), manifest.get("parts", {}), {}
+    path, out = Path(path), {}
+    known = records(path, manifest)
     for i in range(int(manifest["n_chunks"])):
         part = path / "results" / part_name(i)
         if not part.is_file():
             continue
-        record = records.get(str(i))
+        record = known.get(str(i))
         if record is None:
-            out[i] = "not recorded in the manifest"
+            out[i] = "not recorded"
         elif file_digest(part) != record.get("sha256"):
             out[i] = "its bytes are not those recorded (SHA-256 differs)"
     return out
@@ -165,7 +207,7 @@ def status(path: str | Path) -> CampaignStatus:
     files = m.get("files", {})
     changed = [name for name in INPUTS
                if not (path / name).is_file() or file_digest(path / name) != files.get(name)]
-    records = m.get("parts", {})
+    known = records(path, m)
     problems = part_problems(path, m)
     missing, damaged, unverified = [], [], []
     computed = errors = 0
@@ -174,10 +216,10 @@ def status(path: str | Path) -> CampaignStatus:
         if not (path / "results" / name).is_file():
             missing.append(name)
         elif i in problems:
-            (unverified if str(i) not in records else damaged).append(name)
+            (unverified if str(i) not in known else damaged).append(name)
         else:
-            computed += int(records[str(i)]["rows"])
-            errors += int(records[str(i)]["errors"])
+            computed += int(known[str(i)]["rows"])
+            errors += int(known[str(i)]["errors"])
     n_missing = len(missing) + len(damaged) + len(unverified)
     state = ("complete" if n_missing == 0 else
              "not started" if len(missing) == int(m["n_chunks"]) else "incomplete")

@@ -30,7 +30,14 @@ from lvstab.storage import write_json
 from workflows.campaign import Campaign, new_manifest, open_campaign
 from workflows.columns import result_columns
 from workflows.config import CampaignConfig
-from workflows.manifest import ManifestDamaged, part_name, part_problems, record_part
+from workflows.manifest import (
+    RECORDS,
+    ManifestDamaged,
+    forget_parts,
+    part_name,
+    part_problems,
+    record_part,
+)
 from workflows.manifest import read as read_manifest
 
 DAMAGED = "damaged"
@@ -58,10 +65,10 @@ def repair(path: str | Path) -> Campaign:
         manifest = read_manifest(path)
     except ManifestDamaged:
         manifest = rebuild_manifest(path)
-    for index in part_problems(path, manifest):
+    damaged = list(part_problems(path, manifest))
+    for index in damaged:
         set_aside(path, index)
-        manifest.get("parts", {}).pop(str(index), None)
-    write_json(path / "manifest.json", manifest)
+    forget_parts(path, damaged)
     return open_campaign(path)
 
 
@@ -91,7 +98,10 @@ def rebuild_manifest(path: Path) -> dict:
     manifest = new_manifest(path, config, vehicle, len(samples),
                             created=f"unknown (manifest rebuilt {time.strftime('%Y-%m-%d')})")
     manifest["status"] = "incomplete"
+    manifest.pop("parts", None)
     write_json(path / "manifest.json", manifest)
+    (path / "results").mkdir(exist_ok=True)
+    (path / "results" / RECORDS).unlink(missing_ok=True)  # every record made again below
     columns = list(result_columns(config.solver.gradients))
     chunk = manifest["chunk"]
     for i in range(manifest["n_chunks"]):

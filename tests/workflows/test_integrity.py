@@ -183,7 +183,8 @@ def test_a_failing_write_stops_the_run_leaves_nothing_partial_and_resume_complet
     assert calls[1] in message and "No space left on device" in message
     assert "campaign resume" in message and "\n" not in message
     names = sorted(p.name for p in (out / "results").iterdir())
-    assert len(names) == 1 and not any(n.startswith(".") for n in names)  # no partial part
+    parts = [n for n in names if n.endswith(".parquet")]  # the first part to arrive
+    assert len(parts) == 1 and names == [*parts, "records.jsonl"]  # nothing partial
     assert open_campaign(out).damaged() == {}
     monkeypatch.setattr(campaign_module, "write_part", real)
     assert lvstab("campaign", "resume", str(out), "--no-progress").returncode == 0
@@ -200,5 +201,25 @@ def test_damaged_manifest_counts_are_refused_not_looped_over(undamaged, tmp_path
     r = lvstab("campaign", "status", str(out))
     assert r.returncode == 2 and "manifest.json is damaged" in r.stderr
     assert time.perf_counter() - start < 10
+    assert lvstab("campaign", "resume", str(out), "--no-progress").returncode == 0
+    pd.testing.assert_frame_equal(sorted_results(out), undamaged[1])
+
+
+def test_a_torn_record_counts_as_unverified_and_noting_a_part_leaves_the_manifest(
+        undamaged, tmp_path):
+    """A writer killed while appending leaves a torn last line: that part is not
+    verified and resume recomputes it. Noting a part appends one line and does not
+    rewrite the manifest (its cost does not grow with the campaign)."""
+    from workflows.manifest import record_part
+
+    out = copy(undamaged, tmp_path)
+    log = out / "results" / "records.jsonl"
+    lines = log.read_text().splitlines()
+    log.write_text("\n".join(lines[:-1]) + "\n" + lines[-1][: len(lines[-1]) // 2])
+    status = json.loads(lvstab("campaign", "status", str(out), "--json").stdout)
+    assert len(status["unverified"]) == 1
+    stamp = (out / "manifest.json").stat().st_mtime_ns
+    record_part(out, 0, rows=4, first=0, last=3, errors=0)
+    assert (out / "manifest.json").stat().st_mtime_ns == stamp
     assert lvstab("campaign", "resume", str(out), "--no-progress").returncode == 0
     pd.testing.assert_frame_equal(sorted_results(out), undamaged[1])
