@@ -44,20 +44,6 @@ def small(samples: int = 16, chunk: int = 4, **changes) -> CampaignConfig:
 
 
 @pytest.fixture(scope="module")
-def cluster():
-    """The same cluster the command line starts (2 workers), in-process."""
-    with local_cluster(2) as c:
-        yield c
-
-
-@pytest.fixture
-def client(cluster):
-    from distributed import Client
-    with Client(cluster) as c:
-        yield c
-
-
-@pytest.fixture(scope="module")
 def reference(cluster, tmp_path_factory):
     """An uninterrupted run of the small campaign on the two-worker cluster."""
     from distributed import Client

@@ -138,7 +138,7 @@ def test_missing_file():
 
 @pytest.mark.parametrize(("args", "message"), [
     (("campaign", "run", "--out", "x", "--samples", "abc"),
-     "lvstab: error: campaign run: argument --samples: invalid int value: 'abc'"),
+     "lvstab: error: campaign run: argument --samples: expected an integer, got 'abc'"),
     (("critical", "c.yaml", "--vary", "mass", "--range", "1:2"),
      "lvstab: error: critical: argument --vary: invalid choice: 'mass'"),
     (("frobnicate",), "lvstab: error: argument command: invalid choice: 'frobnicate'"),

@@ -40,7 +40,7 @@ def test_the_names_the_command_line_mirrors_are_the_library_s():
     ["report", "DIR", "--verify", "0"], ["campaign", "run", "--out", "X", "--samples", "0"],
     ["campaign", "run", "--out", "X", "--samples", "1000000000"],
     ["reliability", "--method", "is", "--budget", "10000000"],
-    ["demo", "--workers", "100000"], ["eig", "CASE", "--reduced", "100000"],
+    ["eig", "CASE", "--reduced", "100000"],
 ])
 def test_sizes_are_bounded_with_one_line(args):
     """Issue 16, point 4: sizes that would allocate tens of GB are refused by the

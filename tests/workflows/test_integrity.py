@@ -15,20 +15,6 @@ from lvstab.storage import directory_lock
 from tests.workflows.test_campaign import ROOT, small, sorted_results
 from tests.workflows.test_cli import lvstab
 from workflows.campaign import create, execute, open_campaign, resume
-from workflows.cluster import local_cluster
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    with local_cluster(2) as c:
-        yield c
-
-
-@pytest.fixture
-def client(cluster):
-    from distributed import Client
-    with Client(cluster) as c:
-        yield c
 
 
 @pytest.fixture(scope="module")

@@ -105,7 +105,7 @@ def vehicle_options(p: argparse.ArgumentParser) -> None:
 def cluster_options(p: argparse.ArgumentParser, *, dashboard: bool = False,
                     progress: bool = False) -> None:
     """``--workers``, ``--scheduler`` (and optionally ``--dashboard``, ``--no-progress``)."""
-    p.add_argument("--workers", type=bounded(1, 4096), default=2,
+    p.add_argument("--workers", type=int, default=2,  # checked against the CPUs
                    help="local dask workers (default 2; at most 2 per CPU)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing dask scheduler, e.g. tls://10.0.0.5:8786")

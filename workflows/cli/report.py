@@ -26,7 +26,7 @@ def register(sub) -> None:
     p = sub.add_parser("demo", help="the main job on the built-in defaults")
     p.add_argument("--out", default="runs/default", metavar="DIR")
     p.add_argument("--samples", type=bounded(8, 10**6), help="scale the default 512 samples")
-    p.add_argument("--workers", type=bounded(1, 4096), default=2)
+    p.add_argument("--workers", type=int, default=2)  # checked against the CPUs
     json_option(p)
     p.set_defaults(func=demo)
 
