@@ -85,3 +85,21 @@ def test_duplicate_segment_names_are_refused():
     spec["segments"][1]["name"] = spec["segments"][0]["name"]
     with pytest.raises(InputError, match="segments: names must be unique"):
         validate(VehicleSpec, spec)
+
+
+def test_a_lognormal_with_an_absurd_spread_is_one_line(tmp_path):
+    """Issue 16: `std: 1e300` overflowed into a traceback."""
+    from tests.workflows.test_campaign import SECTION_11
+    config = tmp_path / "c.yaml"
+    config.write_text(SECTION_11.replace("std: 2.45e5", "std: 1.0e+300"))
+    r = lvstab("campaign", "run", str(config), "--out", str(tmp_path / "c"))
+    assert r.returncode == 2 and "std: expected at most 1000 times the mean" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "c").exists()
+
+
+def test_a_name_near_the_file_system_limit_is_written_atomically(tmp_path):
+    """Issue 16: a 250-character name failed (the temporary name beside it was longer)."""
+    from lvstab.storage import write_json
+    target = tmp_path / ("r" * 245 + ".json")
+    write_json(target, {"a": 1})
+    assert target.read_text().strip().startswith("{") and len(list(tmp_path.iterdir())) == 1

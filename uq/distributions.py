@@ -44,6 +44,15 @@ class LogNormal(Strict):
     mean: float = Field(gt=0)
     std: float = Field(gt=0)
 
+    @model_validator(mode="after")
+    def _moderate_spread(self) -> "LogNormal":
+        # std / mean beyond 1e3 means a log-standard deviation above 3.7: no physical
+        # parameter, and (std / mean)^2 overflows long before 1e300
+        if not self.std / self.mean <= 1e3:
+            raise ValueError(f"std: expected at most 1000 times the mean, got {self.std:.3g} "
+                             f"for mean {self.mean:.3g}")
+        return self
+
     def frozen(self) -> Frozen:
         """The distribution as a frozen ``scipy.stats`` object."""
         sigma2 = np.log1p((self.std / self.mean) ** 2)
