@@ -25,22 +25,34 @@ def test_the_cluster_speaks_tls_and_the_campaigns_client_gets_in(cluster):
         assert client.submit(sum, [1, 2]).result() == 3
 
 
-@pytest.mark.parametrize("how", ["plain tcp", "tls without credentials",
-                                 "tls with other credentials"])
-def test_a_client_without_the_clusters_credentials_is_refused(cluster, how):
-    """What another local user can try with the port from /proc/net/tcp."""
-    from distributed import Client
-    from distributed.security import Security
+INTRUDER = """
+import sys
+from distributed import Client
+from distributed.security import Security
+address, how = sys.argv[1], sys.argv[2]
+kwargs = {"security": Security.temporary()} if how == "other" else {}
+if how == "tcp":
+    address = address.replace("tls://", "tcp://")
+try:
+    client = Client(address, timeout="5s", **kwargs)
+except Exception as exc:
+    print("refused:", type(exc).__name__)
+    sys.exit(3)
+print("connected:", client.run_on_scheduler(lambda: "ran on the scheduler"))
+"""
 
-    address = cluster.scheduler_address
-    kwargs = {}
-    if how == "plain tcp":
-        address = address.replace("tls://", "tcp://")
-    elif how == "tls with other credentials":
-        kwargs["security"] = Security.temporary()
-    with pytest.raises((OSError, TypeError, ValueError)):
-        client = Client(address, timeout="3s", **kwargs)
-        client.close()  # pragma: no cover - reached only if the connection succeeded
+
+@pytest.mark.parametrize("how", ["tcp", "none", "other"])
+def test_a_client_without_the_clusters_credentials_is_refused(cluster, how):
+    """What another local user can try with the port from /proc/net/tcp, in a process
+    of its own: plain TCP, TLS without credentials, TLS with credentials of its own."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", INTRUDER, cluster.scheduler_address, how],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 3 and "refused:" in r.stdout, (r.stdout, r.stderr[-500:])
+    assert "ran on the scheduler" not in r.stdout
 
 
 def test_no_http_routes_without_the_dashboard(cluster):
