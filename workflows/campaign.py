@@ -177,6 +177,7 @@ def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+    del samples  # before reading them back: one copy in memory, not two (10^7 samples)
     return open_campaign(out)
 
 
