@@ -212,7 +212,7 @@ class Form:
 
 
 def form(g: LimitState, *, start: np.ndarray | None = None, tol: float = 1e-3,
-         max_iterations: int = 50) -> Form:
+         max_iterations: int = 50, max_calls: int | None = None) -> Form:
     """The design point: the point of ``g = 0`` nearest the origin.
 
     Parameters
@@ -226,6 +226,9 @@ def form(g: LimitState, *, start: np.ndarray | None = None, tol: float = 1e-3,
         |u|`` (the iterate on the limit state and parallel to its normal).
     max_iterations : int
         Iterates before :class:`NotConverged` is raised (with the last one).
+    max_calls : int, optional
+        Limit-state evaluations allowed (line-search trials included); the search
+        stops with :class:`NotConverged` rather than exceed them.
 
     Returns
     -------
@@ -254,6 +257,10 @@ def form(g: LimitState, *, start: np.ndarray | None = None, tol: float = 1e-3,
         slope = (u + c * np.sign(value) * grad).dot(direction)
         step = 1.0
         for _ in range(12):  # Armijo: halve until the merit falls enough
+            if max_calls is not None and g.calls - calls0 >= max_calls:
+                raise NotConverged(f"FORM: no convergence within {max_calls} limit-state "
+                                   f"evaluations (|g| = {abs(value):.3g}, last iterate "
+                                   f"{np.round(u, 4).tolist()})", u)
             trial = u + step * direction
             t_value, t_grad = (a[0] for a in g.with_gradient(trial[None]))
             if np.isfinite(t_value) and (0.5 * trial.dot(trial) + c * abs(t_value)

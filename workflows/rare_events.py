@@ -187,7 +187,7 @@ class Study:
                 except NotConverged:
                     start = None  # only a warm start: the FE search begins at the origin
             before = self.onsets.calls
-            self._form = form(self.g, start=start, max_iterations=max(budget // 2, 1))
+            self._form = form(self.g, start=start, max_calls=budget)
             self.form_fe = self.onsets.calls - before
         return self._form
 

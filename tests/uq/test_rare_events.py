@@ -237,3 +237,10 @@ def test_assisted_limit_state_verifies_the_band_and_only_the_band():
     exact = stats.norm.sf(4.0)
     assert abs(est.p_failure - exact) <= 3 * est.cov * est.p_failure
     assert 0 < g.verified == sum(calls) < g.calls  # rows far from the limit state: the model's
+
+
+def test_form_never_spends_more_than_its_budget():
+    g = parabolic(3.5, 0.5)
+    with pytest.raises(NotConverged, match="no convergence within 3 limit-state"):
+        form(g, start=np.array([2.0, 0.0]), max_calls=3)
+    assert g.calls <= 3
