@@ -27,7 +27,11 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parents[1]))  # the loop oracle lives in tests/
 
 import numpy as np
 import torch

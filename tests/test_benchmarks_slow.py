@@ -48,3 +48,12 @@ def test_reliability_targets():
     assert min(r["is_cov"], r["subset_cov"]) <= 0.10 and r["fe_calls"] <= 2000
     assert r["is_inside_reference"]
     assert 0.5 <= r["form_ratio"] <= 2 and 0.5 <= r["sorm_ratio"] <= 2
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "benchmarks").glob("*.py")))
+def test_every_benchmark_script_starts(name):
+    """Not slow: each script imports what it needs when run as `python benchmarks/X.py`
+    (the loop oracle moved to tests/ once and two scripts stopped starting unnoticed)."""
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / name), "--help"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert out.returncode == 0 and "usage" in out.stdout.lower(), out.stderr[-1000:]
