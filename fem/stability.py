@@ -384,6 +384,18 @@ def bisect(evaluate: BatchEvaluate, brackets: list[Bracket], xtol: float) -> Non
                 b.left, b.left_values = float(mid), v
 
 
+def critical_column(b: Bracket) -> int:
+    """The column of the bracket's critical branch.
+
+    The most unstable elastic branch at the right end (the most nearly unstable if
+    none is yet): the one :func:`locate` reports and :mod:`fem.flight.gradient`
+    differentiates.
+    """
+    unstable = b.elastic & (b.right_values.real > b.sigma_tol)
+    cols = np.flatnonzero(unstable if unstable.any() else b.elastic)
+    return int(cols[np.argmax(b.right_values.real[cols])])
+
+
 def locate(b: Bracket) -> Critical:
     """The crossing in a bracket, its type, mode and frequency.
 
@@ -391,9 +403,7 @@ def locate(b: Bracket) -> Critical:
     the right end (at the start with ``at_start``).
     """
     tol = b.sigma_tol
-    unstable = b.elastic & (b.right_values.real > tol)
-    cols = np.flatnonzero(unstable if unstable.any() else b.elastic)
-    col = int(cols[np.argmax(b.right_values.real[cols])])
+    col = critical_column(b)
     value = b.right_values[col]
     if b.at_start:
         where = b.left

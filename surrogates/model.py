@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from lvstab.errors import InputError, StorageError
-from lvstab.storage import atomic_path, write_json
+from lvstab.storage import atomic_path, file_digest, write_json
 from surrogates.domain import Domain
 from surrogates.inference import PARAMETERS, forward
 from uq.model import Z95
@@ -176,13 +176,12 @@ class OnsetSurrogate:
             with open(tmp, "wb") as f:
                 np.savez(f, **{k: np.asarray(v, dtype=np.float64) for k, v in
                                self.weights.items()})
-        digest = hashlib.sha256((path / "weights.npz").read_bytes()).hexdigest()
+        digest = file_digest(path / "weights.npz")
         w1 = self.weights["w1"]
         meta = {**self.metadata, "kind": KIND, "format": FORMAT, "domain": self.domain.as_dict(),
                 "y_mean": self.y_mean, "y_scale": self.y_scale, "calibration": self.calibration,
                 "members": int(w1.shape[0]), "hidden": int(w1.shape[2]),
                 "weights_sha256": digest}
-        meta.pop("model_sha256", None)
         meta = json.loads(json.dumps(meta, default=float))  # as the file will hold it
         meta["model_sha256"] = _model_digest(meta)
         write_json(path / "metadata.json", meta)
@@ -212,8 +211,7 @@ class OnsetSurrogate:
                                "damaged); retrain: lvstab surrogate train DIR")
         _check_metadata(path, meta)
         weights = path / "weights.npz"
-        if not weights.is_file() or hashlib.sha256(weights.read_bytes()).hexdigest() \
-                != meta.get("weights_sha256"):
+        if not weights.is_file() or file_digest(weights) != meta.get("weights_sha256"):
             raise StorageError(f"{path}: weights.npz is missing or does not match its "
                                "metadata (damaged or replaced)")
         try:

@@ -26,21 +26,19 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from fem.flight.spec import VehicleSpec, default_vehicle_spec, load_vehicle_spec
 from lvstab.errors import InputError, StorageError
 from lvstab.schema import dump_yaml, parse_yaml
-from lvstab.storage import atomic_path, directory_lock, write_json
+from lvstab.storage import atomic_path, directory_lock, file_digest, write_json
 from uq.estimators import Summary, convergence, summarise
-from workflows.columns import result_columns
+from workflows.columns import belongs, result_columns
 from workflows.config import CampaignConfig
 from workflows.manifest import (
     FORMAT,
     INPUTS,
     CampaignStatus,
     damage_message,
-    file_digest,
     now,
     part_problems,
     record_part,
@@ -130,9 +128,7 @@ class Campaign:
             if not part.is_file():
                 continue
             frame = pd.read_parquet(part)
-            expected = self.samples["sample"].to_numpy()[self.chunk_rows(i)]
-            if list(frame.columns) != columns or not np.array_equal(
-                    frame["sample"].to_numpy(), expected):
+            if not belongs(frame, columns, self.samples["sample"].to_numpy()[self.chunk_rows(i)]):
                 raise StorageError(f"{part}: not a part of chunk {i} of this campaign (its "
                                    "columns or samples differ); the directory is mixed with "
                                    "another campaign")
@@ -184,11 +180,12 @@ def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
 def new_manifest(path: Path, config: CampaignConfig, vehicle: dict, n: int, *,
                  created: str | None = None) -> dict:
     """The manifest of a campaign directory's inputs (no parts recorded yet)."""
+    files = {name: file_digest(path / name) for name in INPUTS}
     return {
         "format": FORMAT,
         "config_hash": config.digest(vehicle),
-        "samples_hash": file_digest(path / "samples.parquet"),
-        "files": {name: file_digest(path / name) for name in INPUTS},
+        "samples_hash": files["samples.parquet"],  # each input hashed once
+        "files": files,
         "seed": config.design.seed, "design": config.design.method,
         "n_samples": n, "chunk": config.solver.chunk,
         "n_chunks": -(-n // config.solver.chunk), "parameters": config.names,
@@ -209,18 +206,25 @@ def _umask() -> int:
     return mask
 
 
-def open_campaign(path: str | Path) -> Campaign:
-    """Open and check a campaign directory: complete, and unchanged since creation."""
-    path = Path(path)
-    manifest = read_manifest(path)
+def read_inputs(path: Path, problem: str) -> tuple[CampaignConfig, dict]:
+    """``config.yaml`` and ``vehicle.yaml`` of a campaign directory, validated; an
+    unreadable one is a :class:`StorageError` starting with ``problem``."""
     try:
         config = CampaignConfig.model_validate(parse_yaml(
             (path / "config.yaml").read_text(), "config.yaml"))
         vehicle = parse_yaml((path / "vehicle.yaml").read_text(), "vehicle.yaml")
         VehicleSpec.model_validate(vehicle)
-    except (OSError, ValueError, yaml.YAMLError) as exc:
-        raise StorageError(f"{path}: damaged campaign directory ({type(exc).__name__}: "
+    except (OSError, ValueError) as exc:  # parse_yaml's InputError is a ValueError
+        raise StorageError(f"{path}: {problem} ({type(exc).__name__}: "
                            f"{str(exc).splitlines()[0]})") from None
+    return config, vehicle
+
+
+def open_campaign(path: str | Path) -> Campaign:
+    """Open and check a campaign directory: complete, and unchanged since creation."""
+    path = Path(path)
+    manifest = read_manifest(path)
+    config, vehicle = read_inputs(path, "damaged campaign directory")
     if config.digest(vehicle) != manifest["config_hash"]:
         raise StorageError(f"{path}: config.yaml or vehicle.yaml changed since the campaign "
                            "was created; start a new campaign in another directory")
@@ -253,9 +257,7 @@ def _execute(campaign: Campaign, client, *, progress: bool,
     from workflows.evaluate import evaluate_chunk  # the kernel: PyTorch, only when computing
 
     todo = campaign.missing()
-    config = campaign.config
-    solver, mach = config.solver.model_dump(), config.mach.model_dump()
-    solver["model"] = None if config.model is None else config.model.model_dump()
+    solver, mach = campaign.config.task_settings()
     done_samples = len(campaign.samples) - sum(
         campaign.chunk_rows(i).stop - campaign.chunk_rows(i).start for i in todo)
     update_manifest(campaign.path, status="running")

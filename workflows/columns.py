@@ -1,5 +1,7 @@
 """The columns of a campaign's result parts (docs/campaign-format.md)."""
 
+import numpy as np
+
 from fem.flight.parameters import NAMES
 
 RESULT_COLUMNS = ("sample", *NAMES, "onset_mach", "onset_type", "censored", "at_start",
@@ -12,3 +14,15 @@ GRADIENT_COLUMNS = tuple(f"d_onset_d_{name}" for name in NAMES)  # with solver.g
 def result_columns(gradients: bool = False) -> tuple[str, ...]:
     """The columns of a part: :data:`RESULT_COLUMNS`, then the gradients if computed."""
     return RESULT_COLUMNS + (GRADIENT_COLUMNS if gradients else ())
+
+
+def onsets(results) -> np.ndarray:
+    """Onset Mach of result rows (a frame of these columns): censored +inf, failed NaN."""
+    onset = np.where(results["censored"], np.inf, results["onset_mach"].to_numpy(float))
+    return np.where(results["status"].eq("ok"), onset, np.nan)
+
+
+def belongs(frame, columns: list[str], samples: np.ndarray) -> bool:
+    """Whether a part's ``frame`` has the campaign's ``columns`` and exactly ``samples``."""
+    return list(frame.columns) == columns and np.array_equal(frame["sample"].to_numpy(),
+                                                             samples)

@@ -78,6 +78,13 @@ class CampaignConfig(Strict):
     def names(self) -> list[str]:
         return list(self.parameters)
 
+    def task_settings(self) -> tuple[dict, dict]:
+        """The solver and Mach range as the worker task takes them (the model form
+        under ``solver["model"]``: ``None`` for the vehicle file's own)."""
+        solver = self.solver.model_dump()
+        solver["model"] = None if self.model is None else self.model.model_dump()
+        return solver, self.mach.model_dump()
+
     def correlation_matrix(self) -> np.ndarray | None:
         return None if self.correlation is None else np.asarray(self.correlation, dtype=float)
 

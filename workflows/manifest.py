@@ -8,7 +8,6 @@ status needs no more than that and the files' hashes: no PyTorch, no pandas, no
 parquet reader (``lvstab campaign status`` answers in a fraction of a second).
 """
 
-import hashlib
 import json
 import os
 import time
@@ -16,23 +15,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from lvstab.errors import StorageError
-from lvstab.storage import atomic_path, write_json
+from lvstab.storage import atomic_path, file_digest, write_json
 
-FORMAT = 3  # 3: per-part records and file hashes in the manifest
+FORMAT = 3  # 3: input hashes in the manifest, part records (manifest or results/records.jsonl)
 INPUTS = ("config.yaml", "vehicle.yaml", "samples.parquet")
 
 
 def now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%S%z")
-
-
-def file_digest(path: Path) -> str:
-    """SHA-256 of a file's bytes, read in blocks."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def part_name(index: int) -> str:
@@ -68,8 +58,8 @@ def read(path: str | Path) -> dict:
     except (OSError, ValueError) as exc:
         raise ManifestDamaged(f"{path}: manifest.json is damaged ({type(exc).__name__}); "
                               + REBUILD_HINT.format(path=path)) from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        found = manifest.get("format") if isinstance(manifest, dict) else None
+    if manifest.get("format") != FORMAT:
+        found = manifest.get("format")
         raise StorageError(f"{path}: campaign format {found!r}, expected {FORMAT} (made by "
                            "another lvstab version; run the campaign again in a new "
                            "directory)")
@@ -136,12 +126,14 @@ def forget_parts(path: str | Path, indices: list[int]) -> None:
                                for k, r in sorted(keep.items(), key=lambda kv: int(kv[0]))))
 
 
-def part_problems(path: str | Path, manifest: dict) -> dict[int, str]:
+def part_problems(path: str | Path, manifest: dict,
+                  known: dict[str, dict] | None = None) -> dict[int, str]:
     """The present result parts that do not verify, by chunk index, with the reason:
-    no record in the manifest (written by a run that stopped before noting it), or
-    bytes that are not those recorded (truncated, changed, copied from elsewhere)."""
+    no record (written by a run that stopped before noting it), or bytes that are not
+    those recorded (truncated, changed, copied from elsewhere). ``known``: the
+    :func:`records`, if the caller has read them already."""
     path, out = Path(path), {}
-    known = records(path, manifest)
+    known = records(path, manifest) if known is None else known
     for i in range(int(manifest["n_chunks"])):
         part = path / "results" / part_name(i)
         if not part.is_file():
@@ -208,7 +200,7 @@ def status(path: str | Path) -> CampaignStatus:
     changed = [name for name in INPUTS
                if not (path / name).is_file() or file_digest(path / name) != files.get(name)]
     known = records(path, m)
-    problems = part_problems(path, m)
+    problems = part_problems(path, m, known)
     missing, damaged, unverified = [], [], []
     computed = errors = 0
     for i in range(int(m["n_chunks"])):

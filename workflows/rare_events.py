@@ -11,7 +11,7 @@ gradients are the onset's own (:mod:`fem.flight.gradient`) taken to ``u`` by the
 transform's Jacobian.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +27,12 @@ from uq.rare_events import (
     form,
     importance_sampling,
     monte_carlo,
+    physical_limit_state,
     sorm,
     subset_simulation,
 )
 from workflows.campaign import resolve_vehicle
+from workflows.columns import onsets as onsets_of
 from workflows.config import CampaignConfig
 from workflows.seeds import generator
 
@@ -48,9 +50,7 @@ class FiniteElementOnsets:
                  base: Path | None = None, vehicle: dict | None = None) -> None:
         self.config, self.client = config, client
         self.vehicle = vehicle if vehicle is not None else resolve_vehicle(config, base)
-        self.solver = config.solver.model_dump()
-        self.solver["model"] = None if config.model is None else config.model.model_dump()
-        self.mach = config.mach.model_dump()
+        self.solver, self.mach = config.task_settings()
         self.calls = 0
 
     def __call__(self, x: np.ndarray, *, gradients: bool = False) -> pd.DataFrame:
@@ -72,9 +72,7 @@ class FiniteElementOnsets:
 
     def onset(self, x: np.ndarray) -> np.ndarray:
         """Onset Mach per row: censored at +inf, failed solves NaN."""
-        r = self(x)
-        onset = np.where(r["censored"], np.inf, r["onset_mach"].to_numpy(float))
-        return np.where(r["status"].eq("ok"), onset, np.nan)
+        return onsets_of(self(x))
 
 
 def _margin(r: pd.DataFrame, m_req: float) -> np.ndarray:
@@ -85,19 +83,16 @@ def _margin(r: pd.DataFrame, m_req: float) -> np.ndarray:
 
 
 def fe_limit_state(onsets: FiniteElementOnsets, m_req: float) -> LimitState:
-    """``g(u)`` of the FE model, with its gradient."""
+    """``g(u)`` of the FE model, with its gradient (the onset's, in physical units;
+    :func:`uq.rare_events.physical_limit_state` takes both to standard normal space)."""
     space = onsets.config.space
     columns = [f"d_onset_d_{name}" for name in space.names]  # GRADIENT_COLUMNS' names
 
-    def values(u: np.ndarray) -> np.ndarray:
-        return _margin(onsets(space.from_standard_normal(u)), m_req)
+    def with_gradient(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r = onsets(x, gradients=True)
+        return _margin(r, m_req), r[columns].to_numpy(float)
 
-    def with_gradient(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        r = onsets(space.from_standard_normal(u), gradients=True)
-        grad_x = r[columns].to_numpy(float)
-        return _margin(r, m_req), np.einsum("nij,ni->nj", space.jacobian(u), grad_x)
-
-    return LimitState(values, space.dimension, with_gradient)
+    return physical_limit_state(space, lambda x: _margin(onsets(x), m_req), with_gradient)
 
 
 @dataclass(frozen=True)
@@ -118,7 +113,6 @@ class RareEventResult:
     n_surrogate: int
     m_req: float
     form: Estimate | None = None
-    details: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         """The JSON keys of ``lvstab reliability --json``."""
@@ -127,8 +121,7 @@ class RareEventResult:
                 "ci": None if e.ci is None else list(e.ci), "cov": e.cov, "beta": e.beta,
                 "design_point": self.design_point, "importance": self.importance,
                 "n_fe": self.n_fe, "n_surrogate": self.n_surrogate, "m_req": self.m_req,
-                "details": {**{k: v for k, v in e.details.items() if k != "importance"},
-                            **self.details}}
+                "details": {k: v for k, v in e.details.items() if k != "importance"}}
 
 
 def check_request(config: CampaignConfig, method: str, m_req: float, budget: int) -> None:
@@ -193,7 +186,7 @@ class Study:
 
     def run(self, method: str, budget: int | None = None) -> RareEventResult:
         """One method's estimate; ``budget``: FE onsets allowed (default :data:`BUDGET`)."""
-        budget = int(BUDGET[method] if budget is None else budget)
+        budget = int(BUDGET.get(method, 1) if budget is None else budget)
         check_request(self.config, method, self.m_req, budget)
         before = self.onsets.calls
         rng = generator(self.root, f"rare/{method}")
@@ -256,8 +249,6 @@ def reliability(config: CampaignConfig, method: str, client: object, *,
         ``n_fe`` counts every FE onset the method needed (FORM's included for SORM and
         importance sampling).
     """
-    m = float(config.m_req if m_req is None else m_req)
-    check_request(config, method, m, int(BUDGET.get(method, 1) if budget is None else budget))
-    study = Study(config, client, m_req=m, seed=seed, surrogate=surrogate, base=base,
+    study = Study(config, client, m_req=m_req, seed=seed, surrogate=surrogate, base=base,
                   vehicle=vehicle)
-    return study.run(method, budget)
+    return study.run(method, budget)  # checks the request before any FE run

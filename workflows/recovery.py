@@ -21,14 +21,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 
-from fem.flight.spec import VehicleSpec
 from lvstab.errors import StorageError
-from lvstab.schema import parse_yaml
 from lvstab.storage import write_json
-from workflows.campaign import Campaign, new_manifest, open_campaign
-from workflows.columns import result_columns
+from workflows.campaign import Campaign, new_manifest, open_campaign, read_inputs
+from workflows.columns import belongs, result_columns
 from workflows.config import CampaignConfig
 from workflows.manifest import (
     RECORDS,
@@ -73,16 +70,13 @@ def repair(path: str | Path) -> Campaign:
 
 
 def _inputs(path: Path) -> tuple[CampaignConfig, dict, pd.DataFrame]:
+    problem = "the manifest cannot be rebuilt: an input is missing or unreadable"
+    config, vehicle = read_inputs(path, problem)
     try:
-        config = CampaignConfig.model_validate(parse_yaml(
-            (path / "config.yaml").read_text(), "config.yaml"))
-        vehicle = parse_yaml((path / "vehicle.yaml").read_text(), "vehicle.yaml")
-        VehicleSpec.model_validate(vehicle)
         samples = pd.read_parquet(path / "samples.parquet")
-    except (OSError, ValueError, yaml.YAMLError) as exc:
-        raise StorageError(f"{path}: the manifest cannot be rebuilt: an input is missing or "
-                           f"unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})"
-                           ) from None
+    except (OSError, ValueError) as exc:
+        raise StorageError(f"{path}: {problem} ({type(exc).__name__}: "
+                           f"{str(exc).splitlines()[0]})") from None
     expected = ["sample", *config.names]
     if list(samples.columns) != expected or not np.array_equal(
             samples["sample"].to_numpy(), np.arange(len(samples))):
@@ -98,7 +92,6 @@ def rebuild_manifest(path: Path) -> dict:
     manifest = new_manifest(path, config, vehicle, len(samples),
                             created=f"unknown (manifest rebuilt {time.strftime('%Y-%m-%d')})")
     manifest["status"] = "incomplete"
-    manifest.pop("parts", None)
     write_json(path / "manifest.json", manifest)
     (path / "results").mkdir(exist_ok=True)
     (path / "results" / RECORDS).unlink(missing_ok=True)  # every record made again below
@@ -111,8 +104,7 @@ def rebuild_manifest(path: Path) -> dict:
         expected = samples["sample"].to_numpy()[i * chunk : (i + 1) * chunk]
         try:
             frame = pd.read_parquet(part)
-            ok = list(frame.columns) == columns and np.array_equal(
-                frame["sample"].to_numpy(), expected)
+            ok = belongs(frame, columns, expected)
         except Exception:
             ok = False
         if not ok:

@@ -21,6 +21,7 @@ from surrogates.refine import select
 from uq.estimators import clopper_pearson, failures
 from uq.reliability import VerifiedEstimate, surrogate_failure_probability
 from workflows.campaign import Campaign, create, execute, open_campaign
+from workflows.columns import onsets
 from workflows.seeds import stream
 
 
@@ -114,9 +115,7 @@ def fe_onsets(campaign: Campaign, name: str, x: np.ndarray, client) -> np.ndarra
         campaign.config, target, samples=frame, vehicle=campaign.vehicle)
     if sub.missing():
         sub = execute(sub, client, progress=False)
-    r = sub.results().sort_values("sample")
-    onset = np.where(r["censored"], np.inf, r["onset_mach"].to_numpy(float))
-    return np.where(r["status"].eq("ok"), onset, np.nan)
+    return onsets(sub.results().sort_values("sample"))
 
 
 @dataclass(frozen=True)

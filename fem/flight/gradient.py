@@ -32,18 +32,11 @@ import numpy as np
 from fem.flight.parameters import Parameters
 from fem.flight.states import trajectories
 from fem.flight.trajectory import PressureProfile, Trajectories
-from fem.stability import Bracket, match_batch
+from fem.stability import Bracket, critical_column, match_batch
 
 REL_STEP = 1e-4  # of each parameter's value
 MACH_STEP = 1e-4  # Mach
 NAMES = tuple(f.name for f in fields(Parameters))
-
-
-def critical_column(b: Bracket) -> int:
-    """The column of the bracket's critical branch (the one :func:`locate` reports)."""
-    unstable = b.elastic & (b.right_values.real > b.sigma_tol)
-    cols = np.flatnonzero(unstable if unstable.any() else b.elastic)
-    return int(cols[np.argmax(b.right_values.real[cols])])
 
 
 def _sigma(solver, p: Parameters, traj: Trajectories, rows: np.ndarray, mach: np.ndarray,
