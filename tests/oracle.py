@@ -167,7 +167,8 @@ def loop_onset(vehicle, params, mach: np.ndarray) -> dict:
         props = {"EI": mesh.element_values("EI") * scale, "rhoA": rhoA,
                  "rhoI": rhoA * vehicle.I2_over_A, "rhoA_dot": rhoA_dot,
                  "rhoI_dot": rhoA_dot * vehicle.I2_over_A}
-        one = type(state)(**{k: v[:, j : j + 1] for k, v in vars(state).items()})
+        one = type(state)(**{k: v if k == "fleet" else v[:, j : j + 1]
+                             for k, v in vars(state).items()})
         loads = {"c": state.speed[0, j], "cdot": state.acceleration[0, j],
                  "q": state.dynamic_pressure[0, j], "f_t": tail[0, j],
                  "f_s": state.nose_drag[0, j],

@@ -25,18 +25,15 @@ A sample without a crossing to differentiate (censored, unstable at the sweep's
 start, failed) gets NaN: undefined, never 0.
 """
 
-from dataclasses import fields
-
 import numpy as np
 
-from fem.flight.parameters import Parameters
+from fem.flight.parameters import NAMES, Parameters
 from fem.flight.states import trajectories
 from fem.flight.trajectory import PressureProfile, Trajectories
 from fem.stability import Bracket, critical_column, match_batch
 
 REL_STEP = 1e-4  # of each parameter's value
 MACH_STEP = 1e-4  # Mach
-NAMES = tuple(f.name for f in fields(Parameters))
 
 
 def _sigma(solver, p: Parameters, traj: Trajectories, rows: np.ndarray, mach: np.ndarray,
@@ -82,7 +79,8 @@ def onset_gradients(solver, p: Parameters, traj: Trajectories, brackets: list[Br
             for other in NAMES:
                 moved[other].append(values[other] + sign * h if other == name
                                     else values[other])
-    q = Parameters(**{name: np.concatenate(v) for name, v in moved.items()})
+    fleet = None if p.fleet is None else p.fleet.take(np.tile(rows, 2 * len(NAMES)))
+    q = Parameters(**{name: np.concatenate(v) for name, v in moved.items()}, fleet=fleet)
     q_traj = trajectories(solver.vehicle, q, profile=profile, max_mach=max_mach)
     n = rows.size
     at = np.minimum(np.tile(mach, 2 * len(NAMES)), q_traj.burnout_mach)

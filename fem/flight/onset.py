@@ -47,6 +47,7 @@ from fem.flight.trajectory import (
     constant_pressure,
     liftoff_acceleration,
 )
+from fem.flight.variants import STRUCTURE, Fleet, build_fleet
 from fem.flight.vehicle import Vehicle
 from fem.stability import (
     SIGMA_TOL,
@@ -120,8 +121,9 @@ class Solver:
     """Eigenvalues of flight states of one vehicle.
 
     ``method="reduced"``: the first ``k`` stationary modes of the vehicle at lift-off
-    (shared by every sample: scaling ``EI`` leaves the modes unchanged), the states'
-    matrices summed from fixed parts (:class:`fem.flight.reduced.ReducedFlight`), and
+    (shared by every sample: scaling ``EI`` leaves the modes unchanged; samples of a
+    ``fleet`` whose structure differs get their own, :meth:`ReducedFlight.of_fleet`), the
+    states' matrices summed from fixed parts (:class:`fem.flight.reduced.ReducedFlight`), and
     the truncation correction of every eigenvalue within ``band |lambda|`` of the
     imaginary axis (:func:`fem.eigen.near_axis_correction`). Only those can change
     their stability by the correction: with ``k = 16`` its estimate of the plain
@@ -131,11 +133,13 @@ class Solver:
     """
 
     def __init__(self, vehicle: Vehicle, method: str = "reduced", k: int = MODES,
-                 terms=ALL_TERMS, band: float = BAND):
+                 terms=ALL_TERMS, band: float = BAND, fleet: Fleet | None = None):
         if method not in ("reduced", "full"):
             raise InputError(f"method: expected reduced | full, got {method!r}")
         self.vehicle, self.method, self.terms, self.band = vehicle, method, terms, band
-        if method == "reduced":
+        if method == "reduced" and fleet is not None and fleet.varied & STRUCTURE:
+            self.flight = ReducedFlight.of_fleet(vehicle, fleet, k, terms)
+        elif method == "reduced":
             basis = ReducedBasis.of_beam(vehicle.mesh, Properties.of_mesh(vehicle.mesh), k)
             self.flight = ReducedFlight(vehicle, basis, terms)
 
@@ -156,9 +160,10 @@ class Solver:
             return eigenvalues(batch.system.matrices()).numpy()
         state = trajectory.at_mach(mach[:, None], rows)
         w = self.flight.weights(state, p.stiffness_scale[rows], p.normal_force_scale[rows])
-        reduced = self.flight.matrices(w)
+        sets = self.flight.sets(state)
+        reduced = self.flight.matrices(w, sets)
         values = sort_by_modulus(torch.linalg.eigvals(state_matrix(reduced)))
-        solution = near_axis_correction(reduced, self.flight.coupling(w), values,
+        solution = near_axis_correction(reduced, self.flight.coupling(w, sets), values,
                                         n_rigid=self.vehicle.mesh.n_rigid, band=self.band)
         return sort_by_modulus(solution.corrected).numpy()
 
@@ -186,9 +191,10 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
     """Elastic and rigid-body onset Mach of every sample of ``params``.
 
     A sample that cannot be computed (a parameter that is not a positive number, a
-    motor that cannot lift the vehicle, a burnout before ``mach_min``, a solve that
-    fails) is returned with ``status = "failed"`` and its reason; the others are
-    computed as if it were not there. Only the call's own arguments raise.
+    vehicle that its ``params.variants`` make invalid, a motor that cannot lift the
+    vehicle, a burnout before ``mach_min``, a solve that fails) is returned with
+    ``status = "failed"`` and its reason; the others are computed as if it were not
+    there. Only the call's own arguments raise (a path the vehicle has no field for).
 
     Parameters
     ----------
@@ -206,9 +212,11 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
         raise InputError(f"mach: expected 0 <= min < max, got {mach_min}:{mach_max}")
     if not (0 < w_min <= 0.1):
         raise InputError(f"w_min: expected a Mach step in (0, 0.1], got {w_min}")
-    solver = Solver(vehicle, method, k, terms)
-    p, message = params.screened(vehicle.chamber_pressure)
-    lifts = liftoff_acceleration(vehicle, p.chamber_pressure, profile) > 0
+    fleet, invalid = build_fleet(vehicle, params.variants, params.size)
+    p, message = params.with_fleet(fleet).screened(fleet.rows("chamber_pressure"))
+    message[message == ""] = invalid[message == ""]
+    solver = Solver(vehicle, method, k, terms, fleet=fleet)
+    lifts = liftoff_acceleration(vehicle, p.chamber_pressure, profile, fleet) > 0
     message[(message == "") & ~lifts] = LIFTOFF_MESSAGE
     out = _Result(p.size, gradient)
     out.message[:] = message

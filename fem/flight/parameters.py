@@ -1,13 +1,20 @@
 """The uncertain parameters (spec section 10), by the names used everywhere.
 
 ``Parameters`` holds one value or one array (`n_samples`) per name; scalars broadcast.
+Beside the five names, ``variants`` (:class:`fem.flight.variants.Variants`) changes
+any numeric field of the vehicle file per sample, and a stiffness field; the onset
+kernel turns them into ``fleet``, the per-sample vehicles.
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lvstab.errors import InputError
+
+if TYPE_CHECKING:  # the variants need the finite element model; the names do not
+    from fem.flight.variants import Fleet, Variants
 
 NOMINAL = {
     "stiffness_scale": 1.0,  # multiplies EI of every segment
@@ -32,14 +39,24 @@ class Parameters:
     nose_drag_scale: np.ndarray | float = 1.0
     friction_scale: np.ndarray | float = 1.0
     chamber_pressure: np.ndarray | float | None = None
+    variants: "Variants | None" = None
+    fleet: "Fleet | None" = None
 
-    def resolved(self, chamber_pressure: float) -> "Parameters":
-        """Arrays of one common length, the vehicle's chamber pressure filled in."""
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
+    def _arrays(self, chamber_pressure) -> tuple[dict[str, np.ndarray], int]:
+        values = {name: getattr(self, name) for name in NAMES}
         if values["chamber_pressure"] is None:
             values["chamber_pressure"] = chamber_pressure
         arrays = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in values.items()}
-        n = max(a.size for a in arrays.values())
+        sizes = [a.size for a in arrays.values()]
+        if self.variants is not None and self.variants.size is not None:
+            sizes.append(self.variants.size)
+        if self.fleet is not None:
+            sizes.append(self.fleet.n)
+        return arrays, max(sizes)
+
+    def resolved(self, chamber_pressure: "float | np.ndarray") -> "Parameters":
+        """Arrays of one common length, the vehicle's chamber pressure filled in."""
+        arrays, n = self._arrays(chamber_pressure)
         out = {}
         for name, a in arrays.items():
             if a.size not in (1, n):
@@ -47,18 +64,14 @@ class Parameters:
             if not np.all(np.isfinite(a)) or np.any(a <= 0):
                 raise InputError(f"{name}: expected finite numbers > 0, got {a.tolist()[:5]}")
             out[name] = np.broadcast_to(a, (n,)).copy()
-        return Parameters(**out)
+        return Parameters(**out, variants=self.variants, fleet=self.fleet)
 
     def screened(self, chamber_pressure: float) -> tuple["Parameters", np.ndarray]:
         """:meth:`resolved` that keeps going past bad samples: the arrays with nominal
         values in place of the bad ones, and per sample the message of what is wrong
         (`n`, ``""`` where nothing is).
         """
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
-        if values["chamber_pressure"] is None:
-            values["chamber_pressure"] = chamber_pressure
-        arrays = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in values.items()}
-        n = max(a.size for a in arrays.values())
+        arrays, n = self._arrays(chamber_pressure)
         messages = np.full(n, "", dtype=object)
         out = {}
         for name, a in arrays.items():
@@ -70,11 +83,15 @@ class Parameters:
                 messages[i] = f"{name}: expected a finite number > 0, got {a[i]!r}"
             nominal = chamber_pressure if name == "chamber_pressure" else NOMINAL[name]
             out[name] = np.where(bad, nominal, a)
-        return Parameters(**out), messages
+        return Parameters(**out, variants=self.variants, fleet=self.fleet), messages
+
+    def with_fleet(self, fleet: "Fleet") -> "Parameters":
+        """The same parameters on the per-sample vehicles ``fleet``."""
+        return replace(self, fleet=fleet)
 
     @property
     def size(self) -> int:
-        return int(np.atleast_1d(np.asarray(self.stiffness_scale)).size)
+        return self._arrays(1.0)[1]
 
     def take(self, index) -> "Parameters":
         """The samples at ``index``; scalars (shared by all samples) stay as they are."""
@@ -82,7 +99,10 @@ class Parameters:
             if value is None or np.ndim(value) == 0:
                 return value
             return np.asarray(value)[index]
-        return Parameters(**{f.name: pick(getattr(self, f.name)) for f in fields(self)})
+        return Parameters(**{name: pick(getattr(self, name)) for name in NAMES},
+                          variants=None if self.variants is None else self.variants.take(index),
+                          fleet=None if self.fleet is None else self.fleet.take(index))
 
     def as_dict(self) -> dict[str, np.ndarray]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        """The five named parameters (not the variants)."""
+        return {name: getattr(self, name) for name in NAMES}

@@ -56,16 +56,8 @@ class Nozzle:
 
     def performance(self, p_c, p_a=0.0) -> "Performance":
         """Thrust and flow at chamber pressure ``p_c`` and ambient pressure ``p_a`` (Pa)."""
-        g, R, T = self.gamma, self.R, self.T_c
-        p_c = np.asarray(p_c, dtype=float)
-        ratio = self.exit_pressure_ratio
-        V_e = np.sqrt(2 * g / (g - 1) * R * T * (1 - ratio ** ((g - 1) / g)))
-        Gamma = np.sqrt(g) * (2 / (g + 1)) ** ((g + 1) / (2 * (g - 1)))
-        mdot = p_c * self.A_t * Gamma / np.sqrt(R * T)
-        p_e = ratio * p_c
-        thrust = mdot * V_e + (p_e - np.asarray(p_a, dtype=float)) * self.A_e
-        return Performance(thrust=thrust, mass_flow=mdot, exit_velocity=V_e * np.ones_like(p_c),
-                           exit_pressure=p_e)
+        return _performance(self.gamma, self.R, self.T_c, self.A_t, self.A_e,
+                            self.exit_pressure_ratio, p_c, p_a)
 
     def sized_for(self, thrust: float, p_c: float, p_a: float) -> "Nozzle":
         """The same nozzle with the throat area that gives ``thrust`` at ``p_c``, ``p_a``.
@@ -77,6 +69,54 @@ class Nozzle:
             raise InputError("motor.target_thrust: the nozzle gives no positive thrust at "
                              "this chamber pressure and ambient pressure")
         return Nozzle(self.T_c, self.gamma, self.R, thrust / float(unit.thrust), self.eps)
+
+
+def _performance(g, R, T, A_t, A_e, ratio, p_c, p_a) -> "Performance":
+    """Eqs 40-42 for gas ``g, R, T``, throat and exit areas and ``p_e / p_c = ratio``
+    (numbers or arrays that broadcast with ``p_c``)."""
+    p_c = np.asarray(p_c, dtype=float)
+    V_e = np.sqrt(2 * g / (g - 1) * R * T * (1 - ratio ** ((g - 1) / g)))
+    Gamma = np.sqrt(g) * (2 / (g + 1)) ** ((g + 1) / (2 * (g - 1)))
+    mdot = p_c * A_t * Gamma / np.sqrt(R * T)
+    p_e = ratio * p_c
+    thrust = mdot * V_e + (p_e - np.asarray(p_a, dtype=float)) * A_e
+    return Performance(thrust=thrust, mass_flow=mdot, exit_velocity=V_e * np.ones_like(p_c),
+                       exit_pressure=p_e)
+
+
+@dataclass(frozen=True)
+class NozzleBatch:
+    """The nozzles of `n` samples (each field `n`), as :class:`Nozzle` computes them."""
+
+    T_c: np.ndarray
+    gamma: np.ndarray
+    R: np.ndarray
+    A_t: np.ndarray
+    eps: np.ndarray
+    ratio: np.ndarray
+
+    @classmethod
+    def of(cls, nozzles: "list[Nozzle]") -> "NozzleBatch":
+        """One batch of the ``nozzles``, in order (exit pressure ratios solved once each)."""
+        ratios = {}
+        for z in nozzles:
+            ratios.setdefault((z.eps, z.gamma), None)
+        ratios = {key: exit_pressure_ratio(*key) for key in ratios}
+        return cls(*(np.array([getattr(z, f) for z in nozzles], dtype=float)
+                     for f in ("T_c", "gamma", "R", "A_t", "eps")),
+                   np.array([ratios[z.eps, z.gamma] for z in nozzles]))
+
+    def take(self, index) -> "NozzleBatch":
+        """The nozzles at ``index``."""
+        return NozzleBatch(*(getattr(self, f)[index] for f in
+                             ("T_c", "gamma", "R", "A_t", "eps", "ratio")))
+
+    def performance(self, p_c, p_a=0.0, index=slice(None)) -> "Performance":
+        """:meth:`Nozzle.performance` per sample; ``index`` picks and shapes the samples'
+        fields to broadcast with ``p_c`` (default: all, `n`)."""
+        f = {k: getattr(self, k)[index] for k in ("T_c", "gamma", "R", "A_t", "eps", "ratio")}
+        return _performance(f["gamma"], f["R"], f["T_c"], f["A_t"], f["A_t"] * f["eps"],
+                            f["ratio"], p_c, p_a)
 
 
 @dataclass(frozen=True)

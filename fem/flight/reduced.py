@@ -18,6 +18,13 @@ are the weighted sum of the parts' projections: a few hundred operations per sta
 instead of assembling and projecting the element matrices. The parts are built by
 the ordinary assembler (:func:`fem.assembly.element_system`, one term at a time),
 and the tests check that the sum equals the projection of :func:`flight_system`.
+
+**Samples with their own vehicles** (a :class:`fem.flight.variants.Fleet` whose
+stiffness, mass, inertia or radii differ from sample to sample): each sample gets
+its own basis, its own stationary modes at lift-off, and its own parts, assembled
+for all samples at once (the assembler's batch) and projected in blocks of samples;
+a state's sums then run over its sample's parts. So every sample is reduced exactly
+as its own vehicle file would be, with the same accuracy.
 """
 
 from dataclasses import dataclass
@@ -25,12 +32,14 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from fem.assembly import DTYPE, Loads, Matrices, Properties, element_system
+from fem.assembly import DTYPE, Loads, Matrices, Properties, assemble, element_system
 from fem.eigen import ReducedBasis
 from fem.flight.aerodynamics import normal_force_slope
-from fem.flight.states import follower_split, mass_ahead
+from fem.flight.states import follower_split, mass_ahead, normal_force_slopes
 from fem.flight.trajectory import State
+from fem.flight.variants import Fleet
 from fem.flight.vehicle import Vehicle
+from fem.modes import stationary_modes
 from fem.terms import ALL_TERMS
 
 
@@ -48,43 +57,103 @@ class Part:
 class ReducedFlight:
     """The reduced matrices of a vehicle's flight states in ``basis``.
 
-    ``R``: `n_parts x k x k` projections ``Phi^T X Phi``; ``B``, ``Bt``:
-    `n_parts x (ndof - k) x k` couplings ``Psi^T X Phi`` and ``Psi^T X^T Phi``; ``d``:
-    `n_parts x (ndof - k)` diagonals of ``Psi^T X Psi``.
+    ``R``: `n_sets x n_parts x k x k` projections ``Phi^T X Phi``; ``B``, ``Bt``:
+    `n_sets x n_parts x (ndof - k) x k` couplings ``Psi^T X Phi`` and
+    ``Psi^T X^T Phi``; ``d``: `n_sets x n_parts x (ndof - k)` diagonals of
+    ``Psi^T X Psi``. One set shared by every state, or with :meth:`of_fleet` one per
+    sample (``ids``: the fleet's sample ids, in the order of the sets).
     """
 
     def __init__(self, vehicle: Vehicle, basis: ReducedBasis, terms=ALL_TERMS):
-        self.vehicle, self.basis = vehicle, basis
+        self.vehicle = vehicle
         model = vehicle.model
         self.terms = frozenset(model.terms(terms))
         self.negated = model.negated
-        parts, systems = self._parts()
-        # parts entering one matrix with one weight are summed: fewer terms per state
-        groups: dict[tuple[str, str], tuple[list[str], torch.Tensor]] = {}
-        for part, system in zip(parts, systems, strict=True):
-            X = getattr(system.matrices(), part.matrix)[0]
-            names, total = groups.get((part.matrix, part.weight), ([], 0))
-            groups[part.matrix, part.weight] = ([*names, part.name], total + X)
-        self.parts = [Part(matrix, " + ".join(names), weight)
-                      for (matrix, weight), (names, _) in groups.items()]
-        X = torch.stack([total for _, total in groups.values()])
-        Phi, Psi = basis.Phi, basis.complement
-        self.R = Phi.T @ X @ Phi
-        self.B = Psi.T @ X @ Phi
-        self.Bt = Psi.T @ X.transpose(1, 2) @ Phi
-        self.d = torch.einsum("ij,tij->tj", Psi, X @ Psi)
+        self.ids = None
+        parts, X = self._grouped(self._fields_of(vehicle))
+        self.parts = parts
+        Phi, Psi = basis.Phi[None], basis.complement[None]
+        self.R, self.B, self.Bt, self.d = (a[None] for a in _project(X[:, 0], Phi[0], Psi[0]))
         self.index = {m: [i for i, p in enumerate(self.parts) if p.matrix == m] for m in "MCK"}
 
+    @classmethod
+    def of_fleet(cls, vehicle: Vehicle, fleet: Fleet, k: int, terms=ALL_TERMS,
+                 block_bytes: float = 2**28) -> "ReducedFlight":
+        """Each sample of ``fleet`` in its own basis of ``k`` stationary modes, with its
+        own parts (assembled for blocks of samples of at most ``block_bytes`` of
+        element matrices)."""
+        self = cls.__new__(cls)
+        self.vehicle = vehicle
+        model = vehicle.model
+        self.terms = frozenset(model.terms(terms))
+        self.negated = model.negated
+        self.ids = np.asarray(fleet.ids)
+        mesh = vehicle.mesh
+        per_sample = 8 * mesh.ndof**2 * 40  # about 40 parts before grouping
+        size = max(1, int(block_bytes // per_sample))
+        R, B, Bt, d = [], [], [], []
+        for start in range(0, fleet.n, size):
+            block = fleet.take(slice(start, start + size))
+            fields = self._fields_of(vehicle, block)
+            parts, X = self._grouped(fields)
+            Phi, Psi = _bases(mesh, fields, k)
+            for out, a in zip((R, B, Bt, d), _project(X, Phi, Psi), strict=True):
+                out.append(a)
+        self.parts = parts
+        self.R, self.B, self.Bt, self.d = (torch.cat(a) for a in (R, B, Bt, d))
+        self.index = {m: [i for i, p in enumerate(self.parts) if p.matrix == m] for m in "MCK"}
+        return self
+
+    def sets(self, state: State) -> torch.Tensor | None:
+        """Each state's set of parts (`n_states`, flattened as the weights), or ``None``
+        for the one shared set."""
+        if self.ids is None:
+            return None
+        m = state.mach.shape[1]
+        where = np.searchsorted(self.ids, np.asarray(state.fleet.ids))
+        return torch.as_tensor(np.repeat(where, m))
+
     # -- parts --------------------------------------------------------------------------
-    def _parts(self) -> tuple[list[Part], list]:
+    def _fields_of(self, v: Vehicle, fleet: Fleet | None = None) -> dict:
+        """The spatial fields the parts are built of: the vehicle's (`n_elem`), or each
+        sample's of ``fleet`` (`g x n_elem`; at the quadrature points `g x n_elem x
+        n_quad`)."""
+        mesh = v.mesh
+        x = mesh.x_quad
+        if fleet is None:
+            rhoA0, inertia, EI0 = v.rhoA0, v.I2_over_A, mesh.element_values("EI")
+            dCN = normal_force_slope(x, v.element_centres, v.element_radii)
+        else:
+            rhoA0, inertia, EI0 = (np.ascontiguousarray(fleet.full(f)) for f in
+                                   ("rhoA0", "I2_over_A", "EI0"))
+            dCN = normal_force_slopes(v, fleet)
+        return {"rhoA0": rhoA0, "inertia": inertia, "EI0": EI0, "dCN": dCN,
+                "m0": mass_ahead(mesh, rhoA0, x)}
+
+    def _grouped(self, fields: dict) -> tuple[list[Part], torch.Tensor]:
+        """The parts, those entering one matrix with one weight summed (fewer terms per
+        state), and their matrices: `n_parts x g x ndof x ndof`."""
+        parts, systems = self._parts(fields)
+        groups: dict[tuple[str, str], tuple[list[str], torch.Tensor]] = {}
+        for part, system in zip(parts, systems, strict=True):
+            X = getattr(system.matrices(), part.matrix)
+            names, total = groups.get((part.matrix, part.weight), ([], 0))
+            groups[part.matrix, part.weight] = ([*names, part.name], total + X)
+        g = max(total.shape[0] for _, total in groups.values())
+        return ([Part(matrix, " + ".join(names), weight)
+                 for (matrix, weight), (names, _) in groups.items()],
+                torch.stack([total.expand(g, -1, -1) for _, total in groups.values()]))
+
+    def _parts(self, fields: dict) -> tuple[list[Part], list]:
         v, mesh = self.vehicle, self.vehicle.mesh
         n = mesh.n_elem
         u = v.burning / v.burn_length  # per element, 1/m
-        inertia = v.I2_over_A
-        rhoA0 = v.rhoA0
+        inertia = fields["inertia"]
+        rhoA0 = fields["rhoA0"]
         x = mesh.x_quad
         zeros = np.zeros(n)
-        fields = {
+        g = np.atleast_2d(rhoA0).shape[0] if np.ndim(rhoA0) == 2 else 1
+        fields_by_key = {
             "rhoA0": (rhoA0, rhoA0 * inertia), "u": (u, u * inertia),
         }
         on, parts, systems = self.terms, [], []
@@ -93,7 +162,8 @@ class ReducedFlight:
                 props: dict | None = None, loads: dict | None = None, **kwargs) -> None:
             if term not in on:
                 return
-            t = lambda a: torch.as_tensor(np.asarray(a, dtype=float), dtype=DTYPE)[None]  # noqa: E731
+            t = lambda a: torch.as_tensor(np.broadcast_to(np.asarray(a, dtype=float),  # noqa: E731
+                                                          (g, n)).copy(), dtype=DTYPE)
             p = {"EI": zeros, "rhoA": zeros, "rhoI": zeros, "rhoA_dot": zeros,
                  "rhoI_dot": zeros, **(props or {})}
             system = element_system(mesh, Properties(*(t(p[k]) for k in (
@@ -103,7 +173,7 @@ class ReducedFlight:
             systems.append(system)
 
         for key, sign in (("rhoA0", "one"), ("u", "minus_b")):
-            rhoA, rhoI = fields[key]
+            rhoA, rhoI = fields_by_key[key]
             add(f"M_T[{key}]", "M_T", sign, props={"rhoA": rhoA})
             add(f"M_R[{key}]", "M_R", sign, props={"rhoI": rhoI})
             add(f"K_A[{key}]", "K_A", sign + "*c2", props={"rhoA": rhoA},
@@ -116,18 +186,18 @@ class ReducedFlight:
                 loads={"acceleration": 1.0})
             add(f"K_a2[{key}]", "K_a2", sign + "*cdot", props={"rhoI": rhoI},
                 loads={"acceleration": 1.0})
-        EI0 = mesh.element_values("EI")
+        EI0 = fields["EI0"]
         add("K_E", "K_E", "s", props={"EI": EI0})
-        if v.zeta != 0:
+        if v.zeta != 0 or self.ids is not None:
             add("C_s", "C_s", "damping", matrix="C", props={"EI": EI0}, zeta=0.5, omega1=1.0)
-        m0 = mass_ahead(mesh, rhoA0, x)
+        m0 = fields["m0"]
         mu = mass_ahead(mesh, u, x)
         motor = (x > v.motor_front).astype(float)
         for name, field, weight in (("1", np.ones_like(x), "f_s"), ("x", x, "p_x"),
                                     ("m0", m0, "a"), ("mu", mu, "minus_a_b"),
                                     ("motor", motor, "minus_closure")):
             add(f"K_w[{name}]", "K_w", weight, loads={"axial_force": torch.as_tensor(field)})
-        dCN = torch.as_tensor(normal_force_slope(x, v.element_centres, v.element_radii))
+        dCN = torch.as_tensor(fields["dCN"])
         add("K_AR", "K_AR", "q_nfs", loads={"normal_force_slope": dCN, "dynamic_pressure": 1.0})
         add("C_AR", "C_AR", "q_over_c_nfs", loads={"normal_force_slope": dCN,
                                                    "dynamic_pressure": 1.0, "speed": 1.0})
@@ -155,12 +225,19 @@ class ReducedFlight:
         tail, closure = (flat(f) for f in follower_split(self.vehicle, state))
         cdot = flat(state.acceleration)
         safe = np.where(c > 0, c, 1.0)
+        v, fleet = self.vehicle, state.fleet
+        if fleet is not None and {"zeta", "omega1"} & fleet.varied:
+            per_state = lambda a: np.broadcast_to(a, state.mach.shape).reshape(-1)  # noqa: E731
+            damping = (2 * per_state(state.field("zeta")) * np.sqrt(s)
+                       / per_state(state.field("omega1")))
+        else:
+            damping = 2 * v.zeta * np.sqrt(s) / v.omega1
+        port = v.port_area if fleet is None else state.field("port_area")
         values = {
-            "one": np.ones_like(c), "minus_b": -b, "s": s,
-            "damping": 2 * self.vehicle.zeta * np.sqrt(s) / self.vehicle.omega1,
+            "one": np.ones_like(c), "minus_b": -b, "s": s, "damping": damping,
             "f_s": flat(state.nose_drag), "p_x": flat(state.friction_per_length), "a": a,
             "minus_a_b": -a * b,
-            "minus_closure": -flat(state.chamber_pressure) * self.vehicle.port_area,
+            "minus_closure": -flat(state.chamber_pressure * port),
             "q_nfs": q * nfs, "q_over_c_nfs": np.where(c > 0, q / safe, 0.0) * nfs,
             "minus_mdot": -flat(state.mass_flow), "tail": tail, "closure": closure,
         }
@@ -171,30 +248,45 @@ class ReducedFlight:
                                dtype=DTYPE)
 
     # -- sums ---------------------------------------------------------------------------
-    def _sum(self, w: torch.Tensor, parts: torch.Tensor, matrix: str) -> torch.Tensor:
-        """``sum_t w[:, t] parts[t]`` over the parts of ``matrix``: one real matrix product
-        (its rows do not depend on the batch they come in; the tests check it).
+    def _sum(self, w: torch.Tensor, parts: torch.Tensor, matrix: str,
+             sets: torch.Tensor | None = None) -> torch.Tensor:
+        """``sum_t w[:, t] parts[set, t]`` over the parts of ``matrix``, each state with
+        its own set (``None``: the shared one): one real matrix product per set (its
+        rows do not depend on the batch they come in; the tests check it).
         """
         index = self.index[matrix]
+        shape = parts.shape[2:]
         if not index:
-            return torch.zeros(w.shape[0], *parts.shape[1:], dtype=parts.dtype)
-        flat = parts[index].reshape(len(index), -1)
-        return (w[:, index] @ flat).reshape(w.shape[0], *parts.shape[1:])
+            return torch.zeros(w.shape[0], *shape, dtype=parts.dtype)
+        if sets is None:
+            flat = parts[0, index].reshape(len(index), -1)
+            return (w[:, index] @ flat).reshape(w.shape[0], *shape)
+        out = torch.empty(w.shape[0], *shape, dtype=parts.dtype)
+        for one in torch.unique(sets):
+            mine = sets == one
+            flat = parts[int(one), index].reshape(len(index), -1)
+            out[mine] = (w[mine][:, index] @ flat).reshape(-1, *shape)
+        return out
 
-    def matrices(self, w: torch.Tensor) -> Matrices:
-        """Reduced ``M, C, K`` of the states with weights ``w``: each `batch x k x k`."""
-        return Matrices(*(self._sum(w, self.R, m) for m in "MCK"))
+    def matrices(self, w: torch.Tensor, sets: torch.Tensor | None = None) -> Matrices:
+        """Reduced ``M, C, K`` of the states with weights ``w`` (and sets ``sets``, from
+        :meth:`sets`): each `batch x k x k`."""
+        return Matrices(*(self._sum(w, self.R, m, sets) for m in "MCK"))
 
-    def coupling(self, w: torch.Tensor) -> "AffineCoupling":
-        return AffineCoupling(self, w)
+    def coupling(self, w: torch.Tensor, sets: torch.Tensor | None = None) -> "AffineCoupling":
+        return AffineCoupling(self, w, sets)
 
 
 @dataclass(frozen=True)
 class AffineCoupling:
-    """:class:`fem.eigen.Coupling` of states given by their part weights."""
+    """:class:`fem.eigen.Coupling` of states given by their part weights (and sets)."""
 
     flight: ReducedFlight
     w: torch.Tensor
+    sets: torch.Tensor | None = None
+
+    def _sets(self, rows: torch.Tensor) -> torch.Tensor | None:
+        return None if self.sets is None else self.sets[rows]
 
     def residual(self, rows: torch.Tensor, y: torch.Tensor, z: torch.Tensor, *,
                  transpose: bool = False) -> torch.Tensor:
@@ -203,17 +295,42 @@ class AffineCoupling:
         """
         f = self.flight
         unique, inverse = torch.unique(rows, return_inverse=True)
-        B = f.Bt if transpose else f.B  # n_parts x (ndof - k) x k
-        out = torch.zeros(y.shape[0], B.shape[1], dtype=y.dtype)
+        B = f.Bt if transpose else f.B  # n_sets x n_parts x (ndof - k) x k
+        out = torch.zeros(y.shape[0], B.shape[2], dtype=y.dtype)
         power = {"M": z * z, "C": z, "K": torch.ones_like(z)}
         for matrix in "MCK":
-            B_x = f._sum(self.w[unique], B, matrix)[inverse]  # n x (ndof - k) x k
+            B_x = f._sum(self.w[unique], B, matrix, self._sets(unique))[inverse]
             applied = torch.complex(B_x @ y.real[..., None], B_x @ y.imag[..., None])[..., 0]
             out += power[matrix][:, None] * applied
         return out
 
     def diagonal(self, rows: torch.Tensor) -> Matrices:
-        return Matrices(*(self.flight._sum(self.w[rows], self.flight.d, m) for m in "MCK"))
+        return Matrices(*(self.flight._sum(self.w[rows], self.flight.d, m, self._sets(rows))
+                          for m in "MCK"))
+
+
+def _project(X: torch.Tensor, Phi: torch.Tensor, Psi: torch.Tensor) -> tuple:
+    """``R, B, Bt, d`` of parts ``X`` (`n_parts x g x ndof x ndof`, or `n_parts x ndof
+    x ndof` with one shared basis) in bases ``Phi`` (`[g x] ndof x k`) and complements
+    ``Psi``; batched results are `g x n_parts x ...`."""
+    if X.ndim == 3:  # one basis: as the kernel has always summed them
+        return (Phi.T @ X @ Phi, Psi.T @ X @ Phi, Psi.T @ X.transpose(1, 2) @ Phi,
+                torch.einsum("ij,tij->tj", Psi, X @ Psi))
+    X = X.transpose(0, 1)  # g x n_parts x ndof x ndof
+    Phi_t, Psi_t = Phi.transpose(1, 2)[:, None], Psi.transpose(1, 2)[:, None]
+    return (Phi_t @ X @ Phi[:, None], Psi_t @ X @ Phi[:, None],
+            Psi_t @ X.transpose(2, 3) @ Phi[:, None],
+            torch.einsum("gij,gtij->gtj", Psi, X @ Psi[:, None]))
+
+
+def _bases(mesh, fields: dict, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Each sample's first ``k`` stationary modes at lift-off and their complement."""
+    t = lambda a: torch.as_tensor(np.array(a, dtype=float), dtype=DTYPE)  # noqa: E731
+    rhoA0 = fields["rhoA0"]
+    props = Properties(t(fields["EI0"]), t(rhoA0), t(rhoA0 * fields["inertia"]))
+    at_rest = assemble(mesh, props, terms={"M_T", "M_R", "K_E"})
+    _, modes = stationary_modes(at_rest.M, at_rest.K)
+    return modes[:, :, :k], modes[:, :, k:]
 
 
 def _matrix_of(term: str) -> str:

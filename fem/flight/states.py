@@ -29,12 +29,14 @@ def axial_force(vehicle: Vehicle, state: State, x: np.ndarray) -> np.ndarray:
     uniformly from the motor). At the tail ``P(l^-) = f_t - p_c A_c``.
     """
     burned_per_length = state.burned[..., None] / vehicle.burn_length * vehicle.burning
-    rhoA = vehicle.rhoA0 - burned_per_length  # ... x n_elem
+    rhoA = state.field("rhoA0", element=True) - burned_per_length  # ... x n_elem
     motor = (x > vehicle.motor_front).astype(float)
     extra = (Ellipsis,) + (None,) * x.ndim
+    port = state.field("port_area")
+    port = port[extra] if np.ndim(port) else port
     return (state.nose_drag[extra] + state.friction_per_length[extra] * x
             + state.sensed_acceleration[extra] * mass_ahead(vehicle.mesh, rhoA, x)
-            - state.chamber_pressure[extra] * vehicle.port_area * motor)
+            - state.chamber_pressure[extra] * port * motor)
 
 
 def mass_ahead(mesh, rhoA: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -59,10 +61,12 @@ class FlightBatch:
 def trajectories(vehicle: Vehicle, params: Parameters, *,
                  profile: PressureProfile = constant_pressure,
                  max_mach: float | None = None) -> Trajectories:
-    p = params.resolved(vehicle.chamber_pressure)
+    fleet = params.fleet
+    p = params.resolved(vehicle.chamber_pressure if fleet is None
+                        else fleet.rows("chamber_pressure"))
     return Trajectories(vehicle, nose_drag_scale=p.nose_drag_scale,
                         friction_scale=p.friction_scale, chamber_pressure=p.chamber_pressure,
-                        profile=profile, max_mach=max_mach)
+                        profile=profile, max_mach=max_mach, fleet=fleet)
 
 
 def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
@@ -75,18 +79,22 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
     The vehicle's model form (:mod:`fem.flight.model_form`) decides which of ``terms`` are on,
     which enter negated, and where the thrust acts as a follower force.
     """
-    p = params.resolved(vehicle.chamber_pressure)
+    p = params.resolved(trajectory.chamber_pressure)
     if rows is not None:
         p = p.take(np.asarray(rows))
     state = trajectory.at_mach(mach, rows)
     n, m = state.mach.shape
     flat = lambda a: np.asarray(a).reshape(-1)  # noqa: E731
     stiffness = np.repeat(p.stiffness_scale, m)
-    props = vehicle.properties(stiffness, flat(state.burned), flat(state.mass_flow))
+    fleet = state.fleet
+    sample = np.repeat(np.arange(n), m)  # the state's sample
+    props = vehicle.properties(stiffness, flat(state.burned), flat(state.mass_flow),
+                               fleet=fleet, rows=sample)
     x = vehicle.mesh.x_quad
     P = axial_force(vehicle, state, x).reshape(n * m, *x.shape)
-    dCN = normal_force_slope(x, vehicle.element_centres, vehicle.element_radii)
-    dCN = np.repeat(p.normal_force_scale, m)[:, None, None] * dCN[None]
+    dCN = normal_force_slopes(vehicle, fleet)[sample] if "radii" in fleet.varied else \
+        normal_force_slope(x, vehicle.element_centres, vehicle.element_radii)[None]
+    dCN = np.repeat(p.normal_force_scale, m)[:, None, None] * dCN
     t = lambda a: torch.as_tensor(np.asarray(a), dtype=DTYPE)  # noqa: E731
     tail, closure = follower_split(vehicle, state)
     loads = Loads(speed=t(flat(state.speed)), acceleration=t(flat(state.acceleration)),
@@ -97,11 +105,21 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
                   interior_node=vehicle.motor_front_node if vehicle.model.consistent_thrust
                   else None)
     # omega_1 of the undamped vehicle at rest scales with sqrt(EI) (K_E linear in EI)
-    omega1 = vehicle.omega1 * np.sqrt(stiffness)
+    omega1 = fleet.full("omega1")[sample] * np.sqrt(stiffness) if "omega1" in fleet.varied \
+        else vehicle.omega1 * np.sqrt(stiffness)
+    zeta = fleet.full("zeta")[sample] if "zeta" in fleet.varied else vehicle.zeta
     model = vehicle.model
     system = element_system(vehicle.mesh, props, loads, terms=model.terms(terms),
-                            zeta=vehicle.zeta, omega1=t(omega1), negated=model.negated)
+                            zeta=t(zeta), omega1=t(omega1), negated=model.negated)
     return FlightBatch(state, system, props, loads)
+
+
+def normal_force_slopes(vehicle: Vehicle, fleet) -> np.ndarray:
+    """Each sample's slender-body normal force slope at the quadrature points
+    (`n x n_elem x n_quad`), from its own radii."""
+    x = vehicle.mesh.x_quad
+    radii = fleet.full("radii")
+    return np.stack([normal_force_slope(x, vehicle.element_centres, r) for r in radii])
 
 
 def follower_split(vehicle: Vehicle, state: State) -> tuple[np.ndarray, np.ndarray]:
@@ -110,7 +128,7 @@ def follower_split(vehicle: Vehicle, state: State) -> tuple[np.ndarray, np.ndarr
     ``paper``: all of ``f_t`` at the tail. ``consistent``: ``f_t - p_c A_c`` at the tail
     and the forward-closure force ``p_c A_c`` at ``l_1``, as ``P(x)`` implies.
     """
-    closure = state.chamber_pressure * vehicle.port_area
+    closure = state.chamber_pressure * state.field("port_area")
     if vehicle.model.consistent_thrust:
         return state.thrust - closure, closure
     return state.thrust, np.zeros_like(closure)

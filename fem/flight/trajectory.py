@@ -25,6 +25,8 @@ from scipy.integrate import solve_ivp
 
 from fem.flight.aerodynamics import nose_axial_coefficient, skin_friction_coefficient
 from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND, air
+from fem.flight.propulsion import NozzleBatch
+from fem.flight.variants import Fleet
 from fem.flight.vehicle import Vehicle
 from lvstab.errors import InputError, NumericalError
 
@@ -65,13 +67,21 @@ LIFTOFF_MESSAGE = ("motor: thrust at lift-off does not exceed the weight and dra
 
 
 def liftoff_acceleration(vehicle: Vehicle, chamber_pressure: np.ndarray,
-                         profile: PressureProfile = constant_pressure) -> np.ndarray:
+                         profile: PressureProfile = constant_pressure,
+                         fleet: Fleet | None = None) -> np.ndarray:
     """``cdot`` at rest on the pad (m/s², `n`): thrust over mass, less ``g`` with gravity
-    on (drag and friction vanish at rest). A trajectory needs it positive.
+    on (drag and friction vanish at rest). A trajectory needs it positive. ``fleet``:
+    the samples' own vehicles (`n`), if they differ.
     """
+    fleet = fleet or Fleet.of(vehicle)
     p_c = np.asarray(chamber_pressure, dtype=float) * profile(np.zeros(1))
-    thrust = vehicle.nozzle.performance(p_c, float(air(0.0).pressure)).thrust
-    return thrust / vehicle.mass - (G0 if vehicle.spec.flight.gravity else 0.0)
+    thrust = fleet.nozzle.performance(p_c, float(air(0.0).pressure)).thrust
+    return thrust / fleet.rows("mass") - (G0 if vehicle.spec.flight.gravity else 0.0)
+
+
+def _per(value, index):
+    """A per-sample array at ``index``, or a shared number as it is."""
+    return value if np.ndim(value) == 0 else np.asarray(value)[index]
 
 
 @dataclass(frozen=True)
@@ -92,23 +102,35 @@ class State:
     mass_flow: np.ndarray
     nose_drag: np.ndarray  # f_s, N
     friction_per_length: np.ndarray  # p_x, N/m
+    fleet: Fleet | None = None  # the rows' own vehicles (set by Trajectories.at_mach)
+
+    def field(self, name: str, element: bool = False):
+        """The rows' vehicle field ``name`` shaped to broadcast with the state's
+        `n_rows x n_mach` (element fields: `n_rows x 1 x n_elem`), or shared as it is."""
+        value = self.fleet.values[name]
+        if name not in self.fleet.varied:
+            return value
+        return value[:, None, :] if element else value[:, None]
 
 
 class Trajectories:
     """Flights of one vehicle for many samples of the aerodynamic and motor scales.
 
-    ``nose_drag_scale``, ``friction_scale``, ``chamber_pressure`` (Pa): `n_samples`.
+    ``nose_drag_scale``, ``friction_scale``, ``chamber_pressure`` (Pa): `n_samples`;
+    ``fleet``: the samples' own vehicles where they differ (mass, propellant, nozzle,
+    cone angle, areas), else ``vehicle``.
     """
 
     def __init__(self, vehicle: Vehicle, *, nose_drag_scale=1.0, friction_scale=1.0,
                  chamber_pressure=None, profile: PressureProfile = constant_pressure,
-                 max_mach: float | None = None):
+                 max_mach: float | None = None, fleet: Fleet | None = None):
         p_c = vehicle.chamber_pressure if chamber_pressure is None else chamber_pressure
         arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float))
                                        for a in (nose_drag_scale, friction_scale, p_c)))
         self.nose_drag_scale, self.friction_scale, self.chamber_pressure = arrays
         self.vehicle, self.profile, self.max_mach = vehicle, profile, max_mach
         self.n = self.chamber_pressure.size
+        self.fleet = fleet or Fleet.of(vehicle, self.n)
         self._solve(max_mach)
 
     def forces(self, c: np.ndarray, h: np.ndarray, burned: np.ndarray,
@@ -116,20 +138,24 @@ class Trajectories:
         """Thrust, flow, drag and accelerations of the samples ``rows`` (default: all):
         arguments and results `n_rows [x m]`.
         """
-        v = self.vehicle
+        v, fleet = self.vehicle, self.fleet
         rows = slice(None) if rows is None else np.asarray(rows)
         col = (rows,) + (None,) * (np.ndim(c) - 1)
         atm = air(h)
         mach = self.mach_of(c, atm.speed_of_sound)
         p_c = self.chamber_pressure[col] * self.profile(mach)
-        perf = v.nozzle.performance(p_c, atm.pressure)
+        if isinstance(fleet.nozzle, NozzleBatch):
+            perf = fleet.nozzle.performance(p_c, atm.pressure, col)
+        else:
+            perf = fleet.nozzle.performance(p_c, atm.pressure)
         q = 0.5 * atm.density * c**2
-        f_s = self.nose_drag_scale[col] * nose_axial_coefficient(mach, v.cone_half_angle_deg) \
-            * q * v.reference_area
+        angle = _per(fleet.rows("cone_half_angle_deg"), col)
+        f_s = self.nose_drag_scale[col] * nose_axial_coefficient(mach, angle) \
+            * q * _per(fleet.rows("reference_area"), col)
         reynolds = atm.density * c * v.mesh.length / atm.viscosity
         p_x = self.friction_scale[col] * skin_friction_coefficient(reynolds) * q \
-            * v.wetted_area / v.mesh.length
-        mass = v.mass - burned
+            * _per(fleet.rows("wetted_area"), col) / v.mesh.length
+        mass = _per(fleet.rows("mass"), col) - burned
         sensed = (perf.thrust - f_s - p_x * v.mesh.length) / mass
         gravity = G0 if v.spec.flight.gravity else 0.0
         return {"mach": mach, "p_c": p_c, "thrust": perf.thrust, "mdot": perf.mass_flow,
@@ -143,7 +169,9 @@ class Trajectories:
 
     def _solve(self, max_mach: float | None) -> None:
         v, n = self.vehicle, self.n
-        if not np.all(liftoff_acceleration(v, self.chamber_pressure, self.profile) > 0):
+        propellant = self.fleet.rows("propellant_mass")
+        if not np.all(liftoff_acceleration(v, self.chamber_pressure, self.profile,
+                                           self.fleet) > 0):
             raise InputError(LIFTOFF_MESSAGE)
 
         def rhs(c: float, y: np.ndarray) -> np.ndarray:
@@ -156,13 +184,14 @@ class Trajectories:
             return np.concatenate([1 / cdot, c / cdot, f["mdot"] / cdot])
 
         def last_burnout(c: float, y: np.ndarray) -> float:
-            return float(np.min(y[2 * n :] - v.propellant_mass))
+            return float(np.min(y[2 * n :] - propellant))
         last_burnout.terminal = True
         last_burnout.direction = 1
 
         # enough speed for any burnout: the ideal rocket's delta-v with the largest V_e
-        ve = float(np.max(v.nozzle.performance(self.chamber_pressure * 2).exit_velocity))
-        c_end = 1.5 * ve * np.log(v.mass / (v.mass - v.propellant_mass)) + 10.0
+        ve = float(np.max(self.fleet.nozzle.performance(self.chamber_pressure * 2).exit_velocity))
+        mass = self.fleet.rows("mass")
+        c_end = 1.5 * ve * float(np.max(np.log(mass / (mass - propellant)))) + 10.0
         if max_mach is not None:
             c_end = min(c_end, max_mach * SEA_LEVEL_SPEED_OF_SOUND * 1.5 + 10.0)
         sol = solve_ivp(rhs, (0.0, c_end), np.zeros(3 * n), events=last_burnout,
@@ -186,8 +215,9 @@ class Trajectories:
 
     def _locate_burnout(self) -> None:
         grid = np.linspace(0.0, self.c_end, 4001)
+        propellant = np.asarray(self.fleet.rows("propellant_mass"))
         burned = self._sol.sol(grid)[2 * self.n :]  # n x grid
-        reached = burned >= self.vehicle.propellant_mass
+        reached = burned >= (propellant[:, None] if propellant.ndim else propellant)
         if not np.all(reached[:, -1]) and self.max_mach is None:
             raise NumericalError("trajectory: a sample did not burn out within the "
                                  f"integration range (speed {self.c_end:.0f} m/s)")
@@ -196,7 +226,7 @@ class Trajectories:
         for _ in range(6):  # Newton on m_b(c) = m_prop, dm_b/dc = mdot / cdot
             t, h, m_b = self._state_at_speed(c[:, None])
             f = self.forces(c[:, None], h, m_b)
-            c = np.clip(c - (m_b[:, 0] - self.vehicle.propellant_mass)
+            c = np.clip(c - (m_b[:, 0] - propellant)
                         / (f["mdot"][:, 0] / f["cdot"][:, 0]), 0.0, self.c_end)
         c = np.where(reached[:, -1], c, self.c_end)  # beyond the range asked for: its end
         t, h, _ = self._state_at_speed(c[:, None])
@@ -224,4 +254,5 @@ class Trajectories:
         return State(mach=f["mach"], time=t, speed=c, acceleration=f["cdot"],
                      sensed_acceleration=f["sensed"], altitude=h, dynamic_pressure=f["q"],
                      mass=f["mass"], burned=m_b, chamber_pressure=f["p_c"], thrust=f["thrust"],
-                     mass_flow=f["mdot"], nose_drag=f["f_s"], friction_per_length=f["p_x"])
+                     mass_flow=f["mdot"], nose_drag=f["f_s"], friction_per_length=f["p_x"],
+                     fleet=self.fleet.take(rows))

@@ -108,19 +108,27 @@ class Vehicle:
         return float(np.sum(self.rhoA0 * self.mesh.lengths * centres) / self.mass)
 
     def properties(self, stiffness_scale: np.ndarray, burned: np.ndarray,
-                   mass_flow: np.ndarray) -> Properties:
+                   mass_flow: np.ndarray, *, fleet=None, rows: np.ndarray | None = None
+                   ) -> Properties:
         """Element properties of each state: `batch x n_elem`.
 
         ``stiffness_scale``, ``burned`` (propellant mass burned, kg) and ``mass_flow``
-        (kg/s) are `batch`; propellant leaves the burning elements uniformly.
+        (kg/s) are `batch`; propellant leaves the burning elements uniformly. With a
+        ``fleet`` (:class:`fem.flight.variants.Fleet`), state ``i`` is of its sample
+        ``rows[i]``.
         """
+        def field(name: str, own: np.ndarray) -> np.ndarray:
+            if fleet is None or name not in fleet.varied:
+                return own[None]
+            return fleet.values[name][rows]
         per_length = np.asarray(burned)[:, None] / self.burn_length * self.burning[None]
-        rhoA = self.rhoA0[None] - per_length
+        rhoA = field("rhoA0", self.rhoA0) - per_length
         rhoA_dot = -np.asarray(mass_flow)[:, None] / self.burn_length * self.burning[None]
+        inertia = field("I2_over_A", self.I2_over_A)
         t = lambda a: torch.as_tensor(a, dtype=DTYPE)  # noqa: E731
-        EI = self.mesh.element_values("EI")[None] * np.asarray(stiffness_scale)[:, None]
-        return Properties(t(EI), t(rhoA), t(rhoA * self.I2_over_A),
-                          t(rhoA_dot), t(rhoA_dot * self.I2_over_A))
+        EI = field("EI0", self.mesh.element_values("EI")) * np.asarray(stiffness_scale)[:, None]
+        return Properties(t(EI), t(rhoA), t(rhoA * inertia),
+                          t(rhoA_dot), t(rhoA_dot * inertia))
 
     @cached_property
     def omega1(self) -> float:
