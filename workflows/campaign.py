@@ -121,7 +121,7 @@ class Campaign:
         problems = self.damaged()
         if problems:
             raise StorageError(damage_message(self.path, problems))
-        columns = list(result_columns(self.config.solver.gradients))
+        columns = list(result_columns(self.config.solver.gradients, self.config.extra_inputs))
         frames = []
         for i in range(self.manifest["n_chunks"]):
             part = self.part_path(i)
@@ -148,6 +148,7 @@ def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
     """
     out = Path(out)
     vehicle = resolve_vehicle(config, base) if vehicle is None else vehicle
+    config = config.bound(vehicle)  # paths checked, field terms fixed: before any write
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         hint = ("; to continue it: lvstab campaign resume " + str(out)
                 if (out / "manifest.json").is_file() else "")

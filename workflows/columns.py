@@ -11,9 +11,13 @@ RESULT_COLUMNS = ("sample", *NAMES, "onset_mach", "onset_type", "censored", "at_
 GRADIENT_COLUMNS = tuple(f"d_onset_d_{name}" for name in NAMES)  # with solver.gradients
 
 
-def result_columns(gradients: bool = False) -> tuple[str, ...]:
-    """The columns of a part: :data:`RESULT_COLUMNS`, then the gradients if computed."""
-    return RESULT_COLUMNS + (GRADIENT_COLUMNS if gradients else ())
+def result_columns(gradients: bool = False, extra: list[str] | tuple = ()) -> tuple[str, ...]:
+    """The columns of a part: :data:`RESULT_COLUMNS` with the campaign's ``extra`` inputs
+    (vehicle paths, field coefficients) after the five named parameters, then the
+    gradients if computed (of the five, then of the ``extra``)."""
+    head = RESULT_COLUMNS[: 1 + len(NAMES)]
+    slopes = GRADIENT_COLUMNS + tuple(f"d_onset_d_{name}" for name in extra)
+    return head + tuple(extra) + RESULT_COLUMNS[1 + len(NAMES):] + (slopes if gradients else ())
 
 
 def onsets(results) -> np.ndarray:

@@ -2,6 +2,14 @@
 
 The spec's section 11 example is accepted unchanged; :func:`default_campaign` is the
 spec's section 10 campaign, used when no file is given.
+
+Beside the five named parameters, a campaign may vary any numeric field of its
+vehicle file by path (``segments/stage 2/E_over_rho``; ``scale: true`` makes the
+draw a multiplier of the file's value) and a lognormal random field of the
+stiffness (``fields.stiffness``), whose Karhunen-Loeve coefficients
+(``fields/stiffness/1`` ...) are standard normal inputs like the others. Paths and
+the number of coefficients depend on the vehicle: :meth:`CampaignConfig.bound`
+checks the one and fixes the other, and a campaign stores the bound config.
 """
 
 import hashlib
@@ -14,8 +22,10 @@ from pydantic import Field, field_validator, model_validator
 
 from fem.flight.model_form import ModelForm
 from fem.flight.parameters import NAMES
+from lvstab.errors import InputError
 from lvstab.schema import Strict, load_model, require_below, validate
-from uq.distributions import Distribution, check_correlation
+from uq.distributions import Distribution, Normal, check_correlation
+from uq.fields import KERNELS, KarhunenLoeve
 from uq.space import InputSpace
 
 
@@ -42,15 +52,53 @@ class Solver(Strict):
     gradients: bool = False  # also store dM*/dtheta (columns d_onset_d_<name>)
 
 
+class StiffnessField(Strict):
+    """A lognormal field ``EI(x) = EI_file(x) exp(std g(x))``, ``g`` of unit variance."""
+
+    std: float = Field(gt=0, le=1)  # of the log-field
+    correlation_length: float = Field(gt=0)  # m
+    kernel: Literal[KERNELS] = "exponential"
+    variance_share: float = Field(0.95, gt=0, le=1)
+    terms: int | None = Field(None, ge=1, le=500)  # None: fixed by bound() on the vehicle
+
+
+class Fields(Strict):
+    stiffness: StiffnessField | None = None
+
+
+FIELD_PREFIX = "fields/stiffness/"
+
+
 class CampaignConfig(Strict):
     vehicle: str = "default"
     parameters: dict[str, Distribution]
+    scaled: list[str] = Field(default_factory=list)  # the paths given with scale: true
     correlation: list[list[float]] | None = None
+    fields: Fields | None = None
     design: Design = Design()
     mach: MachRange = MachRange()
     m_req: float = Field(0.9, gt=0)
     solver: Solver = Solver()
     model: ModelForm | None = None  # the model form; None: the vehicle file's own
+
+    @model_validator(mode="before")
+    @classmethod
+    def _scale_flags(cls, data):
+        """``scale: true`` inside a parameter's entry goes to ``scaled``."""
+        if isinstance(data, dict) and isinstance(data.get("parameters"), dict):
+            parameters, scaled = {}, list(data.get("scaled") or [])
+            for name, entry in data["parameters"].items():
+                if isinstance(entry, dict) and "scale" in entry:
+                    entry = dict(entry)
+                    flag = entry.pop("scale")
+                    if not isinstance(flag, bool):
+                        raise ValueError(f"parameters.{name}.scale: expected true or false, "
+                                         f"got {flag!r}")
+                    if flag and name not in scaled:
+                        scaled.append(name)
+                parameters[name] = entry
+            data = {**data, "parameters": parameters, "scaled": scaled}
+        return data
 
     @field_validator("parameters")
     @classmethod
@@ -58,12 +106,21 @@ class CampaignConfig(Strict):
         if not value:
             raise ValueError("at least one uncertain parameter is needed")
         for name in value:
-            if name not in NAMES:
-                raise ValueError(f"unknown parameter {name!r}; allowed: {', '.join(NAMES)}")
+            if name not in NAMES and "/" not in name:
+                raise ValueError(f"unknown parameter {name!r}; allowed: {', '.join(NAMES)}, "
+                                 "or a vehicle field by path such as 'segments/stage 2/"
+                                 "E_over_rho'")
+            if name.startswith("fields/"):
+                raise ValueError(f"parameters: {name!r}: field coefficients come from the "
+                                 "fields key, not from parameters")
         return value
 
     @model_validator(mode="after")
     def _consistent(self) -> "CampaignConfig":
+        for name in self.scaled:
+            if name not in self.parameters or "/" not in name:
+                raise ValueError(f"parameters.{name}.scale: only for vehicle paths (the "
+                                 "named parameters are multipliers or absolute already)")
         if self.correlation is not None:
             try:
                 check_correlation(self.correlation, list(self.parameters))
@@ -75,14 +132,66 @@ class CampaignConfig(Strict):
         return self
 
     @property
+    def paths(self) -> list[str]:
+        """The parameters that are vehicle paths."""
+        return [name for name in self.parameters if "/" in name]
+
+    @property
+    def field(self) -> StiffnessField | None:
+        return None if self.fields is None else self.fields.stiffness
+
+    @property
+    def field_names(self) -> list[str]:
+        """The stiffness field's coefficients, ``fields/stiffness/1`` ... (bound)."""
+        f = self.field
+        if f is None:
+            return []
+        if f.terms is None:
+            raise InputError("fields.stiffness: the number of terms depends on the vehicle's "
+                             "mesh; bind the config to its vehicle (CampaignConfig.bound)")
+        return [f"{FIELD_PREFIX}{k}" for k in range(1, f.terms + 1)]
+
+    @property
     def names(self) -> list[str]:
-        return list(self.parameters)
+        """Every input, in column order: the parameters, then the field coefficients."""
+        return [*self.parameters, *self.field_names]
+
+    @property
+    def extra_inputs(self) -> list[str]:
+        """The inputs beyond the five named parameters (their own result columns)."""
+        return [name for name in self.names if name not in NAMES]
+
+    def bound(self, vehicle: dict) -> "CampaignConfig":
+        """The config checked against its vehicle (a spec dict): every path names a
+        numeric field (:func:`fem.flight.variants.resolve`, one-line error with the
+        nearest ones), and the stiffness field's ``terms`` fixed by its
+        ``variance_share`` on the vehicle's mesh."""
+        from fem.flight.spec import VehicleSpec
+        from fem.flight.variants import resolve
+
+        spec = VehicleSpec.model_validate(vehicle)
+        for path in self.paths:
+            try:
+                resolve(spec, path, scale=path in self.scaled)
+            except InputError as exc:
+                raise InputError(f"parameters: {exc}") from None
+        f = self.field
+        if f is None or f.terms is not None:
+            return self
+        expansion = stiffness_expansion(f, spec)
+        data = self.normalised()
+        data["fields"]["stiffness"]["terms"] = expansion.terms
+        return validate(CampaignConfig, data)
 
     def task_settings(self) -> tuple[dict, dict]:
         """The solver and Mach range as the worker task takes them (the model form
         under ``solver["model"]``: ``None`` for the vehicle file's own)."""
         solver = self.solver.model_dump()
         solver["model"] = None if self.model is None else self.model.model_dump()
+        if self.extra_inputs:  # only then: the tasks of other campaigns stay as they were
+            solver["variants"] = {"paths": self.paths, "scaled": list(self.scaled),
+                                  "field": None if self.field is None
+                                  else self.field.model_dump()}
         return solver, self.mach.model_dump()
 
     def correlation_matrix(self) -> np.ndarray | None:
@@ -91,24 +200,59 @@ class CampaignConfig(Strict):
     @property
     def space(self) -> InputSpace:
         """The uncertain inputs as ``uq`` and ``surrogates`` take them."""
-        return InputSpace(tuple(self.parameters), tuple(self.parameters.values()),
-                          self.correlation_matrix())
+        extra = len(self.field_names)
+        marginals = (*self.parameters.values(),
+                     *(Normal(dist="normal", mean=0.0, std=1.0) for _ in range(extra)))
+        R = self.correlation_matrix()
+        if R is not None and extra:  # the coefficients are independent of the rest
+            R = np.block([[R, np.zeros((R.shape[0], extra))],
+                          [np.zeros((extra, R.shape[0])), np.eye(extra)]])
+        return InputSpace(tuple(self.names), marginals, R)
 
     def normalised(self) -> dict:
         """Every field explicit, in a canonical form (what a campaign directory stores).
 
-        ``solver.gradients`` appears only when on, so that campaigns made before it
-        existed keep their hash.
+        ``solver.gradients`` appears only when on, and ``fields`` only when given, so
+        that campaigns made before them keep their hash; ``scale: true`` stays inside
+        its parameter's entry, as written.
         """
         data = json.loads(self.model_dump_json())
         if not data["solver"]["gradients"]:
             del data["solver"]["gradients"]
+        if data["fields"] is None:
+            del data["fields"]
+        for name in data.pop("scaled"):
+            data["parameters"][name]["scale"] = True
         return data
 
     def digest(self, vehicle: dict) -> str:
         """SHA-256 of the normalised config and the vehicle it runs on."""
         text = json.dumps({"config": self.normalised(), "vehicle": vehicle}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def stiffness_expansion(field: StiffnessField, spec) -> KarhunenLoeve:
+    """The field's Karhunen-Loeve expansion on the vehicle's mesh (element centres,
+    lengths as weights): its ``terms`` if fixed, else by ``variance_share``."""
+    from uq.fields import karhunen_loeve
+
+    lengths = np.concatenate([[s.length / s.elements] * s.elements for s in spec.segments])
+    centres = np.cumsum(lengths) - lengths / 2
+    kl = karhunen_loeve(centres, lengths, std=field.std,
+                        correlation_length=field.correlation_length, kernel=field.kernel,
+                        variance_share=field.variance_share)
+    if field.terms is not None and field.terms != kl.terms:
+        if field.terms > kl.all_eigenvalues.size:
+            raise InputError(f"fields.stiffness.terms: expected at most the mesh's "
+                             f"{kl.all_eigenvalues.size} elements, got {field.terms}")
+        from dataclasses import replace
+
+        m = field.terms
+        full = karhunen_loeve(centres, lengths, std=field.std,
+                              correlation_length=field.correlation_length,
+                              kernel=field.kernel, variance_share=1.0)
+        kl = replace(full, eigenvalues=full.all_eigenvalues[:m], modes=full.modes[:, :m])
+    return kl
 
 
 DEFAULT = {

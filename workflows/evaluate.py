@@ -5,12 +5,14 @@ chunk's parameter values), so the result of a chunk does not depend on which
 worker runs it, when, or how often.
 """
 
+import numpy as np
 import pandas as pd
 
 from fem.flight.onset import onset_mach
 from fem.flight.parameters import NAMES, Parameters, nominal_values
+from fem.flight.variants import Variants
 from fem.flight.vehicle import Vehicle, VehicleSpec
-from workflows.columns import GRADIENT_COLUMNS, result_columns
+from workflows.columns import result_columns
 
 
 def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.DataFrame
@@ -20,7 +22,9 @@ def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.Dat
 
     ``samples`` has the column ``sample`` and one column per uncertain parameter (the
     others stay nominal); ``solver`` may name a model form (``model``) that replaces
-    the vehicle's own. A sample the kernel cannot compute is stored with
+    the vehicle's own, and the campaign's vehicle paths and stiffness field
+    (``variants``: ``paths``, ``scaled``, ``field``; their columns follow the five
+    named parameters in the result). A sample the kernel cannot compute is stored with
     ``status = "failed"`` and its reason (:func:`fem.flight.onset.onset_mach` isolates
     it), while the others are computed.
     """
@@ -28,7 +32,9 @@ def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.Dat
 
     torch.set_num_threads(1)
     vehicle = Vehicle(VehicleSpec.model_validate(vehicle_spec)).with_model(solver.get("model"))
-    params = Parameters(**{n: samples[n].to_numpy() for n in NAMES if n in samples})
+    variants, extra = _variants(vehicle, solver.get("variants"), samples)
+    params = Parameters(**{n: samples[n].to_numpy() for n in NAMES if n in samples},
+                        variants=variants)
     gradients = bool(solver.get("gradients", False))
     onset = onset_mach(vehicle, params, mach_min=mach["min"], mach_max=mach["max"],
                        method=solver["method"], k=solver["modes"], gradient=gradients)
@@ -42,7 +48,30 @@ def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.Dat
     nominal = nominal_values(vehicle.chamber_pressure)
     for name in NAMES:  # every parameter's value, nominal where not sampled
         frame[name] = samples[name].to_numpy() if name in samples else nominal[name]
+    for name in extra:
+        frame[name] = samples[name].to_numpy(dtype=float)
     if gradients:  # dM*/dtheta (NaN where undefined: censored, at the start, failed)
-        for j, column in enumerate(GRADIENT_COLUMNS):
-            frame[column] = onset.gradient[:, j]
-    return frame[list(result_columns(gradients))]
+        for j, name in enumerate(onset.gradient_names):
+            frame[f"d_onset_d_{name}"] = onset.gradient[:, j]
+    return frame[list(result_columns(gradients, extra))]
+
+
+def _variants(vehicle: Vehicle, settings: dict | None, samples: pd.DataFrame
+              ) -> tuple[Variants | None, list[str]]:
+    """The chunk's vehicle changes and the names of their input columns."""
+    if not settings:
+        return None, []
+    from workflows.config import FIELD_PREFIX, StiffnessField, stiffness_expansion
+
+    paths = list(settings["paths"])
+    values = {path: samples[path].to_numpy(dtype=float) for path in paths}
+    log, names, directions = None, [], {}
+    if settings.get("field"):
+        field = StiffnessField.model_validate(settings["field"])
+        names = [f"{FIELD_PREFIX}{k}" for k in range(1, field.terms + 1)]
+        xi = samples[names].to_numpy(dtype=float)
+        kl = stiffness_expansion(field, vehicle.spec)
+        log = kl.field(xi)
+        directions = {name: kl.field(np.eye(kl.terms)[k]) for k, name in enumerate(names)}
+    return (Variants(values, frozenset(settings["scaled"]), log, directions),
+            [*paths, *names])

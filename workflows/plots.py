@@ -121,22 +121,47 @@ def convergence_plot(rows: list[dict], path) -> Path:
 
 
 def onset_against_parameters(frame, names: list[str], m_req: float, path) -> Path:
-    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.2), sharey=True)
-    axes = np.atleast_1d(axes)
+    """Onset against each of ``names``, five panels a row."""
+    cols = min(5, len(names))
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.2 * rows), sharey=True,
+                             squeeze=False)
     units = {"chamber_pressure": "chamber pressure (MPa)"}
-    for ax, name in zip(axes, names, strict=True):
+    for ax, name in zip(axes.flat, names, strict=False):  # the grid may have spare panels
         x = frame[name].to_numpy() / (1e6 if name == "chamber_pressure" else 1.0)
         ax.scatter(x, frame["onset_mach"], s=6, alpha=0.6, color=PALETTE[0])
         ax.axhline(m_req, color="crimson", ls="--", lw=1)
-        ax.set_xlabel(units.get(name, f"{name} (-)"))
+        ax.set_xlabel(units.get(name, f"{name} (-)"), fontsize=8)
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("elastic onset Mach number")
+    for ax in list(axes.flat)[len(names):]:
+        ax.set_visible(False)
+    for row in axes:
+        row[0].set_ylabel("elastic onset Mach number")
+    return _save(fig, path)
+
+
+def stiffness_field(x: np.ndarray, factors: np.ndarray, log_std: np.ndarray, path) -> Path:
+    """Realisations ``EI(x) / EI_file(x)`` (`n x n_points`) and the lognormal field's
+    pointwise 95 % band (``log_std``: the truncated expansion's pointwise standard
+    deviation of ``log EI``)."""
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    band = 1.96 * log_std
+    ax.fill_between(x, np.exp(-band), np.exp(band), color=PALETTE[0], alpha=0.15,
+                    label="95 % band (truncated expansion)")
+    for k, row in enumerate(factors):
+        ax.step(x, row, where="mid", lw=1.2, color=PALETTE[k % len(PALETTE)],
+                label="campaign samples" if k == 0 else None)
+    ax.axhline(1.0, color="k", lw=0.6)
+    ax.set_xlabel("distance from the nose x (m)")
+    ax.set_ylabel("EI(x) / EI of the vehicle file")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
     return _save(fig, path)
 
 
 def sobol_bars(indices: dict, path) -> Path:
     names = list(indices)
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, ax = plt.subplots(figsize=(max(7.0, 0.45 * len(names)), 3.5))
     pos = np.arange(len(names))
     for k, (key, label) in enumerate((("S1", "first order"), ("ST", "total order"))):
         ax.bar(pos + (k - 0.5) * 0.38, [indices[n][key] for n in names], 0.38,

@@ -48,8 +48,9 @@ class FiniteElementOnsets:
 
     def __init__(self, config: CampaignConfig, client: object, *,
                  base: Path | None = None, vehicle: dict | None = None) -> None:
-        self.config, self.client = config, client
+        self.client = client
         self.vehicle = vehicle if vehicle is not None else resolve_vehicle(config, base)
+        self.config = config = config.bound(self.vehicle)
         self.solver, self.mach = config.task_settings()
         self.calls = 0
 
@@ -147,10 +148,11 @@ class Study:
     def __init__(self, config: CampaignConfig, client: object, *, m_req: float | None = None,
                  seed: int | None = None, surrogate: object | None = None,
                  base: Path | None = None, vehicle: dict | None = None) -> None:
+        self.onsets = FiniteElementOnsets(config, client, base=base, vehicle=vehicle)
+        config = self.onsets.config  # bound to its vehicle
         self.config, self.space = config, config.space
         self.m_req = float(config.m_req if m_req is None else m_req)
         self.root = config.design.seed if seed is None else seed
-        self.onsets = FiniteElementOnsets(config, client, base=base, vehicle=vehicle)
         self.g = fe_limit_state(self.onsets, self.m_req)
         self.surrogate = surrogate
         self.assisted = (AssistedLimitState(surrogate, self.space, self.m_req,

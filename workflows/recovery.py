@@ -95,7 +95,7 @@ def rebuild_manifest(path: Path) -> dict:
     write_json(path / "manifest.json", manifest)
     (path / "results").mkdir(exist_ok=True)
     (path / "results" / RECORDS).unlink(missing_ok=True)  # every record made again below
-    columns = list(result_columns(config.solver.gradients))
+    columns = list(result_columns(config.solver.gradients, config.extra_inputs))
     chunk = manifest["chunk"]
     for i in range(manifest["n_chunks"]):
         part = path / "results" / part_name(i)

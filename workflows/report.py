@@ -125,8 +125,11 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
     plots.onset_distribution(ok["onset_mach"].to_numpy(), campaign.config.m_req,
                              out / "onset-distribution.png")
     plots.convergence_plot(s["campaign"]["convergence"], out / "convergence.png")
-    plots.onset_against_parameters(ok, campaign.config.names, campaign.config.m_req,
+    scalars = [n for n in campaign.config.names if n not in campaign.config.field_names]
+    plots.onset_against_parameters(ok, scalars, campaign.config.m_req,
                                    out / "onset-parameters.png")
+    if campaign.config.field is not None:
+        s["field"] = stiffness_field(campaign, s["sobol"], out / "stiffness-field.png")
     plots.sobol_bars(s["sobol"], out / "sobol.png")
     test = ok[ok["sample"].isin(metrics["test_samples"]) & ~ok["censored"]]
     pred = model.predict(test)
@@ -157,6 +160,27 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
     with atomic_path(out / "index.html") as tmp:
         tmp.write_text(html)
     return out / "index.html"
+
+
+def stiffness_field(campaign, sobol: dict, path: Path) -> dict:
+    """The stiffness field's expansion, five of the campaign's realisations (plotted)
+    and the onset's Sobol indices of its coefficients, each and summed."""
+    from workflows.config import stiffness_expansion
+
+    config = campaign.config
+    f = config.field
+    spec = VehicleSpec.model_validate(campaign.vehicle)
+    kl = stiffness_expansion(f, spec)
+    names = config.field_names
+    xi = campaign.samples[names].to_numpy(dtype=float)[:5]
+    plots.stiffness_field(kl.points, np.exp(kl.field(xi)), np.sqrt(kl.pointwise_variance()),
+                          path)
+    return {"kernel": f.kernel, "std": f.std, "correlation_length": f.correlation_length,
+            "variance_share": f.variance_share, "terms": kl.terms,
+            "retained_share": kl.retained_share,
+            "S1_sum": float(sum(sobol[n]["S1"] for n in names)),
+            "ST_sum": float(sum(sobol[n]["ST"] for n in names)),
+            "ranking": sorted(names, key=lambda n: -sobol[n]["ST"])[:5]}
 
 
 def _plain(value):

@@ -30,9 +30,11 @@ import numpy as np
 from fem.flight.parameters import NAMES, Parameters
 from fem.flight.states import trajectories
 from fem.flight.trajectory import PressureProfile, Trajectories
+from fem.flight.variants import Variants, build_fleet
 from fem.stability import Bracket, critical_column, match_batch
 
 REL_STEP = 1e-4  # of each parameter's value
+DIRECTION_STEP = 1e-3  # of a stiffness field coefficient (standard normal)
 MACH_STEP = 1e-4  # Mach
 
 
@@ -46,15 +48,27 @@ def _sigma(solver, p: Parameters, traj: Trajectories, rows: np.ndarray, mach: np
     return values[np.arange(rows.size), cols].real
 
 
+def gradient_names(p: Parameters) -> tuple[str, ...]:
+    """The inputs ``dM*/dtheta`` is taken for: the five named parameters, then the
+    vehicle paths and the stiffness field's directions of ``p.variants``."""
+    v = p.variants
+    if v is None:
+        return NAMES
+    return (*NAMES, *v.values, *v.directions)
+
+
 def onset_gradients(solver, p: Parameters, traj: Trajectories, brackets: list[Bracket],
                     onset: np.ndarray, *, profile: PressureProfile, max_mach: float
                     ) -> np.ndarray:
-    """``dM*/dtheta`` of the brackets' samples: `n_samples x len(NAMES)` (rows of the
-    group ``p``; NaN where no bracket or at the start).
+    """``dM*/dtheta`` of the brackets' samples: `n_samples x len(gradient_names(p))`
+    (rows of the group ``p``; NaN where no bracket or at the start).
 
-    ``onset`` (`n_samples`): the located onsets; ``solver``: the onset kernel's.
+    ``onset`` (`n_samples`): the located onsets; ``solver``: the onset kernel's. A
+    vehicle path moves by ``REL_STEP`` of its value, a field direction's coefficient
+    by ``DIRECTION_STEP``; their moved vehicles are built again, each in its own basis.
     """
-    out = np.full((p.size, len(NAMES)), np.nan)
+    names = gradient_names(p)
+    out = np.full((p.size, len(names)), np.nan)
     crossings = [b for b in brackets if not b.at_start]
     if not crossings:
         return out
@@ -69,24 +83,66 @@ def onset_gradients(solver, p: Parameters, traj: Trajectories, brackets: list[Br
     d_mach = (_sigma(solver, p, traj, rows, high, base, cols)
               - _sigma(solver, p, traj, rows, low, base, cols)) / (high - low)
 
-    values = p.take(rows).as_dict()
+    here = p.take(rows)
+    values = here.as_dict()
     moved = {name: [] for name in NAMES}
     steps = []
-    for name in NAMES:  # block (name, sign): every crossing once
-        h = REL_STEP * values[name]
+    for name in names:  # block (name, sign): every crossing once
+        h = REL_STEP * values[name] if name in NAMES else _step(here.variants, name, rows.size)
         steps.append(h)
         for sign in (1.0, -1.0):
             for other in NAMES:
                 moved[other].append(values[other] + sign * h if other == name
                                     else values[other])
-    fleet = None if p.fleet is None else p.fleet.take(np.tile(rows, 2 * len(NAMES)))
-    q = Parameters(**{name: np.concatenate(v) for name, v in moved.items()}, fleet=fleet)
+    blocks = 2 * len(names)
+    if p.variants is None:
+        fleet = None if p.fleet is None else p.fleet.take(np.tile(rows, blocks))
+        q = Parameters(**{name: np.concatenate(v) for name, v in moved.items()}, fleet=fleet)
+        q_solver = solver
+    else:
+        q = Parameters(**{name: np.concatenate(v) for name, v in moved.items()},
+                       variants=_moved_variants(here.variants, names, steps, rows.size))
+        fleet, _ = build_fleet(solver.vehicle, q.variants, q.size)  # invalid: NaN below
+        q = q.with_fleet(fleet)
+        q_solver = type(solver)(solver.vehicle, solver.method, solver.k, solver.terms,
+                                solver.band, fleet=fleet)
     q_traj = trajectories(solver.vehicle, q, profile=profile, max_mach=max_mach)
     n = rows.size
-    at = np.minimum(np.tile(mach, 2 * len(NAMES)), q_traj.burnout_mach)
-    sigma = _sigma(solver, q, q_traj, np.arange(q.size), at,
-                   np.tile(base, (2 * len(NAMES), 1)), np.tile(cols, 2 * len(NAMES)))
-    sigma = sigma.reshape(len(NAMES), 2, n)
+    at = np.minimum(np.tile(mach, blocks), q_traj.burnout_mach)
+    sigma = _sigma(q_solver, q, q_traj, np.arange(q.size), at,
+                   np.tile(base, (blocks, 1)), np.tile(cols, blocks))
+    sigma = sigma.reshape(len(names), 2, n)
     d_theta = (sigma[:, 0] - sigma[:, 1]) / (2 * np.stack(steps))  # names x n
     out[rows] = (-d_theta / d_mach).T
     return out
+
+
+def _step(variants: Variants, name: str, n: int) -> np.ndarray:
+    """The central difference's step of a vehicle path (relative) or a field direction's
+    coefficient: `n`."""
+    if name in variants.directions:
+        return np.full(n, DIRECTION_STEP)
+    value = np.abs(np.broadcast_to(np.asarray(variants.values[name], dtype=float), (n,)))
+    return REL_STEP * np.where(value > 0, value, 1.0)
+
+
+def _moved_variants(variants: Variants, names: tuple[str, ...], steps: list, n: int
+                    ) -> Variants:
+    """The variants of ``n`` samples in every block ``(name, sign)`` after another, as
+    in the blocks of the named parameters."""
+    values = {path: [] for path in variants.values}
+    logs = []
+    log = variants.log_stiffness
+    if log is None and variants.directions:  # directions about the file's own stiffness
+        log = np.zeros((n, next(iter(variants.directions.values())).size))
+    for name, h in zip(names, steps, strict=True):
+        for sign in (1.0, -1.0):
+            for path, v in variants.values.items():
+                v = np.broadcast_to(np.asarray(v, dtype=float), (n,))
+                values[path].append(v + sign * h if path == name else v)
+            if log is not None:
+                shift = (sign * h)[:, None] * variants.directions[name][None] \
+                    if name in variants.directions else 0.0
+                logs.append(log + shift)
+    return Variants({k: np.concatenate(v) for k, v in values.items()}, variants.scaled,
+                    None if log is None else np.concatenate(logs), variants.directions)

@@ -36,7 +36,7 @@ import torch
 from fem.assembly import Properties
 from fem.eigen import ReducedBasis, eigenvalues, near_axis_correction, sort_by_modulus, state_matrix
 from fem.flight.gradient import NAMES as GRADIENT_NAMES
-from fem.flight.gradient import onset_gradients
+from fem.flight.gradient import gradient_names, onset_gradients
 from fem.flight.parameters import Parameters
 from fem.flight.reduced import ReducedFlight
 from fem.flight.states import flight_system, trajectories
@@ -79,8 +79,9 @@ class Onset:
     final bracket the onset was located in: at most ``tol``; 0 at the start or
     censored), sweep end, rigid-body onset Mach and type, status (``ok`` or ``failed``)
     and message; with ``onset_mach(..., gradient=True)`` also ``gradient``:
-    ``dM*/dtheta`` (`n_samples x 5`, columns :data:`GRADIENT_NAMES`; NaN where there
-    is no crossing to differentiate: censored, at the start, failed).
+    ``dM*/dtheta`` (`n_samples x n_inputs`, columns ``gradient_names``: the five of
+    :data:`GRADIENT_NAMES`, then those of the variants; NaN where there is no crossing
+    to differentiate: censored, at the start, failed).
     """
 
     mach: np.ndarray
@@ -96,6 +97,7 @@ class Onset:
     status: np.ndarray
     message: np.ndarray
     gradient: np.ndarray | None = None
+    gradient_names: tuple[str, ...] = GRADIENT_NAMES
 
     def as_dict(self, i: int = 0) -> dict:
         """Sample ``i`` as plain Python values (``gradient``: by parameter name, NaN
@@ -103,9 +105,9 @@ class Onset:
         def plain(value):
             return value.item() if isinstance(value, np.generic) else value
         out = {f.name: plain(np.asarray(getattr(self, f.name))[i]) for f in fields(self)
-               if f.name != "gradient"}
+               if f.name not in ("gradient", "gradient_names")}
         if self.gradient is not None:
-            out["gradient"] = dict(zip(GRADIENT_NAMES, map(float, self.gradient[i]),
+            out["gradient"] = dict(zip(self.gradient_names, map(float, self.gradient[i]),
                                        strict=True))
         return out
 
@@ -137,6 +139,7 @@ class Solver:
         if method not in ("reduced", "full"):
             raise InputError(f"method: expected reduced | full, got {method!r}")
         self.vehicle, self.method, self.terms, self.band = vehicle, method, terms, band
+        self.k = k
         if method == "reduced" and fleet is not None and fleet.varied & STRUCTURE:
             self.flight = ReducedFlight.of_fleet(vehicle, fleet, k, terms)
         elif method == "reduced":
@@ -218,7 +221,7 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
     solver = Solver(vehicle, method, k, terms, fleet=fleet)
     lifts = liftoff_acceleration(vehicle, p.chamber_pressure, profile, fleet) > 0
     message[(message == "") & ~lifts] = LIFTOFF_MESSAGE
-    out = _Result(p.size, gradient)
+    out = _Result(p.size, gradient, gradient_names(p) if gradient else GRADIENT_NAMES)
     out.message[:] = message
     good = np.flatnonzero(message == "")
     kwargs = {"mach_min": mach_min, "mach_max": mach_max, "w_min": w_min, "tol": tol,
@@ -245,6 +248,7 @@ class _Result:
 
     n: int
     gradient: bool = False
+    names: tuple[str, ...] = GRADIENT_NAMES
 
     def __post_init__(self) -> None:
         n = self.n
@@ -256,7 +260,7 @@ class _Result:
                        "rigid_type": np.full(n, None, dtype=object)}
         self.message = np.full(n, "", dtype=object)
         if self.gradient:
-            self.values["gradient"] = np.full((n, len(GRADIENT_NAMES)), np.nan)
+            self.values["gradient"] = np.full((n, len(self.names)), np.nan)
 
     def fill(self, rows: np.ndarray, part: Onset) -> None:
         for name, array in self.values.items():
@@ -265,7 +269,8 @@ class _Result:
 
     def onset(self) -> Onset:
         status = np.where(self.message == "", "ok", "failed").astype(object)
-        return Onset(**self.values, status=status, message=self.message)
+        return Onset(**self.values, status=status, message=self.message,
+                     gradient_names=self.names)
 
 
 def _onsets(solver: Solver, p: Parameters, traj: Trajectories, *, mach_min: float,
@@ -312,7 +317,7 @@ def _gradients(solver: Solver, p: Parameters, traj: Trajectories, brackets: list
     try:
         return onset_gradients(solver, p, traj, brackets, onset, **kwargs)
     except LvstabError:
-        out = np.full((p.size, len(GRADIENT_NAMES)), np.nan)
+        out = np.full((p.size, len(gradient_names(p))), np.nan)
         for b in brackets:
             try:
                 out[b.row] = onset_gradients(solver, p, traj, [b], onset, **kwargs)[b.row]

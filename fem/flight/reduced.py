@@ -95,9 +95,10 @@ class ReducedFlight:
         for start in range(0, fleet.n, size):
             block = fleet.take(slice(start, start + size))
             fields = self._fields_of(vehicle, block)
-            parts, X = self._grouped(fields)
+            parts, E = self._grouped_elements(fields)
             Phi, Psi = _bases(mesh, fields, k)
-            for out, a in zip((R, B, Bt, d), _project(X, Phi, Psi), strict=True):
+            for out, a in zip((R, B, Bt, d), _project_elements(mesh, E, Phi, Psi),
+                              strict=True):
                 out.append(a)
         self.parts = parts
         self.R, self.B, self.Bt, self.d = (torch.cat(a) for a in (R, B, Bt, d))
@@ -143,6 +144,20 @@ class ReducedFlight:
         return ([Part(matrix, " + ".join(names), weight)
                  for (matrix, weight), (names, _) in groups.items()],
                 torch.stack([total.expand(g, -1, -1) for _, total in groups.values()]))
+
+    def _grouped_elements(self, fields: dict) -> tuple[list[Part], torch.Tensor]:
+        """:meth:`_grouped` as element matrices: `n_parts x g x n_elem x n_local x
+        n_local` (summed before assembly: each sample's parts in one scatter)."""
+        parts, systems = self._parts(fields)
+        groups: dict[tuple[str, str], tuple[list[str], torch.Tensor]] = {}
+        for part, system in zip(parts, systems, strict=True):
+            E = system.blocks[part.matrix]
+            names, total = groups.get((part.matrix, part.weight), ([], 0))
+            groups[part.matrix, part.weight] = ([*names, part.name], total + E)
+        g = max(total.shape[0] for _, total in groups.values())
+        return ([Part(matrix, " + ".join(names), weight)
+                 for (matrix, weight), (names, _) in groups.items()],
+                torch.stack([total.expand(g, -1, -1, -1) for _, total in groups.values()]))
 
     def _parts(self, fields: dict) -> tuple[list[Part], list]:
         v, mesh = self.vehicle, self.vehicle.mesh
@@ -310,17 +325,30 @@ class AffineCoupling:
 
 
 def _project(X: torch.Tensor, Phi: torch.Tensor, Psi: torch.Tensor) -> tuple:
-    """``R, B, Bt, d`` of parts ``X`` (`n_parts x g x ndof x ndof`, or `n_parts x ndof
-    x ndof` with one shared basis) in bases ``Phi`` (`[g x] ndof x k`) and complements
-    ``Psi``; batched results are `g x n_parts x ...`."""
-    if X.ndim == 3:  # one basis: as the kernel has always summed them
-        return (Phi.T @ X @ Phi, Psi.T @ X @ Phi, Psi.T @ X.transpose(1, 2) @ Phi,
-                torch.einsum("ij,tij->tj", Psi, X @ Psi))
-    X = X.transpose(0, 1)  # g x n_parts x ndof x ndof
+    """``R, B, Bt, d`` of parts ``X`` (`n_parts x ndof x ndof`) in one shared basis
+    ``Phi`` (`ndof x k`) and its complement ``Psi``."""
+    return (Phi.T @ X @ Phi, Psi.T @ X @ Phi, Psi.T @ X.transpose(1, 2) @ Phi,
+            torch.einsum("ij,tij->tj", Psi, X @ Psi))
+
+
+def _project_elements(mesh, E: torch.Tensor, Phi: torch.Tensor, Psi: torch.Tensor) -> tuple:
+    """``R, B, Bt, d`` (each `g x n_parts x ...`) of element matrices ``E`` (`n_parts x
+    g x n_elem x n_local x n_local`) in per-sample bases ``Phi`` (`g x ndof x k`) and
+    complements ``Psi``: the three projections from the assembled matrices (thin
+    products first), the diagonal element by element."""
+    n_parts, g = E.shape[:2]
+    n = mesh.ndof
+    keep, index = (torch.as_tensor(a) for a in mesh.scatter_index)
+    values = E.reshape(n_parts * g, -1)[:, keep]
+    X = torch.zeros(n_parts * g, n * n, dtype=DTYPE).index_add_(1, index, values)
+    X = X.reshape(n_parts, g, n, n).transpose(0, 1)  # g x n_parts x ndof x ndof
     Phi_t, Psi_t = Phi.transpose(1, 2)[:, None], Psi.transpose(1, 2)[:, None]
-    return (Phi_t @ X @ Phi[:, None], Psi_t @ X @ Phi[:, None],
-            Psi_t @ X.transpose(2, 3) @ Phi[:, None],
-            torch.einsum("gij,gtij->gtj", Psi, X @ Psi[:, None]))
+    right = X @ Phi[:, None]
+    full = torch.zeros(g, mesh.n_dof_full, Psi.shape[-1], dtype=DTYPE)
+    full[:, torch.as_tensor(mesh.free)] = Psi
+    local = full[:, torch.as_tensor(mesh.element_dofs)]  # g x n_elem x n_local x m
+    d = torch.stack([((E_t @ local) * local).sum(dim=(1, 2)) for E_t in E], dim=1)
+    return (Phi_t @ right, Psi_t @ right, Psi_t @ (X.transpose(2, 3) @ Phi[:, None]), d)
 
 
 def _bases(mesh, fields: dict, k: int) -> tuple[torch.Tensor, torch.Tensor]:

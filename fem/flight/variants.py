@@ -122,12 +122,15 @@ def resolve(spec: VehicleSpec, path: str, *, scale: bool = False) -> Target:
 class Variants:
     """Per-sample vehicle changes: ``values[path]`` (`n`, absolute, or multipliers of
     the file's value for the paths in ``scaled``) and ``log_stiffness`` (`n x n_elem`,
-    ``EI`` times ``exp`` of it; ``None``: none).
+    ``EI`` times ``exp`` of it; ``None``: none); ``directions`` name the log-stiffness
+    directions (`n_elem` each: a field coefficient's ``d log EI / d xi``) whose
+    ``dM*/dxi`` the onset gradient reports beside the others.
     """
 
     values: dict[str, np.ndarray] = field(default_factory=dict)
     scaled: frozenset[str] = frozenset()
     log_stiffness: np.ndarray | None = None
+    directions: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def size(self) -> int | None:
@@ -141,7 +144,7 @@ class Variants:
         values = {k: np.atleast_1d(np.asarray(v, dtype=float))[index]
                   for k, v in self.values.items()}
         log = None if self.log_stiffness is None else np.atleast_2d(self.log_stiffness)[index]
-        return Variants(values, self.scaled, log)
+        return Variants(values, self.scaled, log, self.directions)
 
 
 ELEMENT_FIELDS = ("EI0", "rhoA0", "I2_over_A", "radii")

@@ -149,3 +149,28 @@ def test_gradients_of_the_named_parameters_on_per_sample_vehicles(vehicle):
     batched = onset_mach(vehicle, Parameters(variants=var), gradient=True)
     alone = onset_mach(written(vehicle, {STAGE: 0.9 * 2.564e7}), Parameters(), gradient=True)
     np.testing.assert_allclose(batched.gradient, alone.gradient, rtol=2e-3, atol=1e-9)
+
+
+def test_gradients_of_paths_and_field_directions_match_central_differences(vehicle):
+    """``dM*/dtheta`` of a vehicle path and of two stiffness-field directions against
+    central differences of the onset (``h = 1e-3``, onsets located to ``tol = 1e-9``:
+    as for the named parameters in tests/fem/test_gradient.py, relative 1e-3)."""
+    rng = np.random.default_rng(5)
+    n, h = 2, 1e-3
+    x = vehicle.element_centres / vehicle.mesh.length
+    directions = {"tilt": 0.05 * (x - 0.5), "bump": 0.05 * np.exp(-((x - 0.3) / 0.1) ** 2)}
+    stage = np.array([1.0, 1.05])
+    log = 0.03 * rng.standard_normal((n, vehicle.mesh.n_elem))
+    got = onset_mach(vehicle, Parameters(variants=Variants(
+        {STAGE: stage}, frozenset({STAGE}), log, directions)), gradient=True)
+    assert got.gradient_names[5:] == (STAGE, "tilt", "bump") and got.has_gradient.all()
+    moves = {STAGE: (np.concatenate([stage * (1 + h), stage * (1 - h)]),
+                     np.concatenate([log, log]), 2 * h * stage)}
+    for name, d in directions.items():
+        moves[name] = (np.concatenate([stage, stage]),
+                       np.concatenate([log + h * d, log - h * d]), np.full(n, 2 * h))
+    for j, (name, (values, logs, step)) in enumerate(moves.items()):
+        o = onset_mach(vehicle, Parameters(variants=Variants(
+            {STAGE: values}, frozenset({STAGE}), logs)), tol=1e-9)
+        reference = (o.mach[:n] - o.mach[n:]) / step
+        np.testing.assert_allclose(got.gradient[:, 5 + j], reference, rtol=1e-3, err_msg=name)

@@ -47,8 +47,11 @@ def _source(args: argparse.Namespace):
 
             model = OnsetSurrogate.load(source / "surrogate")
         return campaign.config, source, campaign.vehicle, model
+    from workflows.campaign import resolve_vehicle
+
     config, base = load_campaign(args.source)
-    return config, base, None, None
+    vehicle = resolve_vehicle(config, base)
+    return config.bound(vehicle), base, vehicle, None  # paths checked: exit 2 here
 
 
 def reliability(args: argparse.Namespace) -> int:
