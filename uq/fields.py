@@ -38,9 +38,11 @@ def correlation(kernel: str, distance: np.ndarray, length: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class KarhunenLoeve:
-    """A truncated expansion: ``eigenvalues`` (`m`, descending), ``modes`` (`n x m`, the
-    eigenfunctions at the points), ``all_eigenvalues`` (`n`) and the ``total`` variance
-    (the operator's trace) they share; ``std`` scales the field.
+    """A truncated expansion on ``points`` with quadrature ``weights``.
+
+    ``eigenvalues`` (`m`, descending), ``modes`` (`n x m`, the eigenfunctions at the
+    points), ``all_eigenvalues`` (`n`) and the ``total`` variance (the operator's
+    trace) they share; ``std`` scales the field.
     """
 
     points: np.ndarray
@@ -79,8 +81,9 @@ class KarhunenLoeve:
 def karhunen_loeve(points: np.ndarray, weights: np.ndarray, *, std: float,
                    correlation_length: float, kernel: str = "exponential",
                    variance_share: float = 0.95) -> KarhunenLoeve:
-    """The expansion on ``points`` (`n`) with quadrature ``weights`` (`n`), truncated to
-    the fewest terms that keep ``variance_share`` of the variance.
+    """The expansion on ``points`` (`n`) with quadrature ``weights`` (`n`).
+
+    Truncated to the fewest terms that keep ``variance_share`` of the variance.
     """
     x = np.asarray(points, dtype=float)
     w = np.asarray(weights, dtype=float)
@@ -103,8 +106,9 @@ def karhunen_loeve(points: np.ndarray, weights: np.ndarray, *, std: float,
 
 
 def exponential_eigenvalues(length: float, domain: float, count: int) -> np.ndarray:
-    """The exact ``count`` largest eigenvalues of ``exp(-|x - y| / length)`` on an
-    interval of length ``domain`` (Ghanem and Spanos 1991, section 2.3.3): with
+    """The exact ``count`` largest eigenvalues of ``exp(-|x - y| / length)``.
+
+    On an interval of length ``domain`` (Ghanem and Spanos 1991, section 2.3.3): with
     ``c = 1 / length`` and ``a = domain / 2``, ``lambda = 2 c / (omega^2 + c^2)`` for
     the roots of ``c - omega tan(omega a) = 0`` (even modes) and
     ``omega + c tan(omega a) = 0`` (odd modes), one in each branch of the tangent.
