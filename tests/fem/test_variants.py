@@ -148,7 +148,8 @@ def test_gradients_of_the_named_parameters_on_per_sample_vehicles(vehicle):
     var = Variants({STAGE: np.array([0.9])}, frozenset({STAGE}))
     batched = onset_mach(vehicle, Parameters(variants=var), gradient=True)
     alone = onset_mach(written(vehicle, {STAGE: 0.9 * 2.564e7}), Parameters(), gradient=True)
-    np.testing.assert_allclose(batched.gradient, alone.gradient, rtol=2e-3, atol=1e-9)
+    assert batched.gradient_names[:5] == alone.gradient_names
+    np.testing.assert_allclose(batched.gradient[:, :5], alone.gradient, rtol=2e-3, atol=1e-9)
 
 
 def test_gradients_of_paths_and_field_directions_match_central_differences(vehicle):
