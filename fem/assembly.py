@@ -76,8 +76,10 @@ class Loads:
     q, ``thrust`` f_t (follower, tail), ``nose_force`` f_s (follower, nose) and
     ``interior_follower`` (a follower pushing toward the nose at node ``interior_node``,
     part of ``K_nc1``: the vehicle's forward-closure pressure under the consistent
-    thrust split). Distributions at the mesh's quadrature points :attr:`Mesh.x_quad`
-    (`batch x n_elem x n_quad`): ``axial_force`` P (compressive positive) and
+    thrust split) and ``cross_speed`` ``c_z``, the speed across the axis at a trim
+    angle of attack (``K_A`` takes ``c^2 + c_z^2``: eq 27's ``rhoA c_z^2 w_xx``; the
+    other velocity terms take ``speed = c_x``). Distributions at the mesh's quadrature
+    points :attr:`Mesh.x_quad` (`batch x n_elem x n_quad`): ``axial_force`` P (compressive positive) and
     ``normal_force_slope`` dCN/dalpha / q. Any of them may be a plain number,
     broadcast to its shape.
     """
@@ -91,6 +93,7 @@ class Loads:
     normal_force_slope: torch.Tensor | float = 0.0
     interior_follower: torch.Tensor | float = 0.0
     interior_node: int | None = None
+    cross_speed: torch.Tensor | float = 0.0
     SCALARS: ClassVar[tuple[str, ...]] = ("speed", "acceleration", "dynamic_pressure", "thrust",
                                           "nose_force", "interior_follower")
 
@@ -107,7 +110,8 @@ class Loads:
         if node is not None and not (isinstance(node, int) and 0 <= node <= mesh.n_elem):
             raise InputError(f"interior_node: expected a node index in 0..{mesh.n_elem}, "
                              f"got {node!r}")
-        return Loads(**scalars, **fields, interior_node=node)
+        cross = _as_batch(self.cross_speed, (batch,), "cross_speed")
+        return Loads(**scalars, **fields, interior_node=node, cross_speed=cross)
 
 
 @dataclass(frozen=True)
@@ -138,7 +142,7 @@ def _fields(props: Properties, loads: Loads) -> Fields:
         EI=element(props.EI), rhoA=element(props.rhoA), rhoI=element(props.rhoI),
         rhoA_dot=element(props.rhoA_dot), rhoI_dot=element(props.rhoI_dot),
         c=member(loads.speed), cdot=member(loads.acceleration), q=member(loads.dynamic_pressure),
-        P=loads.axial_force, dCN=loads.normal_force_slope,
+        P=loads.axial_force, dCN=loads.normal_force_slope, cz=member(loads.cross_speed),
     )
 
 

@@ -29,7 +29,8 @@ class Fields:
     """Coefficient fields, each broadcastable to `batch x n_elem x n_quad` float64.
 
     Element properties ``EI, rhoA, rhoI, rhoA_dot, rhoI_dot``; flight state ``c``
-    (speed), ``cdot`` (acceleration), ``q`` (dynamic pressure); distributions ``P``
+    (speed along the axis, ``c_x``), ``cdot`` (its rate), ``q`` (dynamic pressure),
+    ``cz`` (speed across the axis at a trim angle of attack); distributions ``P``
     (axial force, compressive positive) and ``dCN`` (normal force per unit length per
     radian, divided by ``q``).
     """
@@ -44,6 +45,7 @@ class Fields:
     q: torch.Tensor
     P: torch.Tensor
     dCN: torch.Tensor
+    cz: torch.Tensor | float = 0.0
 
 
 @dataclass(frozen=True)
@@ -81,8 +83,8 @@ _TERMS = (
     Term("K_E", "K", +1, (Integral(2, 2, lambda f: f.EI),), "elastic stiffness, EI N''^T N''"),
     Term("K_I", "K", -1, (Integral(2, 2, lambda f: f.rhoI * f.c**2),),
          "velocity-induced curvature, rhoI c^2 N''^T N''"),
-    Term("K_A", "K", -1, (Integral(1, 1, lambda f: f.rhoA * f.c**2),),
-         "velocity-induced curvature, rhoA c^2 N'^T N'"),
+    Term("K_A", "K", -1, (Integral(1, 1, lambda f: f.rhoA * (f.c**2 + f.cz**2)),),
+         "velocity-induced curvature, rhoA (c_x^2 + c_z^2) N'^T N'"),
     Term("K_w", "K", -1, (Integral(1, 1, lambda f: f.P),),
          "axial force (compressive positive), P(x) N'^T N'"),
     Term("K_a1", "K", +1, (Integral(0, 1, lambda f: f.rhoA * f.cdot),),

@@ -132,8 +132,10 @@ def test_figures_script_runs_and_the_pages_quote_its_numbers(tmp_path):
 def test_campaign_format_examples_validate(block):
     from workflows.config import CampaignConfig
 
+    from fem.flight.spec import default_vehicle_spec
+
     config = CampaignConfig.model_validate(yaml.safe_load(block))
-    assert config.names
+    assert config.bound(default_vehicle_spec().model_dump(mode="json")).names
 
 
 def table_rows(text: str, columns: int) -> dict[str, list[str]]:

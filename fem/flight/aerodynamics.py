@@ -28,6 +28,15 @@ def normal_force_slope(x: np.ndarray, x_centres: np.ndarray, radii: np.ndarray) 
     return 4 * np.pi * r(x) * dr(x)
 
 
+def crossflow_slope(x: np.ndarray, x_centres: np.ndarray, radii: np.ndarray, alpha0: float,
+                    eta: float, crossflow_drag: float) -> np.ndarray:
+    """Eq 33's cross-flow term differentiated at the trim angle ``alpha0`` (rad): the
+    normal force per length per radian over ``q``, ``2 eta C_dn alpha0 d(x)`` with
+    ``d = 2 r(x)`` the local diameter (m). Zero at ``alpha0 = 0``."""
+    r, _ = radius_profile(x_centres, radii)
+    return 2.0 * eta * crossflow_drag * alpha0 * 2.0 * r(x)
+
+
 def nose_axial_coefficient(mach: np.ndarray, half_angle_deg: float) -> np.ndarray:
     """Cone wave drag ``C_A = (0.083 + 0.096 / M^2) (theta / 10)^1.69`` (eq 38, theta in
     degrees) for ``M > 1``, held at its ``M = 1`` value below so loads stay continuous.

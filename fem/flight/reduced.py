@@ -34,7 +34,6 @@ import torch
 
 from fem.assembly import DTYPE, Loads, Matrices, Properties, assemble, element_system
 from fem.eigen import ReducedBasis
-from fem.flight.aerodynamics import normal_force_slope
 from fem.flight.states import follower_split, mass_ahead, normal_force_slopes
 from fem.flight.trajectory import State
 from fem.flight.variants import Fleet
@@ -70,6 +69,7 @@ class ReducedFlight:
         self.terms = frozenset(model.terms(terms))
         self.negated = model.negated
         self.ids = None
+        self.level = vehicle.alpha0 == 0  # no trim angle: K_I and K_A share c^2
         parts, X = self._grouped(self._fields_of(vehicle))
         self.parts = parts
         Phi, Psi = basis.Phi[None], basis.complement[None]
@@ -88,6 +88,7 @@ class ReducedFlight:
         self.terms = frozenset(model.terms(terms))
         self.negated = model.negated
         self.ids = np.asarray(fleet.ids)
+        self.level = vehicle.alpha0 == 0 and "alpha0" not in fleet.varied
         mesh = vehicle.mesh
         per_sample = 8 * mesh.ndof**2 * 40  # about 40 parts before grouping
         size = max(1, int(block_bytes // per_sample))
@@ -123,7 +124,7 @@ class ReducedFlight:
         x = mesh.x_quad
         if fleet is None:
             rhoA0, inertia, EI0 = v.rhoA0, v.I2_over_A, mesh.element_values("EI")
-            dCN = normal_force_slope(x, v.element_centres, v.element_radii)
+            dCN = v.aero_slope()
         else:
             rhoA0, inertia, EI0 = (np.ascontiguousarray(fleet.full(f)) for f in
                                    ("rhoA0", "I2_over_A", "EI0"))
@@ -193,7 +194,8 @@ class ReducedFlight:
             add(f"M_R[{key}]", "M_R", sign, props={"rhoI": rhoI})
             add(f"K_A[{key}]", "K_A", sign + "*c2", props={"rhoA": rhoA},
                 loads={"speed": 1.0})
-            add(f"K_I[{key}]", "K_I", sign + "*c2", props={"rhoI": rhoI},
+            add(f"K_I[{key}]", "K_I", sign + ("*c2" if self.level else "*cx2"),
+                props={"rhoI": rhoI},
                 loads={"speed": 1.0})
             add(f"C_1[{key}]", "C_1", sign + "*c", props={"rhoA": rhoA}, loads={"speed": 1.0})
             add(f"C_2[{key}]", "C_2", sign + "*c", props={"rhoI": rhoI}, loads={"speed": 1.0})
@@ -256,7 +258,11 @@ class ReducedFlight:
             "q_nfs": q * nfs, "q_over_c_nfs": np.where(c > 0, q / safe, 0.0) * nfs,
             "minus_mdot": -flat(state.mass_flow), "tail": tail, "closure": closure,
         }
-        for factor, x in (("c2", c * c), ("c", c), ("cdot", cdot)):
+        alpha0 = state.field("alpha0") if fleet is not None else v.alpha0
+        cos = np.broadcast_to(np.cos(alpha0), state.mach.shape).reshape(-1)
+        cx = c * cos  # the axis components (c itself at alpha0 = 0)
+        values["q_over_c_nfs"] = np.where(cx > 0, q / np.where(cx > 0, cx, 1.0), 0.0) * nfs
+        for factor, x in (("c2", c * c), ("cx2", cx * cx), ("c", cx), ("cdot", cdot * cos)):
             values[f"one*{factor}"] = x
             values[f"minus_b*{factor}"] = -b * x
         return torch.as_tensor(np.stack([values[p.weight] for p in self.parts], axis=1),

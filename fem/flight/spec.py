@@ -45,6 +45,9 @@ class NoseSpec(Strict):
 
 class AeroSpec(Strict):
     reference_radius: float | None = Field(None, gt=0)
+    # eq 33's cross-flow term, used only at a trim angle of attack (flight.alpha0_deg)
+    crossflow_drag: float = Field(1.2, ge=0)  # C_dn, a circular cylinder in cross flow
+    crossflow_factor: float = Field(0.68, ge=0, le=1)  # eta (Jorgensen 1973), l/d ~ 14
 
 
 class MotorSpec(Strict):
@@ -77,6 +80,16 @@ class DampingSpec(Strict):
 class FlightSpec(Strict):
     gravity: bool = False
     mach_reference: Literal["sea_level", "local"] = "sea_level"
+    alpha0_deg: float = Field(0.0, ge=-15, le=15)  # trim angle of attack (eq 33, 35)
+    trajectory: Literal["vertical", "gravity_turn"] = "vertical"
+    pitch_over_speed: float = Field(50.0, gt=0)  # m/s: the gravity turn starts here
+    pitch_over_deg: float = Field(1.0, gt=0, lt=90)  # its initial flight-path angle
+
+    @model_validator(mode="after")
+    def _turn_needs_gravity(self) -> "FlightSpec":
+        if self.trajectory == "gravity_turn" and not self.gravity:
+            raise ValueError("trajectory: gravity_turn needs gravity: true")
+        return self
 
 
 class VehicleSpec(Strict):

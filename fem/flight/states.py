@@ -14,7 +14,6 @@ import numpy as np
 import torch
 
 from fem.assembly import DTYPE, ElementSystem, Loads, Properties, element_system
-from fem.flight.aerodynamics import normal_force_slope
 from fem.flight.parameters import Parameters
 from fem.flight.trajectory import PressureProfile, State, Trajectories, constant_pressure
 from fem.flight.vehicle import Vehicle
@@ -92,12 +91,16 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
                                fleet=fleet, rows=sample)
     x = vehicle.mesh.x_quad
     P = axial_force(vehicle, state, x).reshape(n * m, *x.shape)
-    dCN = normal_force_slopes(vehicle, fleet)[sample] if "radii" in fleet.varied else \
-        normal_force_slope(x, vehicle.element_centres, vehicle.element_radii)[None]
+    dCN = normal_force_slopes(vehicle, fleet)[sample] if {"radii", "alpha0"} & fleet.varied \
+        else vehicle.aero_slope()[None]
     dCN = np.repeat(p.normal_force_scale, m)[:, None, None] * dCN
     t = lambda a: torch.as_tensor(np.asarray(a), dtype=DTYPE)  # noqa: E731
     tail, closure = follower_split(vehicle, state)
-    loads = Loads(speed=t(flat(state.speed)), acceleration=t(flat(state.acceleration)),
+    # at a trim angle the velocity terms take c_x = c cos alpha0 (K_A also c_z)
+    alpha0 = fleet.full("alpha0")[sample] if "alpha0" in fleet.varied else vehicle.alpha0
+    speed, cdot = flat(state.speed), flat(state.acceleration)
+    loads = Loads(speed=t(speed * np.cos(alpha0)), acceleration=t(cdot * np.cos(alpha0)),
+                  cross_speed=t(speed * np.sin(alpha0)),
                   dynamic_pressure=t(flat(state.dynamic_pressure)),
                   thrust=t(flat(tail)), nose_force=t(flat(state.nose_drag)),
                   axial_force=t(P), normal_force_slope=t(dCN),
@@ -115,11 +118,10 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
 
 
 def normal_force_slopes(vehicle: Vehicle, fleet) -> np.ndarray:
-    """Each sample's slender-body normal force slope at the quadrature points
-    (`n x n_elem x n_quad`), from its own radii."""
-    x = vehicle.mesh.x_quad
-    radii = fleet.full("radii")
-    return np.stack([normal_force_slope(x, vehicle.element_centres, r) for r in radii])
+    """Each sample's normal force slope at the quadrature points (`n x n_elem x
+    n_quad`), from its own radii and trim angle (:meth:`Vehicle.aero_slope`)."""
+    radii, alpha0 = fleet.full("radii"), fleet.full("alpha0")
+    return np.stack([vehicle.aero_slope(r, a) for r, a in zip(radii, alpha0, strict=True)])
 
 
 def follower_split(vehicle: Vehicle, state: State) -> tuple[np.ndarray, np.ndarray]:

@@ -92,7 +92,7 @@ class State:
     time: np.ndarray
     speed: np.ndarray
     acceleration: np.ndarray  # cdot, m/s²
-    sensed_acceleration: np.ndarray  # cdot + g in vertical ascent with gravity, else cdot
+    sensed_acceleration: np.ndarray  # cdot + g cos(theta_g) with gravity, else cdot
     altitude: np.ndarray
     dynamic_pressure: np.ndarray
     mass: np.ndarray
@@ -102,6 +102,7 @@ class State:
     mass_flow: np.ndarray
     nose_drag: np.ndarray  # f_s, N
     friction_per_length: np.ndarray  # p_x, N/m
+    theta_g: np.ndarray | None = None  # gravity's angle to the axis (rad); 0 vertical
     fleet: Fleet | None = None  # the rows' own vehicles (set by Trajectories.at_mach)
 
     def field(self, name: str, element: bool = False):
@@ -111,6 +112,23 @@ class State:
         if name not in self.fleet.varied:
             return value
         return value[:, None, :] if element else value[:, None]
+
+
+class _Pieces:
+    """Dense outputs of consecutive ``solve_ivp`` spans as one: ``sol(c)``."""
+
+    def __init__(self, pieces: list) -> None:
+        self.pieces = pieces
+        self.sol = self._evaluate
+
+    def _evaluate(self, c: np.ndarray) -> np.ndarray:
+        c = np.asarray(c, dtype=float)
+        out = self.pieces[0].sol(np.clip(c, self.pieces[0].t[0], self.pieces[0].t[-1]))
+        for piece in self.pieces[1:]:
+            inside = c >= piece.t[0]
+            if np.any(inside):
+                out[:, inside] = piece.sol(np.clip(c[inside], piece.t[0], piece.t[-1]))
+        return out
 
 
 class Trajectories:
@@ -134,9 +152,11 @@ class Trajectories:
         self._solve(max_mach)
 
     def forces(self, c: np.ndarray, h: np.ndarray, burned: np.ndarray,
-               rows: np.ndarray | None = None) -> dict[str, np.ndarray]:
+               rows: np.ndarray | None = None, theta_g: np.ndarray | float = 0.0
+               ) -> dict[str, np.ndarray]:
         """Thrust, flow, drag and accelerations of the samples ``rows`` (default: all):
-        arguments and results `n_rows [x m]`.
+        arguments and results `n_rows [x m]`; ``theta_g``: gravity's angle to the
+        vehicle axis (the flight-path angle from the vertical; 0 in vertical ascent).
         """
         v, fleet = self.vehicle, self.fleet
         rows = slice(None) if rows is None else np.asarray(rows)
@@ -160,7 +180,7 @@ class Trajectories:
         gravity = G0 if v.spec.flight.gravity else 0.0
         return {"mach": mach, "p_c": p_c, "thrust": perf.thrust, "mdot": perf.mass_flow,
                 "q": q, "f_s": f_s, "p_x": p_x, "mass": mass, "sensed": sensed,
-                "cdot": sensed - gravity}
+                "cdot": sensed - gravity * np.cos(theta_g)}
 
     def mach_of(self, c: np.ndarray, local_speed_of_sound: np.ndarray) -> np.ndarray:
         if self.vehicle.spec.flight.mach_reference == "local":
@@ -194,29 +214,82 @@ class Trajectories:
         c_end = 1.5 * ve * float(np.max(np.log(mass / (mass - propellant)))) + 10.0
         if max_mach is not None:
             c_end = min(c_end, max_mach * SEA_LEVEL_SPEED_OF_SOUND * 1.5 + 10.0)
-        sol = solve_ivp(rhs, (0.0, c_end), np.zeros(3 * n), events=last_burnout,
-                        dense_output=True, rtol=1e-10, atol=1e-8)
-        if sol.status < 0:
-            raise NumericalError(f"trajectory: integration failed ({sol.message})")
-        self._sol, self.c_end = sol, float(sol.t[-1])
+        if v.spec.flight.trajectory == "gravity_turn":
+            self._solve_turn(c_end, propellant)
+        else:
+            sol = solve_ivp(rhs, (0.0, c_end), np.zeros(3 * n), events=last_burnout,
+                            dense_output=True, rtol=1e-10, atol=1e-8)
+            if sol.status < 0:
+                raise NumericalError(f"trajectory: integration failed ({sol.message})")
+            self._sol, self.c_end = sol, float(sol.t[-1])
         self._locate_burnout()
+
+    def _solve_turn(self, c_end: float, propellant) -> None:
+        """A gravity turn: vertical to ``pitch_over_speed``, then the flight-path angle
+        ``gamma`` (from the vertical) starts at ``pitch_over_deg`` and follows
+        ``gamma' = g sin(gamma) / c`` with ``h' = c cos(gamma)`` and
+        ``cdot = sensed - g cos(gamma)``; the angle of attack stays at its trim
+        value, so gravity meets the axis at ``theta_g = gamma``. State
+        ``(t, h, m_b, gamma)`` per sample, in the speed ``c``.
+        """
+        n, flight = self.n, self.vehicle.spec.flight
+        c_kick = min(flight.pitch_over_speed, c_end)
+
+        def rhs(c: float, y: np.ndarray, turning: bool) -> np.ndarray:
+            _, h, burned, gamma = y.reshape(4, n)
+            f = self.forces(np.full(n, c), h, burned, theta_g=gamma)
+            cdot = f["cdot"]
+            if np.any(cdot <= 0):
+                raise NumericalError("trajectory: the vehicle stops accelerating before "
+                                     "burnout; a Mach sweep needs a monotonic speed")
+            turn = G0 * np.sin(gamma) / (c * cdot) if turning else np.zeros(n)
+            return np.concatenate([1 / cdot, c * np.cos(gamma) / cdot, f["mdot"] / cdot, turn])
+
+        def last_burnout(c: float, y: np.ndarray, turning: bool = False) -> float:
+            return float(np.min(y[2 * n : 3 * n] - propellant))
+        last_burnout.terminal = True
+        last_burnout.direction = 1
+        pieces = []
+        y0 = np.zeros(4 * n)
+        for turning, span in ((False, (0.0, c_kick)), (True, (c_kick, c_end))):
+            if span[1] <= span[0]:
+                break
+            sol = solve_ivp(rhs, span, y0, events=last_burnout, dense_output=True,
+                            rtol=1e-10, atol=1e-8, args=(turning,))
+            if sol.status < 0:
+                raise NumericalError(f"trajectory: integration failed ({sol.message})")
+            pieces.append(sol)
+            if sol.status == 1:  # the last sample burnt out before the pitch-over
+                break
+            y0 = sol.y[:, -1].copy()
+            y0[3 * n :] = np.radians(flight.pitch_over_deg)
+        self._sol = _Pieces(pieces)
+        self.c_end = float(pieces[-1].t[-1])
 
     def _state_at_speed(self, c: np.ndarray, rows: np.ndarray | None = None
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``t, h, m_b`` at speeds ``c`` (`n_rows x m`, each row its own speeds) of the
         samples ``rows`` (default: all).
         """
+        return self._path_at_speed(c, rows)[:3]
+
+    def _path_at_speed(self, c: np.ndarray, rows: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, ...]:
+        """``t, h, m_b, theta_g`` at speeds ``c`` (as :meth:`_state_at_speed`)."""
         rows = np.arange(self.n) if rows is None else np.asarray(rows)
         flat = np.clip(c.reshape(-1), 0.0, self.c_end)
-        out = self._sol.sol(flat).reshape(3, self.n, flat.size)
+        values = self._sol.sol(flat)
+        k = values.shape[0] // self.n
+        out = values.reshape(k, self.n, flat.size)
         index = np.arange(flat.size).reshape(c.shape)
         sample = rows[:, None]
-        return out[0][sample, index], out[1][sample, index], out[2][sample, index]
+        gamma = out[3][sample, index] if k == 4 else np.zeros(c.shape)
+        return out[0][sample, index], out[1][sample, index], out[2][sample, index], gamma
 
     def _locate_burnout(self) -> None:
         grid = np.linspace(0.0, self.c_end, 4001)
         propellant = np.asarray(self.fleet.rows("propellant_mass"))
-        burned = self._sol.sol(grid)[2 * self.n :]  # n x grid
+        burned = self._sol.sol(grid)[2 * self.n : 3 * self.n]  # n x grid
         reached = burned >= (propellant[:, None] if propellant.ndim else propellant)
         if not np.all(reached[:, -1]) and self.max_mach is None:
             raise NumericalError("trajectory: a sample did not burn out within the "
@@ -224,8 +297,8 @@ class Trajectories:
         first = np.where(reached[:, -1], np.argmax(reached, axis=1), grid.size - 1)
         c = grid[first].astype(float)
         for _ in range(6):  # Newton on m_b(c) = m_prop, dm_b/dc = mdot / cdot
-            t, h, m_b = self._state_at_speed(c[:, None])
-            f = self.forces(c[:, None], h, m_b)
+            t, h, m_b, gamma = self._path_at_speed(c[:, None])
+            f = self.forces(c[:, None], h, m_b, theta_g=gamma)
             c = np.clip(c - (m_b[:, 0] - propellant)
                         / (f["mdot"][:, 0] / f["cdot"][:, 0]), 0.0, self.c_end)
         c = np.where(reached[:, -1], c, self.c_end)  # beyond the range asked for: its end
@@ -249,10 +322,10 @@ class Trajectories:
             for _ in range(20):
                 _, h, _ = self._state_at_speed(c, rows)
                 c = mach * air(h).speed_of_sound
-        t, h, m_b = self._state_at_speed(c, rows)
-        f = self.forces(c, h, m_b, rows)
+        t, h, m_b, gamma = self._path_at_speed(c, rows)
+        f = self.forces(c, h, m_b, rows, theta_g=gamma)
         return State(mach=f["mach"], time=t, speed=c, acceleration=f["cdot"],
                      sensed_acceleration=f["sensed"], altitude=h, dynamic_pressure=f["q"],
                      mass=f["mass"], burned=m_b, chamber_pressure=f["p_c"], thrust=f["thrust"],
                      mass_flow=f["mdot"], nose_drag=f["f_s"], friction_per_length=f["p_x"],
-                     fleet=self.fleet.take(rows))
+                     theta_g=gamma, fleet=self.fleet.take(rows))

@@ -38,12 +38,16 @@ BLOCK_FIELDS = {
     "motor": ("chamber_pressure", "chamber_temperature", "gamma", "molar_mass", "area_ratio",
               "target_thrust", "throat_area", "port_area"),
     "damping": ("energy_loss_per_cycle", "zeta"),
+    "flight": ("alpha0_deg",),
 }
-NON_NUMERIC = {"name", "assumptions", "burning_segments", "gravity", "mach_reference", "model"}
+NON_NUMERIC = {"name", "assumptions", "burning_segments", "gravity", "mach_reference", "model",
+               "trajectory"}
 FIXED = {  # numeric, but shared by every sample of an analysis
     "p": "the element degree changes the mesh",
     "length": "segment lengths change the mesh",
     "elements": "element counts change the mesh",
+    "pitch_over_speed": "the trajectories of a campaign share their pitch-over",
+    "pitch_over_deg": "the trajectories of a campaign share their pitch-over",
 }
 
 
@@ -148,10 +152,10 @@ class Variants:
 
 
 ELEMENT_FIELDS = ("EI0", "rhoA0", "I2_over_A", "radii")
-STRUCTURE = frozenset(ELEMENT_FIELDS)  # what gives samples their own modes and parts
+STRUCTURE = frozenset({*ELEMENT_FIELDS, "alpha0"})  # samples get their own modes and parts
 SCALAR_FIELDS = ("chamber_pressure", "mass",
                  "propellant_mass", "cone_half_angle_deg", "reference_area",
-                 "wetted_area", "port_area", "zeta", "omega1")
+                 "wetted_area", "port_area", "zeta", "omega1", "alpha0")
 
 
 @dataclass(frozen=True)
@@ -212,7 +216,8 @@ def _fields(v: Vehicle, omega1: bool = True) -> dict[str, object]:
            "rhoA0": v.rhoA0, "I2_over_A": v.I2_over_A,
             "radii": v.element_radii, "mass": v.mass, "propellant_mass": v.propellant_mass,
             "cone_half_angle_deg": v.cone_half_angle_deg, "reference_area": v.reference_area,
-            "wetted_area": v.wetted_area, "port_area": v.port_area, "zeta": v.zeta}
+            "wetted_area": v.wetted_area, "port_area": v.port_area, "zeta": v.zeta,
+            "alpha0": v.alpha0}
     if omega1:
         out["omega1"] = v.omega1
     return out
@@ -231,6 +236,20 @@ def _sample_spec(base: dict, spec: VehicleSpec, targets: list[Target],
             else:
                 data[where][name] = new
     return VehicleSpec.model_validate(data)
+
+
+def with_values(vehicle: Vehicle, values: dict[str, float]) -> Vehicle:
+    """The vehicle with ``values`` (path: absolute value) written into its file; a bad
+    path or value is a one-line :class:`InputError`."""
+    if not values:
+        return vehicle
+    spec = vehicle.spec
+    targets = [resolve(spec, path) for path in values]
+    try:
+        return Vehicle(_sample_spec(spec.model_dump(), spec, targets, list(values.values()),
+                                    [False] * len(values)))
+    except ValidationError as exc:
+        raise InputError(_one_line(exc, spec)) from None
 
 
 def _one_line(exc: Exception, spec: VehicleSpec) -> str:

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from fem.assembly import DTYPE, Properties, stationary_frequency
+from fem.flight.aerodynamics import crossflow_slope, normal_force_slope
 from fem.flight.atmosphere import air
 from fem.flight.model_form import ModelForm, model_form
 from fem.flight.propulsion import Nozzle
@@ -148,6 +149,27 @@ class Vehicle:
     @property
     def element_radii(self) -> np.ndarray:
         return self.mesh.element_values("radius")
+
+    @property
+    def alpha0(self) -> float:
+        """The trim angle of attack (rad), ``flight.alpha0_deg``."""
+        return float(np.radians(self.spec.flight.alpha0_deg))
+
+    def aero_slope(self, radii: np.ndarray | None = None, alpha0: float | None = None
+                   ) -> np.ndarray:
+        """``dCN/dalpha / q`` per length at the quadrature points (`n_elem x n_quad`, m):
+        slender body ``2 dS/dx`` plus, at a trim angle, eq 33's cross-flow term
+        (:func:`fem.flight.aerodynamics.crossflow_slope`); ``radii`` and ``alpha0``
+        default to the vehicle's."""
+        x = self.mesh.x_quad
+        radii = self.element_radii if radii is None else radii
+        alpha0 = self.alpha0 if alpha0 is None else alpha0
+        slope = normal_force_slope(x, self.element_centres, radii)
+        if alpha0 != 0:
+            a = self.spec.aerodynamics
+            slope = slope + crossflow_slope(x, self.element_centres, radii, alpha0,
+                                            a.crossflow_factor, a.crossflow_drag)
+        return slope
 
     @property
     def reference_area(self) -> float:

@@ -56,17 +56,18 @@ def parse_range(text: str, option: str = "--range") -> tuple[float, float]:
     return lo, hi
 
 
-def parse_set(items: Sequence[str] | None, names: Sequence[str], *, option: str = "--set",
-              positive: bool = True) -> dict[str, float]:
-    """``["NAME=VALUE", ...]`` for names among ``names``: unknown names and bad values
-    are one-line errors."""
+def parse_set(items: Sequence[str] | None, names: Sequence[str] | None, *,
+              option: str = "--set", positive: bool = True) -> dict[str, float]:
+    """``["NAME=VALUE", ...]`` for names among ``names`` (``None``: any): unknown names
+    and bad values are one-line errors."""
     values: dict[str, float] = {}
     for item in items or []:
         name, sep, text = item.partition("=")
         name = name.strip()
-        if not sep or name not in names:
+        if not sep or (names is not None and name not in names):
             raise InputError(f"{option}: expected NAME=VALUE with NAME one of "
-                             f"{', '.join(names)}, got {item!r}")
+                             f"{', '.join(names or ['a vehicle path'])}, or a vehicle path "
+                             f"such as flight/alpha0_deg, got {item!r}")
         try:
             value = float(text)
         except ValueError:
@@ -95,7 +96,8 @@ def vehicle_options(p: argparse.ArgumentParser) -> None:
                    help="vehicle YAML (docs/vehicle-format.md); default: the built-in one")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="uncertain parameter: " + ", ".join(PARAMETER_NAMES)
-                        + " (chamber_pressure in Pa)")
+                        + " (chamber_pressure in Pa); or a vehicle field by path, e.g. "
+                          "'segments/stage 2/E_over_rho=2.6e7', flight/alpha0_deg=2")
     p.add_argument("--model", metavar="NAME", type=model_name,
                    help="model form: " + ", ".join(PRESETS)
                         + " (docs/model.md); default: the vehicle file's own")
@@ -129,10 +131,14 @@ def cluster_kwargs(args: argparse.Namespace) -> dict:
 def vehicle_and_params(args: argparse.Namespace):
     """The vehicle (``--vehicle``, ``--model``) and the parameters (``--set``)."""
     from fem.flight.parameters import Parameters
+    from fem.flight.variants import with_values
     from fem.flight.vehicle import load_vehicle
 
-    return (load_vehicle(args.vehicle).with_model(args.model),
-            Parameters(**parse_set(args.set, PARAMETER_NAMES)))
+    named = [item for item in args.set or [] if "/" not in item.partition("=")[0]]
+    paths = parse_set([item for item in args.set or [] if item not in named],
+                      None, positive=False)
+    vehicle = with_values(load_vehicle(args.vehicle), paths).with_model(args.model)
+    return vehicle, Parameters(**parse_set(named, PARAMETER_NAMES))
 
 
 def parse_profile(text: str | None):

@@ -1,0 +1,132 @@
+"""The paper's flight conditions beyond the defaults: a trim angle of attack (eq 33's
+cross-flow term and the c_z terms of eq 27) and a gravity turn (theta_g of eq 17),
+each against a hand calculation; both off by default."""
+
+import numpy as np
+import pytest
+import torch
+
+from fem.assembly import Properties
+from fem.eigen import ReducedBasis
+from fem.flight.onset import onset_mach
+from fem.flight.parameters import Parameters
+from fem.flight.reduced import ReducedFlight
+from fem.flight.spec import VehicleSpec
+from fem.flight.states import flight_system, trajectories
+from fem.flight.trajectory import G0
+from fem.flight.vehicle import Vehicle, default_vehicle
+from lvstab.errors import InputError
+
+
+def flying(**flight) -> Vehicle:
+    data = default_vehicle().spec.model_dump()
+    data["flight"].update(flight)
+    return Vehicle(VehicleSpec.model_validate(data))
+
+
+def test_both_are_off_by_default():
+    f = default_vehicle().spec.flight
+    assert f.alpha0_deg == 0 and f.trajectory == "vertical"
+    s = trajectories(default_vehicle(), Parameters()).at_mach(np.array([1.0]))
+    assert s.theta_g[0, 0] == 0
+
+
+def test_the_cross_flow_slope_is_eq_33_differentiated_at_the_trim_angle():
+    """``d/dalpha (eta C_dn alpha^2 d(x)) = 2 eta C_dn alpha0 d(x)`` added to the
+    slender-body ``2 dS/dx``: on the cylinder (zero slender-body slope) by hand,
+    ``4 eta C_dn alpha0 r`` with eta = 0.68, C_dn = 1.2 and the stage's thin-walled
+    radius ``r = sqrt(2 I2/A) = sqrt(2 0.9744)`` m, at 2 degrees."""
+    v, level = flying(alpha0_deg=2.0), default_vehicle()
+    x = v.mesh.x_quad
+    on_cylinder = (x > 10.0) & (x < 30.0)
+    hand = 4 * 0.68 * 1.2 * np.radians(2.0) * np.sqrt(2 * 0.9744)
+    np.testing.assert_allclose(v.aero_slope()[on_cylinder], hand, rtol=1e-12)
+    assert np.all(level.aero_slope()[on_cylinder] == 0)
+    # on the cone: the same cross-flow term on top of the slender-body one
+    cone = x < 2.4
+    r = np.interp(x[cone], np.concatenate([[0.0], v.element_centres]),
+                  np.concatenate([[0.0], v.element_radii]))
+    np.testing.assert_allclose(v.aero_slope()[cone] - level.aero_slope()[cone],
+                               4 * 0.68 * 1.2 * np.radians(2.0) * r, rtol=1e-12)
+
+
+@pytest.mark.parametrize(("term", "ratio"), [
+    ("C_1", "cos"), ("C_2", "cos"), ("K_I", "cos2"), ("K_a1", "cos"), ("K_a2", "cos"),
+    ("K_A", "one")])
+def test_the_velocity_terms_take_the_axis_speed_and_K_A_the_whole(term, ratio):
+    """Eq 27 at a trim angle: ``c_x = c cos(alpha0)`` in the gyroscopic, rotary and
+    acceleration terms, ``c_x^2 + c_z^2 = c^2`` in ``K_A``: each term's matrix at 4
+    degrees is the level one's times ``cos``, ``cos^2`` or 1, by hand."""
+    a = np.radians(4.0)
+    factor = {"cos": np.cos(a), "cos2": np.cos(a) ** 2, "one": 1.0}[ratio]
+    out = []
+    for v in (default_vehicle(), flying(alpha0_deg=4.0)):
+        p = Parameters().resolved(v.chamber_pressure)
+        batch = flight_system(v, p, np.array([1.5]), trajectories(v, p), terms={"M_T", term})
+        m = batch.system.matrices()
+        out.append(m.C if term.startswith("C") else m.K)
+    # entries that cancel to round-off in the sum over elements: atol of the largest
+    torch.testing.assert_close(out[1], factor * out[0], rtol=1e-12,
+                               atol=1e-13 * float(out[0].abs().max()))
+
+
+def test_reduced_parts_sum_to_the_assembly_at_a_trim_angle():
+    """The onset kernel's parts (K_I apart from K_A, c_x in the weights, the cross-flow
+    slope in the aerodynamic parts) against the projected assembly, to round-off."""
+    v = flying(alpha0_deg=3.0)
+    basis = ReducedBasis.of_beam(v.mesh, Properties.of_mesh(v.mesh), 16)
+    flight = ReducedFlight(v, basis)
+    p = Parameters(stiffness_scale=np.array([0.97, 1.04])).resolved(v.chamber_pressure)
+    batch = flight_system(v, p, np.linspace(0.0, 2.7, 5), trajectories(v, p, max_mach=2.8))
+    want = batch.system.project(basis.Phi)
+    got = flight.matrices(flight.weights(batch.state, p.stiffness_scale, p.normal_force_scale))
+    for X in "MCK":
+        a, b = getattr(want, X), getattr(got, X)
+        assert float((a - b).abs().max() / a.abs().max()) < 1e-13, X
+
+
+def test_a_trim_angle_moves_the_onset_and_reduced_meets_full():
+    level = onset_mach(default_vehicle(), Parameters()).mach[0]
+    trimmed = {m: onset_mach(flying(alpha0_deg=3.0), Parameters(), method=m).mach[0]
+               for m in ("reduced", "full")}
+    assert trimmed["reduced"] == pytest.approx(trimmed["full"], abs=1e-4)  # as level
+    assert abs(trimmed["full"] - level) > 1e-2
+
+
+def test_a_gravity_turn_follows_its_equations_by_hand():
+    """Vertical to 50 m/s, then ``gamma' = g sin(gamma) / c``, ``h' = c cos(gamma)``,
+    ``cdot = (f_t - f_s - p_x l) / m - g cos(gamma)`` (theta_g = gamma): central
+    differences between states 1e-3 Mach apart (truncation ~1e-7 relative) against
+    the right-hand sides from the states' own thrust, drag and mass."""
+    v = flying(gravity=True, trajectory="gravity_turn", pitch_over_speed=50.0,
+               pitch_over_deg=2.0)
+    traj = trajectories(v, Parameters())
+    early = traj.at_mach(np.array([0.05, 0.14]))  # 17 and 48 m/s: still vertical
+    assert np.all(early.theta_g == 0)
+    vertical = trajectories(flying(gravity=True), Parameters()).at_mach(np.array([0.05, 0.14]))
+    np.testing.assert_allclose(early.altitude, vertical.altitude, rtol=1e-9)
+    m0, dm = 1.2, 1e-3
+    s = traj.at_mach(np.array([m0 - dm, m0, m0 + dm]))
+    dt = s.time[0, 2] - s.time[0, 0]
+    gamma, c = s.theta_g[0, 1], s.speed[0, 1]
+    assert np.degrees(gamma) > 2.0
+    assert (s.theta_g[0, 2] - s.theta_g[0, 0]) / dt == pytest.approx(G0 * np.sin(gamma) / c,
+                                                                     rel=1e-5)
+    assert (s.altitude[0, 2] - s.altitude[0, 0]) / dt == pytest.approx(c * np.cos(gamma),
+                                                                       rel=1e-5)
+    length = v.mesh.length
+    hand = ((s.thrust[0, 1] - s.nose_drag[0, 1] - s.friction_per_length[0, 1] * length)
+            / s.mass[0, 1] - G0 * np.cos(gamma))
+    assert s.acceleration[0, 1] == pytest.approx(hand, rel=1e-12)
+    assert s.sensed_acceleration[0, 1] == pytest.approx(hand + G0 * np.cos(gamma), rel=1e-12)
+    # it flies, and its onset is found like any other
+    assert onset_mach(v, Parameters()).status[0] == "ok"
+
+
+def test_a_gravity_turn_needs_gravity():
+    with pytest.raises(ValueError, match="gravity_turn needs gravity: true"):
+        flying(trajectory="gravity_turn")
+    with pytest.raises(InputError, match="share their pitch-over"):
+        from fem.flight.variants import resolve
+
+        resolve(default_vehicle().spec, "flight/pitch_over_deg")
