@@ -79,9 +79,9 @@ class Loads:
     thrust split) and ``cross_speed`` ``c_z``, the speed across the axis at a trim
     angle of attack (``K_A`` takes ``c^2 + c_z^2``: eq 27's ``rhoA c_z^2 w_xx``; the
     other velocity terms take ``speed = c_x``). Distributions at the mesh's quadrature
-    points :attr:`Mesh.x_quad` (`batch x n_elem x n_quad`): ``axial_force`` P (compressive positive) and
-    ``normal_force_slope`` dCN/dalpha / q. Any of them may be a plain number,
-    broadcast to its shape.
+    points :attr:`Mesh.x_quad` (`batch x n_elem x n_quad`): ``axial_force`` P
+    (compressive positive) and ``normal_force_slope`` dCN/dalpha / q. Any of them may
+    be a plain number, broadcast to its shape.
     """
 
     speed: torch.Tensor | float = 0.0

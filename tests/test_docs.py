@@ -130,9 +130,8 @@ def test_figures_script_runs_and_the_pages_quote_its_numbers(tmp_path):
 
 @pytest.mark.parametrize("block", yaml_blocks("docs/campaign-format.md"))
 def test_campaign_format_examples_validate(block):
-    from workflows.config import CampaignConfig
-
     from fem.flight.spec import default_vehicle_spec
+    from workflows.config import CampaignConfig
 
     config = CampaignConfig.model_validate(yaml.safe_load(block))
     assert config.bound(default_vehicle_spec().model_dump(mode="json")).names
