@@ -1,15 +1,25 @@
-"""Surrogate benchmark (issue 5 targets), one run.
+"""Surrogate benchmark, one run: the neural ensemble against a Gaussian process and a
+quadratic response surface on three campaigns.
 
-Accuracy: trained on the default campaign (spec section 10, 1000 FE runs, seed
-2026) and tested on a separate campaign (256 runs, seed 99); the quadratic response
-surface and the Gaussian process are fitted to the same training runs. The wide
-campaign has all five parameters uniform within +-30 % of nominal, with the same
-budget. Speed: batched prediction rows per second on one core, and one query, timed
-in a fresh process that loads the trained model.
+Each campaign trains on 1000 FE runs (LHS, seed 2026) and is tested on a separate
+campaign (256 runs, seed 99), never seen in training:
 
-Targets: RMSE <= 0.002 Mach, R^2 >= 0.999, no worse than the quadratic surface,
-within 1.5x of the GP; 95 % interval coverage 90..98 %; wide campaign RMSE <= 0.01;
->= 10^6 rows/s; one query < 1 ms.
+- ``default``: the spec's section 10 campaign (5 inputs);
+- ``wide``: every one of the five uniform within +-30 % of nominal (5 inputs);
+- ``field``: the five, the second stage's stiffness and the payload bay's mass (two
+  segment-level paths, scaled normals of 8 % and 10 %) and a lognormal stiffness
+  field (std 0.05, exponential, correlation length 20 m: 9 Karhunen-Loeve
+  coefficients), 16 inputs.
+
+The GP (anisotropic Matern 5/2, maximum likelihood) and the quadratic surface are
+fitted to every observed run of the training campaign (the ensemble keeps 15 % of
+them for its own held-out split and 15 % for validation), and all three are scored
+on the separate campaign. Speed: batched prediction rows per second on one core, and
+one query, timed in a fresh process that loads the trained default model.
+
+Targets: on every campaign the ensemble's RMSE at or below the GP's and the
+quadratic surface's, 95 % interval coverage 90..98 %; default RMSE <= 0.002 Mach,
+R^2 >= 0.999; wide RMSE <= 0.01; >= 10^6 rows/s; one query < 1 ms.
 Usage: python benchmarks/surrogate.py [--json] [--train N] [--work DIR]
 (FE campaigns are kept in --work, default benchmarks/.work, and reused.)
 """
@@ -48,13 +58,38 @@ def campaign(work: Path, name: str, data: dict):
     return path
 
 
-def config(samples: int, seed: int, wide: bool = False) -> dict:
+def config(samples: int, seed: int, kind: str = "default") -> dict:
     data = json.loads(json.dumps(DEFAULT))
     data["design"] = {"method": "lhs", "samples": samples, "seed": seed}
-    if wide:
+    if kind == "wide":
         data["parameters"] = {k: {"dist": "uniform", "low": 0.7 * v, "high": 1.3 * v}
                               for k, v in NOMINAL.items()}
+    if kind == "field":
+        data["parameters"]["segments/stage 2/E_over_rho"] = {
+            "dist": "normal", "mean": 1.0, "std": 0.08, "scale": True}
+        data["parameters"]["segments/payload bay/mass_per_length"] = {
+            "dist": "normal", "mean": 1.0, "std": 0.1, "scale": True}
+        data["fields"] = {"stiffness": {"std": 0.05, "correlation_length": 20.0,
+                                        "kernel": "exponential"}}
     return data
+
+
+def baselines(train_dir: Path, test_dir: Path, domain) -> dict[str, float]:
+    """RMSE of the GP and the quadratic surface fitted to every observed run of the
+    training campaign, on the separate campaign's observed runs."""
+    from surrogates.baselines import QuadraticSurface, gaussian_process
+
+    def observed(path: Path) -> tuple[np.ndarray, np.ndarray]:
+        r = open_campaign(path).results()
+        r = r[(r["status"] == "ok") & ~r["censored"]]
+        return domain.standardise(r[list(domain.names)].to_numpy(float)), \
+            r["onset_mach"].to_numpy(float)
+
+    z, y = observed(train_dir)
+    zt, yt = observed(test_dir)
+    rmse = lambda pred: float(np.sqrt(np.mean((pred - yt) ** 2)))  # noqa: E731
+    return {"rmse_gp": rmse(gaussian_process(z, y).predict(zt)),
+            "rmse_quadratic": rmse(QuadraticSurface().fit(z, y).predict(zt))}
 
 
 def speed(model: OnsetSurrogate) -> tuple[float, float]:
@@ -86,17 +121,20 @@ def main() -> None:
         print(json.dumps(speed(OnsetSurrogate.load(args.speed_only))))
         return
     args.work.mkdir(parents=True, exist_ok=True)
-    default = campaign(args.work, f"default-{args.train}", config(args.train, 2026))
-    test = campaign(args.work, "default-test-256", config(256, 99))
-    wide = campaign(args.work, f"wide-{args.train}", config(args.train, 2026, wide=True))
-    wide_test = campaign(args.work, "wide-test-256", config(256, 99, wide=True))
-    out = {}
-    for name, train_dir, test_dir in (("default", default, test), ("wide", wide, wide_test)):
-        report, path = train_campaign(train_dir, args.work / f"model-{name}", test=test_dir)
-        separate = evaluate_on(OnsetSurrogate.load(path), open_campaign(test_dir)).as_dict()
+    out, campaigns = {}, {}
+    for kind in ("default", "wide", "field"):
+        train_dir = campaign(args.work, f"{kind}-{args.train}", config(args.train, 2026, kind))
+        test_dir = campaign(args.work, f"{kind}-test-256", config(256, 99, kind))
+        report, path = train_campaign(train_dir, args.work / f"model-{kind}", test=test_dir)
+        model = OnsetSurrogate.load(path)
+        separate = evaluate_on(model, open_campaign(test_dir)).as_dict()
         held_out = report.test.as_dict()
-        # the baselines on the separate campaign, fitted to the same training runs
-        out[name] = {"separate_test": separate, "held_out_split": {
+        base = baselines(train_dir, test_dir, model.domain)
+        campaigns[kind] = {"rmse": separate["rmse"], **base,
+                           "coverage95": separate["coverage95"], "r2": separate["r2"],
+                           "n_inputs": len(model.names),
+                           "hidden": model.metadata["settings"]["hidden"]}
+        out[kind] = {"separate_test": separate, "held_out_split": {
             k: held_out[k] for k in ("rmse", "r2", "coverage95")},
             "rmse_quadratic": report.rmse_quadratic, "rmse_gp": report.rmse_gp}
     # timed in a fresh process, as a user loads a model and predicts: in this one, after
@@ -111,18 +149,19 @@ def main() -> None:
     result = {"rows_per_second": rows_per_second, "single_query_ms": single_ms,
               "rmse": d["rmse"], "r2": d["r2"], "coverage95": d["coverage95"],
               "rmse_quadratic": out["default"]["rmse_quadratic"],
-              "rmse_gp": out["default"]["rmse_gp"], "wide_rmse": w["rmse"], "detail": out}
+              "rmse_gp": out["default"]["rmse_gp"], "wide_rmse": w["rmse"],
+              "campaigns": campaigns, "detail": out}
     if args.json:
         print(json.dumps(result))
         return
     print(f"trained on {args.train} FE runs; tested on a separate 256-run campaign")
-    rows = [("RMSE (Mach)", d["rmse"], "<= 0.002"), ("R^2", d["r2"], ">= 0.999"),
-            ("95 % interval coverage", d["coverage95"], "0.90 .. 0.98"),
-            ("RMSE quadratic surface (held-out split)", out["default"]["rmse_quadratic"],
-             ">= surrogate"),
-            ("RMSE Gaussian process (held-out split)", out["default"]["rmse_gp"],
-             ">= surrogate / 1.5"),
-            ("surrogate RMSE on the same split", out["default"]["held_out_split"]["rmse"], ""),
+    print(f"{'campaign':<10} {'inputs':>6} {'RMSE':>10} {'RMSE GP':>10} {'RMSE quad':>10} "
+          f"{'coverage':>9} {'width':>6}  target: RMSE <= GP and quadratic, 0.90..0.98")
+    for kind, c in campaigns.items():
+        print(f"{kind:<10} {c['n_inputs']:>6} {c['rmse']:>10.3e} {c['rmse_gp']:>10.3e} "
+              f"{c['rmse_quadratic']:>10.3e} {c['coverage95']:>9.3f} {c['hidden']:>6}")
+    rows = [("default R^2", d["r2"], ">= 0.999"),
+            ("default RMSE (Mach)", d["rmse"], "<= 0.002"),
             ("wide campaign RMSE (Mach)", w["rmse"], "<= 0.01"),
             ("rows per second, one core", rows_per_second, ">= 1e6"),
             ("one query (ms)", single_ms, "< 1")]

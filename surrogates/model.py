@@ -11,7 +11,7 @@ uses PyTorch (:mod:`surrogates.ensemble`).
 import hashlib
 import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -27,11 +27,16 @@ if TYPE_CHECKING:
     from uq.space import InputSpace
 
 KIND = "lvstab-onset-surrogate"
+POLISH_PATIENCE = 3  # L-BFGS rounds without a lower validation loss before it stops
 FORMAT = 2  # 2: weights.npz (format 1: weights.pt, a PyTorch state dict)
 
 
 @dataclass
 class Settings:
+    """Training settings. ``widths``: the hidden widths tried, the one with the lowest
+    validation loss kept (``hidden`` then records it); empty: ``hidden`` alone.
+    ``polish``: L-BFGS iterations after Adam (0: none)."""
+
     members: int = 5
     hidden: int = 32
     epochs: int = 4000
@@ -41,9 +46,13 @@ class Settings:
     validation: float = 0.15
     test: float = 0.15
     baselines: bool = True  # fit the quadratic surface and the GP for comparison
+    widths: tuple[int, ...] = (8, 16, 32)
+    polish: int = 3000
 
     def as_dict(self) -> dict:
-        return dict(self.__dict__)
+        d = dict(self.__dict__)
+        d["widths"] = list(self.widths)
+        return d
 
 
 @dataclass(frozen=True)
@@ -283,9 +292,25 @@ def _loss(out, y, censored):
 
 def fit_ensemble(z_train, y_train, c_train, z_val, y_val, c_val, settings: Settings
                  ) -> dict[str, np.ndarray]:
-    """Adam on full batches, the best state by validation loss kept (early stopping);
-    the weights as arrays. Deterministic for a seed: the initial weights come from the
-    ensemble's own generator, no global seed is set."""
+    """The ensemble of each width in ``settings.widths`` (or ``settings.hidden``), the
+    one with the lowest validation loss kept: its weights as arrays."""
+    widths = tuple(settings.widths) or (settings.hidden,)
+    best = None
+    for width in widths:
+        one = replace(settings, hidden=width)
+        weights, loss = _fit_width(z_train, y_train, c_train, z_val, y_val, c_val, one)
+        if best is None or loss < best[1]:
+            best = (weights, loss, width)
+    settings.hidden = best[2]
+    return best[0]
+
+
+def _fit_width(z_train, y_train, c_train, z_val, y_val, c_val, settings: Settings
+               ) -> tuple[dict[str, np.ndarray], float]:
+    """Adam on full batches, the best state by validation loss kept (early stopping),
+    then the L-BFGS polish; the weights as arrays and their validation loss.
+    Deterministic for a seed: the initial weights come from the ensemble's own
+    generator, no global seed is set."""
     import torch
 
     from surrogates.baselines import quadratic_design
@@ -318,7 +343,45 @@ def fit_ensemble(z_train, y_train, c_train, z_val, y_val, c_val, settings: Setti
             since += 1
             if since > settings.patience:
                 break
-    return {k: v.numpy() for k, v in best_state.items()}
+    if settings.polish:
+        best_state, best = _polish(net, best_state, (zt, yt, ct), (zv, yv, cv), best,
+                                   settings)
+    return {k: v.numpy() for k, v in best_state.items()}, best
+
+
+def _polish(net, state: dict, train: tuple, val: tuple, best: float, settings: Settings
+            ) -> tuple[dict, float]:
+    """L-BFGS from Adam's best state on the full training batch (strong Wolfe line
+    search), in rounds of 50 iterations, until :data:`POLISH_PATIENCE` rounds bring no
+    lower validation loss; the state with the lowest validation loss is kept."""
+    import torch
+
+    net.load_state_dict(state)
+    opt = torch.optim.LBFGS(net.parameters(), lr=1.0, max_iter=50, history_size=50,
+                            line_search_fn="strong_wolfe", tolerance_grad=1e-12,
+                            tolerance_change=1e-15)
+
+    def closure():
+        opt.zero_grad()
+        loss = _loss(net(train[0]), train[1], train[2])
+        loss.backward()
+        return loss
+
+    since = 0
+    for _ in range(max(1, settings.polish // 50)):
+        opt.step(closure)
+        with torch.no_grad():
+            val_loss = float(_loss(net(val[0]), val[1], val[2]))
+        if not np.isfinite(val_loss):
+            break
+        if val_loss < best:
+            best, since = val_loss, 0
+            state = {k: v.detach().clone() for k, v in net.state_dict().items()}
+        else:
+            since += 1
+            if since >= POLISH_PATIENCE:
+                break
+    return state, best
 
 
 def training_data(results, names: list[str]) -> tuple[np.ndarray, ...]:

@@ -22,10 +22,12 @@ def bench(name: str, *args: str) -> dict:
 def test_surrogate_targets(tmp_path):
     r = bench("surrogate.py", "--work", str(tmp_path))
     assert r["rmse"] <= 0.002 and r["r2"] >= 0.999
-    split = r["detail"]["default"]["held_out_split"]["rmse"]
-    assert split <= r["rmse_quadratic"] and split <= 1.5 * r["rmse_gp"]
-    assert 0.90 <= r["coverage95"] <= 0.98
     assert r["wide_rmse"] <= 0.01
+    assert set(r["campaigns"]) == {"default", "wide", "field"}
+    for name, c in r["campaigns"].items():  # the ensemble earns its place on each
+        assert c["rmse"] <= c["rmse_gp"] and c["rmse"] <= c["rmse_quadratic"], name
+        assert 0.90 <= c["coverage95"] <= 0.98, name
+    assert r["campaigns"]["field"]["n_inputs"] >= 5 + 8 + 2
 
 
 @pytest.mark.slow

@@ -150,7 +150,7 @@ def test_metadata_that_changes_the_answer_is_refused(trained, tmp_path):
     with pytest.raises(StorageError, match="does not match its hash"):
         OnsetSurrogate.load(path)
     for change, message in (({"hidden": 12000}, "hidden: expected an integer in 1..1024"),
-                            ({"hidden": 16}, "w1 has shape"),
+                            ({"hidden": meta["hidden"] + 4}, "w1 has shape"),
                             ({"calibration": "x"}, "calibration: expected a finite number"),
                             ({"domain": [1, 2]}, "domain: expected names")):
         edited = {**meta, **change}
