@@ -12,7 +12,10 @@ each) and its rate is per vehicle; the onset difference is over that subset.
 
 Also timed, taking turns with the kernel: the same kernel on a 0.05 grid (the density
 of the search before it was made to find narrow windows), to show what the robust
-search costs.
+search costs; and the same vehicles each with its own structure (the second stage's
+stiffness and the payload bay's mass as scaled normals of 8 % and 10 %, and a
+lognormal stiffness field, std 0.05, exponential, 20 m: nine Karhunen-Loeve terms),
+which gives every sample its own modal basis and parts.
 
 Targets: speedup >= 100, onsets within 0.003 Mach, >= 25 onsets per second per core
 (on the machine of the issue; absolute rates vary with the machine).
@@ -54,6 +57,22 @@ def perturbed(n: int, seed: int = 2026) -> Parameters:
                       chamber_pressure=draw(7.0e6, 0.245e6))
 
 
+def with_own_structure(vehicle, params: Parameters, seed: int = 7) -> Parameters:
+    """``params`` on vehicles of their own: two segment paths and a stiffness field."""
+    from fem.flight.variants import Variants
+    from uq.fields import karhunen_loeve
+
+    rng = np.random.default_rng(seed)
+    n = params.size
+    stage, payload = "segments/stage 2/E_over_rho", "segments/payload bay/mass_per_length"
+    kl = karhunen_loeve(vehicle.element_centres, vehicle.mesh.lengths, std=0.05,
+                        correlation_length=20.0)
+    log = kl.field(rng.standard_normal((n, kl.terms)))
+    return Parameters(**params.as_dict(), variants=Variants(
+        {stage: rng.normal(1, 0.08, n), payload: rng.normal(1, 0.1, n)},
+        frozenset({stage, payload}), log))
+
+
 def timed(func, rounds: int = 3) -> tuple[object, float]:
     best, out = np.inf, None
     for _ in range(rounds):
@@ -74,12 +93,15 @@ def main() -> None:
     n = params.size
     onset_mach(vehicle, params.take([0]))  # warm up (imports, caches)
 
-    t_fast = t_coarse = np.inf
-    for _ in range(3):  # the two kernels take turns, best of three each
+    own = with_own_structure(vehicle, params)
+    t_fast = t_coarse = t_own = np.inf
+    for _ in range(3):  # the kernels take turns, best of three each
         fast, t = timed(lambda: onset_mach(vehicle, params), rounds=1)
         t_fast = min(t_fast, t)
         _, t = timed(lambda: onset_mach(vehicle, params, w_min=0.05), rounds=1)
         t_coarse = min(t_coarse, t)
+        owned, t = timed(lambda: onset_mach(vehicle, own), rounds=1)
+        t_own = min(t_own, t)
 
     grid = np.round(np.arange(0.05, 2.8 + 1e-9, 0.01), 10)
     picks = np.linspace(0, n - 1, args.baseline).round().astype(int)
@@ -95,6 +117,8 @@ def main() -> None:
               "onsets_per_second": rate_fast, "baseline_per_second": rate_slow,
               "coarse_grid_per_second": n / t_coarse,
               "robust_search_cost": t_fast / t_coarse,
+              "own_structure_per_second": n / t_own, "own_structure_cost": t_own / t_fast,
+              "own_structure_failed": int(np.sum(owned.status != "ok")),
               "vehicles": n, "baseline_vehicles": len(picks), "types_agree": same,
               "default_onset": float(fast.mach[0]),
               "onset_range": [float(fast.mach.min()), float(fast.mach.max())]}
@@ -105,6 +129,8 @@ def main() -> None:
     print(f"{'measure':<52} {'result':>14}  target")
     print(f"{'kernel (0.01 grid), onsets per second':<52} {rate_fast:>14.2f}  >= 25")
     print(f"{'kernel on a 0.05 grid, onsets per second':<52} {n / t_coarse:>14.2f}")
+    print(f"{'kernel, each vehicle its own structure, per second':<52} {n / t_own:>14.2f}")
+    print(f"{'  its cost against the shared structure':<52} {t_own / t_fast:>13.2f}x")
     print(f"{'plain baseline (0.01 grid), onsets per second':<52} {rate_slow:>14.3f}")
     print(f"{'speed-up over the baseline':<52} {result['speedup']:>13.0f}x  >= 100x")
     print(f"{'largest onset difference (Mach)':<52} {diff:>14.1e}  <= 0.003")

@@ -32,7 +32,7 @@ def synthetic(n: int, seed: int, *, censor_at: float | None = None) -> pd.DataFr
                          "status": "ok"})
 
 
-FAST = Settings(epochs=2500, patience=500)
+FAST = Settings(epochs=2500, patience=500, widths=(32,))  # one width: speed
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,8 @@ def test_interval_is_calibrated_with_a_real_upper_bound():
     covers more than 0.99 and fails, one too narrow covers less than 0.91.
     """
     model, report = train(synthetic(4000, 6), SPACE,
-                          Settings(epochs=400, patience=100, baselines=False))
+                          Settings(epochs=400, patience=100, baselines=False, widths=(32,),
+                                   polish=600))  # fewer steps than the product's: speed
     assert report.splits["validation"] == 600
     test = synthetic(2000, 7)
     pred = model.predict(test)
@@ -177,7 +178,34 @@ def test_a_model_of_the_earlier_format_asks_to_be_retrained(trained, tmp_path):
 
 
 def test_training_is_deterministic():
-    a, _ = train(synthetic(120, 7), SPACE, Settings(epochs=300, patience=300))
-    b, _ = train(synthetic(120, 7), SPACE, Settings(epochs=300, patience=300))
+    """Adam, the L-BFGS polish and the choice of width: the same model twice."""
+    settings = {"epochs": 300, "patience": 300, "polish": 500}
+    a, _ = train(synthetic(120, 7), SPACE, Settings(**settings))
+    b, _ = train(synthetic(120, 7), SPACE, Settings(**settings))
     frame = synthetic(20, 8)
     pd.testing.assert_frame_equal(a.predict(frame).frame(), b.predict(frame).frame())
+
+
+def test_the_width_with_the_lowest_validation_loss_is_kept():
+    """Each width of ``widths`` is trained as it would be alone; the model keeps the one
+    whose validation loss is lowest, and its settings say which."""
+    from surrogates.model import _fit_width
+
+    data = synthetic(200, 8)
+    chosen, _ = train(data, SPACE, Settings(epochs=300, patience=300, widths=(4, 32),
+                                           polish=100, baselines=False))
+    # the split train() makes, then each width alone
+    domain = chosen.domain
+    x = domain.standardise(data[list(domain.names)].to_numpy(float))
+    y = data["onset_mach"].to_numpy(float)
+    c = data["censored"].to_numpy(bool)
+    order = np.random.default_rng(0).permutation(y.size)
+    test, val = order[:30], order[30:60]
+    fit = order[60:]
+    observed = y[fit][~c[fit]]
+    ys = (y - observed.mean()) / (observed.std() or 1.0)
+    losses = {w: _fit_width(x[fit], ys[fit], c[fit], x[val], ys[val], c[val],
+                            Settings(epochs=300, patience=300, hidden=w, polish=100))[1]
+              for w in (4, 32)}
+    assert chosen.metadata["settings"]["hidden"] == min(losses, key=losses.get)
+    assert chosen.weights["w1"].shape[2] == min(losses, key=losses.get)

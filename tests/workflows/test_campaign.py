@@ -15,6 +15,7 @@ import yaml
 
 from lvstab.errors import StorageError
 from lvstab.schema import validate
+from tests.workflows.refusals import assert_refused
 from workflows.campaign import create, execute, open_campaign, run, status, summary
 from workflows.cluster import local_cluster
 from workflows.config import CampaignConfig, default_campaign
@@ -186,15 +187,7 @@ def test_summary_of_a_directory_that_is_not_a_campaign(tmp_path):
 def test_bad_configs_get_one_line_exit_2_and_no_directory(tmp_path, edit, message):
     data = yaml.safe_load(SECTION_11)
     edit(data)
-    config = tmp_path / "bad.yaml"
-    config.write_text(yaml.safe_dump(data))
-    out = subprocess.run([sys.executable, "-m", "workflows.cli", "campaign", "run", str(config),
-                          "--out", str(tmp_path / "never")], capture_output=True, text=True,
-                         cwd=ROOT, timeout=120)
-    assert out.returncode == 2
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], out.stderr
-    assert not (tmp_path / "never").exists()
+    assert_refused(tmp_path, data, message)
 
 
 @pytest.mark.parametrize("dashboard", [False, True])

@@ -3,8 +3,6 @@ config, bad input, the known answers of the field, and a campaign that runs, res
 and reports."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +18,7 @@ from fem.flight.variants import Variants
 from fem.flight.vehicle import default_vehicle
 from lvstab.errors import InputError
 from lvstab.schema import validate
+from tests.workflows.refusals import assert_refused
 from workflows.config import CampaignConfig, StiffnessField, default_campaign, stiffness_expansion
 
 ROOT = Path(__file__).parents[2]
@@ -77,15 +76,7 @@ def test_paths_scale_and_fields_round_trip_and_old_configs_keep_their_form():
 def test_bad_inputs_get_one_line_exit_2_and_no_directory(tmp_path, edit, message):
     data = yaml.safe_load(CAMPAIGN)
     edit(data)
-    path = tmp_path / "bad.yaml"
-    path.write_text(yaml.safe_dump(data))
-    out = subprocess.run([sys.executable, "-m", "workflows.cli", "campaign", "run", str(path),
-                          "--out", str(tmp_path / "never")], capture_output=True, text=True,
-                         cwd=ROOT, timeout=120)
-    assert out.returncode == 2
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], out.stderr
-    assert not (tmp_path / "never").exists()
+    assert_refused(tmp_path, data, message)
 
 
 def test_a_long_correlation_is_a_scalar_lognormal_stiffness_scale():
