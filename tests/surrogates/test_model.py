@@ -200,8 +200,7 @@ def test_the_width_with_the_lowest_validation_loss_is_kept():
     y = data["onset_mach"].to_numpy(float)
     c = data["censored"].to_numpy(bool)
     order = np.random.default_rng(0).permutation(y.size)
-    test, val = order[:30], order[30:60]
-    fit = order[60:]
+    val, fit = order[30:60], order[60:]  # the first 30: train()'s test split
     observed = y[fit][~c[fit]]
     ys = (y - observed.mean()) / (observed.std() or 1.0)
     losses = {w: _fit_width(x[fit], ys[fit], c[fit], x[val], ys[val], c[val],
