@@ -27,7 +27,6 @@ if TYPE_CHECKING:
     from uq.space import InputSpace
 
 KIND = "lvstab-onset-surrogate"
-POLISH_PATIENCE = 3  # L-BFGS rounds without a lower validation loss before it stops
 FORMAT = 2  # 2: weights.npz (format 1: weights.pt, a PyTorch state dict)
 
 
@@ -352,8 +351,10 @@ def _fit_width(z_train, y_train, c_train, z_val, y_val, c_val, settings: Setting
 def _polish(net, state: dict, train: tuple, val: tuple, best: float, settings: Settings
             ) -> tuple[dict, float]:
     """L-BFGS from Adam's best state on the full training batch (strong Wolfe line
-    search), in rounds of 50 iterations, until :data:`POLISH_PATIENCE` rounds bring no
-    lower validation loss; the state with the lowest validation loss is kept."""
+    search), ``settings.polish`` iterations in rounds of 50; the state with the lowest
+    validation loss is kept. All rounds run: on the wide campaign the validation loss
+    plateaus for several rounds and falls again (stopping after three flat rounds left
+    its RMSE 23 % higher, above the GP's)."""
     import torch
 
     net.load_state_dict(state)
@@ -367,7 +368,6 @@ def _polish(net, state: dict, train: tuple, val: tuple, best: float, settings: S
         loss.backward()
         return loss
 
-    since = 0
     for _ in range(max(1, settings.polish // 50)):
         opt.step(closure)
         with torch.no_grad():
@@ -375,12 +375,8 @@ def _polish(net, state: dict, train: tuple, val: tuple, best: float, settings: S
         if not np.isfinite(val_loss):
             break
         if val_loss < best:
-            best, since = val_loss, 0
+            best = val_loss
             state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-        else:
-            since += 1
-            if since >= POLISH_PATIENCE:
-                break
     return state, best
 
 
