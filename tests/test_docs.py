@@ -80,6 +80,20 @@ def test_readme_example_prints_what_it_says(tmp_path):
     assert out.stdout.strip() == stated
 
 
+def test_readme_campaign_example_is_a_valid_campaign():
+    """The vehicle-inputs example: its paths exist on the default vehicle, its field
+    expands (the campaign it would run, bound before anything is written)."""
+    from fem.flight.spec import default_vehicle_spec
+    from workflows.config import CampaignConfig
+
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"<<'CAMPAIGN'\n(.*?)CAMPAIGN\n", text, flags=re.S).group(1)
+    config = CampaignConfig.model_validate(yaml.safe_load(block))
+    bound = config.bound(default_vehicle_spec().model_dump(mode="json"))
+    assert bound.paths == ["segments/stage 1/E_over_rho", "segments/payload bay/mass_per_length"]
+    assert bound.field.terms == 16
+
+
 @pytest.mark.parametrize("block", yaml_blocks("docs/vehicle-format.md"))
 def test_vehicle_format_example_is_the_default(block):
     from fem.flight.vehicle import VehicleSpec, default_vehicle

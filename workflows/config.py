@@ -14,6 +14,7 @@ checks the one and fixes the other, and a campaign stores the bound config.
 
 import hashlib
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Literal
 
@@ -245,8 +246,6 @@ def stiffness_expansion(field: StiffnessField, spec) -> KarhunenLoeve:
         if field.terms > kl.all_eigenvalues.size:
             raise InputError(f"fields.stiffness.terms: expected at most the mesh's "
                              f"{kl.all_eigenvalues.size} elements, got {field.terms}")
-        from dataclasses import replace
-
         m = field.terms
         full = karhunen_loeve(centres, lengths, std=field.std,
                               correlation_length=field.correlation_length,

@@ -51,6 +51,11 @@ def test_paths_scale_and_fields_round_trip_and_old_configs_keep_their_form():
     assert "scaled" not in data
     again = validate(CampaignConfig, data)
     assert again == c and again.digest({"v": 1}) == c.digest({"v": 1})
+    # terms given: kept, and the expansion is cut there
+    data["fields"]["stiffness"]["terms"] = 8
+    eight = validate(CampaignConfig, data).bound(default_vehicle_spec().model_dump(mode="json"))
+    kl = stiffness_expansion(eight.field, default_vehicle_spec())
+    assert eight.field.terms == kl.terms == 8 and kl.retained_share < 0.95
     # a campaign without paths or fields stores exactly what it stored before
     old = default_campaign().normalised()
     assert "fields" not in old and "scaled" not in old
