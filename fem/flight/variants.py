@@ -213,11 +213,11 @@ class Fleet:
 
 def _fields(v: Vehicle, omega1: bool = True) -> dict[str, object]:
     out = {"chamber_pressure": v.chamber_pressure, "EI0": v.mesh.element_values("EI"),
-           "rhoA0": v.rhoA0, "I2_over_A": v.I2_over_A,
-            "radii": v.element_radii, "mass": v.mass, "propellant_mass": v.propellant_mass,
-            "cone_half_angle_deg": v.cone_half_angle_deg, "reference_area": v.reference_area,
-            "wetted_area": v.wetted_area, "port_area": v.port_area, "zeta": v.zeta,
-            "alpha0": v.alpha0}
+           "rhoA0": v.rhoA0, "I2_over_A": v.I2_over_A, "radii": v.element_radii,
+           "mass": v.mass, "propellant_mass": v.propellant_mass,
+           "cone_half_angle_deg": v.cone_half_angle_deg, "reference_area": v.reference_area,
+           "wetted_area": v.wetted_area, "port_area": v.port_area, "zeta": v.zeta,
+           "alpha0": v.alpha0}
     if omega1:
         out["omega1"] = v.omega1
     return out
@@ -287,10 +287,10 @@ def build_fleet(vehicle: Vehicle, variants: Variants | None, n: int
         sample = vehicle
         try:
             if targets:
-                bad = [t.path for t, a in zip(targets, arrays, strict=True)
+                bad = [(t.path, a[i]) for t, a in zip(targets, arrays, strict=True)
                        if not np.isfinite(a[i])]
                 if bad:
-                    raise InputError(f"{bad[0]}: expected a finite number, got {arrays[0][i]!r}")
+                    raise InputError(f"{bad[0][0]}: expected a finite number, got {bad[0][1]}")
                 sample = Vehicle(_sample_spec(base, spec, targets, [a[i] for a in arrays],
                                               scaled))
                 if not np.array_equal(sample.burning, vehicle.burning):

@@ -128,6 +128,9 @@ def test_an_invalid_sample_is_recorded_and_the_others_go_on(vehicle):
                                    "greater than 0")
     assert o.message[2].startswith("segments/stage 1/propellant_fraction: Input should be "
                                    "less than 1")
+    nan = onset_mach(vehicle, Parameters(variants=Variants(
+        {PAYLOAD: np.array([1.0, 1.0]), STAGE: np.array([1.0, np.nan])})))
+    assert nan.message[1] == f"{STAGE}: expected a finite number, got nan"
     alone = onset_mach(vehicle, Parameters(variants=Variants(
         {PAYLOAD: np.array([1.1])}, frozenset({PAYLOAD}))))
     assert o.mach[0] == pytest.approx(alone.mach[0], abs=1e-6)
