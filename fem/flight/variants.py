@@ -145,9 +145,11 @@ class Variants:
 
     def take(self, index) -> "Variants":
         """The samples at ``index``."""
-        values = {k: np.atleast_1d(np.asarray(v, dtype=float))[index]
+        n = self.size or 1
+        values = {k: np.broadcast_to(np.atleast_1d(np.asarray(v, dtype=float)), (n,))[index]
                   for k, v in self.values.items()}
-        log = None if self.log_stiffness is None else np.atleast_2d(self.log_stiffness)[index]
+        log = None if self.log_stiffness is None else np.broadcast_to(
+            np.atleast_2d(self.log_stiffness), (n, np.shape(self.log_stiffness)[-1]))[index]
         return Variants(values, self.scaled, log, self.directions)
 
 
