@@ -150,7 +150,7 @@ class CampaignConfig(Strict):
         if f.terms is None:
             raise InputError("fields.stiffness: the number of terms depends on the vehicle's "
                              "mesh; bind the config to its vehicle (CampaignConfig.bound)")
-        return [f"{FIELD_PREFIX}{k}" for k in range(1, f.terms + 1)]
+        return coefficient_names(f.terms)
 
     @property
     def names(self) -> list[str]:
@@ -232,25 +232,27 @@ class CampaignConfig(Strict):
         return hashlib.sha256(text.encode()).hexdigest()
 
 
+def coefficient_names(terms: int) -> list[str]:
+    """The stiffness field's inputs: ``fields/stiffness/1`` ... ``fields/stiffness/terms``."""
+    return [f"{FIELD_PREFIX}{k}" for k in range(1, terms + 1)]
+
+
 def stiffness_expansion(field: StiffnessField, spec) -> KarhunenLoeve:
     """The field's Karhunen-Loeve expansion on the vehicle's mesh (element centres,
-    lengths as weights): its ``terms`` if fixed, else by ``variance_share``."""
+    lengths as weights): cut at its ``terms`` if fixed, else by ``variance_share``."""
     from uq.fields import karhunen_loeve
 
     lengths = np.concatenate([[s.length / s.elements] * s.elements for s in spec.segments])
     centres = np.cumsum(lengths) - lengths / 2
+    m = field.terms
+    if m is not None and m > lengths.size:
+        raise InputError(f"fields.stiffness.terms: expected at most the mesh's "
+                         f"{lengths.size} elements, got {m}")
     kl = karhunen_loeve(centres, lengths, std=field.std,
                         correlation_length=field.correlation_length, kernel=field.kernel,
-                        variance_share=field.variance_share)
-    if field.terms is not None and field.terms != kl.terms:
-        if field.terms > kl.all_eigenvalues.size:
-            raise InputError(f"fields.stiffness.terms: expected at most the mesh's "
-                             f"{kl.all_eigenvalues.size} elements, got {field.terms}")
-        m = field.terms
-        full = karhunen_loeve(centres, lengths, std=field.std,
-                              correlation_length=field.correlation_length,
-                              kernel=field.kernel, variance_share=1.0)
-        kl = replace(full, eigenvalues=full.all_eigenvalues[:m], modes=full.modes[:, :m])
+                        variance_share=field.variance_share if m is None else 1.0)
+    if m is not None:
+        kl = replace(kl, eigenvalues=kl.all_eigenvalues[:m], modes=kl.modes[:, :m])
     return kl
 
 

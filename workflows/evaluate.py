@@ -61,17 +61,17 @@ def _variants(vehicle: Vehicle, settings: dict | None, samples: pd.DataFrame
     """The chunk's vehicle changes and the names of their input columns."""
     if not settings:
         return None, []
-    from workflows.config import FIELD_PREFIX, StiffnessField, stiffness_expansion
+    from workflows.config import StiffnessField, coefficient_names, stiffness_expansion
 
     paths = list(settings["paths"])
     values = {path: samples[path].to_numpy(dtype=float) for path in paths}
     log, names, directions = None, [], {}
     if settings.get("field"):
         field = StiffnessField.model_validate(settings["field"])
-        names = [f"{FIELD_PREFIX}{k}" for k in range(1, field.terms + 1)]
+        names = coefficient_names(field.terms)
         xi = samples[names].to_numpy(dtype=float)
         kl = stiffness_expansion(field, vehicle.spec)
         log = kl.field(xi)
-        directions = {name: kl.field(np.eye(kl.terms)[k]) for k, name in enumerate(names)}
+        directions = dict(zip(names, kl.field(np.eye(kl.terms)), strict=True))
     return (Variants(values, frozenset(settings["scaled"]), log, directions),
             [*paths, *names])

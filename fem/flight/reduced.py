@@ -96,7 +96,7 @@ class ReducedFlight:
         for start in range(0, fleet.n, size):
             block = fleet.take(slice(start, start + size))
             fields = self._fields_of(vehicle, block)
-            parts, E = self._grouped_elements(fields)
+            parts, E = self._grouped(fields, elements=True)
             Phi, Psi = _bases(mesh, fields, k)
             for out, a in zip((R, B, Bt, d), _project_elements(mesh, E, Phi, Psi),
                               strict=True):
@@ -132,33 +132,23 @@ class ReducedFlight:
         return {"rhoA0": rhoA0, "inertia": inertia, "EI0": EI0, "dCN": dCN,
                 "m0": mass_ahead(mesh, rhoA0, x)}
 
-    def _grouped(self, fields: dict) -> tuple[list[Part], torch.Tensor]:
+    def _grouped(self, fields: dict, *, elements: bool = False
+                 ) -> tuple[list[Part], torch.Tensor]:
         """The parts, those entering one matrix with one weight summed (fewer terms per
-        state), and their matrices: `n_parts x g x ndof x ndof`."""
+        state), and their matrices: assembled, `n_parts x g x ndof x ndof`, or with
+        ``elements`` as element matrices, `n_parts x g x n_elem x n_local x n_local`
+        (summed before assembly: each sample's parts in one scatter)."""
         parts, systems = self._parts(fields)
         groups: dict[tuple[str, str], tuple[list[str], torch.Tensor]] = {}
         for part, system in zip(parts, systems, strict=True):
-            X = getattr(system.matrices(), part.matrix)
+            X = (system.blocks[part.matrix] if elements
+                 else getattr(system.matrices(), part.matrix))
             names, total = groups.get((part.matrix, part.weight), ([], 0))
             groups[part.matrix, part.weight] = ([*names, part.name], total + X)
         g = max(total.shape[0] for _, total in groups.values())
         return ([Part(matrix, " + ".join(names), weight)
                  for (matrix, weight), (names, _) in groups.items()],
-                torch.stack([total.expand(g, -1, -1) for _, total in groups.values()]))
-
-    def _grouped_elements(self, fields: dict) -> tuple[list[Part], torch.Tensor]:
-        """:meth:`_grouped` as element matrices: `n_parts x g x n_elem x n_local x
-        n_local` (summed before assembly: each sample's parts in one scatter)."""
-        parts, systems = self._parts(fields)
-        groups: dict[tuple[str, str], tuple[list[str], torch.Tensor]] = {}
-        for part, system in zip(parts, systems, strict=True):
-            E = system.blocks[part.matrix]
-            names, total = groups.get((part.matrix, part.weight), ([], 0))
-            groups[part.matrix, part.weight] = ([*names, part.name], total + E)
-        g = max(total.shape[0] for _, total in groups.values())
-        return ([Part(matrix, " + ".join(names), weight)
-                 for (matrix, weight), (names, _) in groups.items()],
-                torch.stack([total.expand(g, -1, -1, -1) for _, total in groups.values()]))
+                torch.stack([total.expand(g, *total.shape[1:]) for _, total in groups.values()]))
 
     def _parts(self, fields: dict) -> tuple[list[Part], list]:
         v, mesh = self.vehicle, self.vehicle.mesh
@@ -168,7 +158,7 @@ class ReducedFlight:
         rhoA0 = fields["rhoA0"]
         x = mesh.x_quad
         zeros = np.zeros(n)
-        g = np.atleast_2d(rhoA0).shape[0] if np.ndim(rhoA0) == 2 else 1
+        g = rhoA0.shape[0] if np.ndim(rhoA0) == 2 else 1  # samples (of_fleet) or one
         fields_by_key = {
             "rhoA0": (rhoA0, rhoA0 * inertia), "u": (u, u * inertia),
         }
@@ -241,7 +231,6 @@ class ReducedFlight:
         q = flat(state.dynamic_pressure)
         tail, closure = (flat(f) for f in follower_split(self.vehicle, state))
         cdot = flat(state.acceleration)
-        safe = np.where(c > 0, c, 1.0)
         v, fleet = self.vehicle, state.fleet
         if fleet is not None and {"zeta", "omega1"} & fleet.varied:
             per_state = lambda a: np.broadcast_to(a, state.mach.shape).reshape(-1)  # noqa: E731
@@ -255,8 +244,8 @@ class ReducedFlight:
             "f_s": flat(state.nose_drag), "p_x": flat(state.friction_per_length), "a": a,
             "minus_a_b": -a * b,
             "minus_closure": -flat(state.chamber_pressure * port),
-            "q_nfs": q * nfs, "q_over_c_nfs": np.where(c > 0, q / safe, 0.0) * nfs,
-            "minus_mdot": -flat(state.mass_flow), "tail": tail, "closure": closure,
+            "q_nfs": q * nfs, "minus_mdot": -flat(state.mass_flow), "tail": tail,
+            "closure": closure,
         }
         alpha0 = state.field("alpha0") if fleet is not None else v.alpha0
         cos = np.broadcast_to(np.cos(alpha0), state.mach.shape).reshape(-1)

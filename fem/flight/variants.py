@@ -43,9 +43,9 @@ BLOCK_FIELDS = {
 NON_NUMERIC = {"name", "assumptions", "burning_segments", "gravity", "mach_reference", "model",
                "trajectory"}
 FIXED = {  # numeric, but shared by every sample of an analysis
-    "p": "the element degree changes the mesh",
-    "length": "segment lengths change the mesh",
-    "elements": "element counts change the mesh",
+    "p": "the element degree changes the mesh, which the samples share",
+    "length": "segment lengths change the mesh, which the samples share",
+    "elements": "element counts change the mesh, which the samples share",
     "pitch_over_speed": "the trajectories of a campaign share their pitch-over",
     "pitch_over_deg": "the trajectories of a campaign share their pitch-over",
 }
@@ -93,9 +93,8 @@ def resolve(spec: VehicleSpec, path: str, *, scale: bool = False) -> Target:
     valid = valid_paths(spec)
     keys = path.split("/")
     last = keys[-1]
-    if last in FIXED or (keys[0] == "p" and len(keys) == 1):
-        raise InputError(f"{path}: not an uncertain parameter ({FIXED.get(last, FIXED['p'])}; "
-                         "the samples of a campaign share one mesh)")
+    if last in FIXED:
+        raise InputError(f"{path}: not an uncertain parameter ({FIXED[last]})")
     if last in NON_NUMERIC or keys[0] == "model":
         raise InputError(f"{path}: not a numeric field of the vehicle file; uncertain "
                          "parameters are numbers")
@@ -155,9 +154,6 @@ class Variants:
 
 ELEMENT_FIELDS = ("EI0", "rhoA0", "I2_over_A", "radii")
 STRUCTURE = frozenset({*ELEMENT_FIELDS, "alpha0"})  # samples get their own modes and parts
-SCALAR_FIELDS = ("chamber_pressure", "mass",
-                 "propellant_mass", "cone_half_angle_deg", "reference_area",
-                 "wetted_area", "port_area", "zeta", "omega1", "alpha0")
 
 
 @dataclass(frozen=True)
