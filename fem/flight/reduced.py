@@ -64,16 +64,20 @@ class ReducedFlight:
     """
 
     def __init__(self, vehicle: Vehicle, basis: ReducedBasis, terms=ALL_TERMS):
+        self._start(vehicle, terms, None, level=vehicle.alpha0 == 0)
+        self.parts, X = self._grouped(self._fields_of(vehicle))
+        self.R, self.B, self.Bt, self.d = (
+            a[None] for a in _project(X[:, 0], basis.Phi, basis.complement))
+        self._index()
+
+    def _start(self, vehicle: Vehicle, terms, ids: np.ndarray | None, *, level: bool) -> None:
         self.vehicle = vehicle
-        model = vehicle.model
-        self.terms = frozenset(model.terms(terms))
-        self.negated = model.negated
-        self.ids = None
-        self.level = vehicle.alpha0 == 0  # no trim angle: K_I and K_A share c^2
-        parts, X = self._grouped(self._fields_of(vehicle))
-        self.parts = parts
-        Phi, Psi = basis.Phi[None], basis.complement[None]
-        self.R, self.B, self.Bt, self.d = (a[None] for a in _project(X[:, 0], Phi[0], Psi[0]))
+        self.terms = frozenset(vehicle.model.terms(terms))
+        self.negated = vehicle.model.negated
+        self.ids = ids
+        self.level = level  # no trim angle anywhere: K_I and K_A share c^2
+
+    def _index(self) -> None:
         self.index = {m: [i for i, p in enumerate(self.parts) if p.matrix == m] for m in "MCK"}
 
     @classmethod
@@ -83,12 +87,8 @@ class ReducedFlight:
         own parts (assembled for blocks of samples of at most ``block_bytes`` of
         element matrices)."""
         self = cls.__new__(cls)
-        self.vehicle = vehicle
-        model = vehicle.model
-        self.terms = frozenset(model.terms(terms))
-        self.negated = model.negated
-        self.ids = np.asarray(fleet.ids)
-        self.level = vehicle.alpha0 == 0 and "alpha0" not in fleet.varied
+        self._start(vehicle, terms, np.asarray(fleet.ids),
+                    level=vehicle.alpha0 == 0 and "alpha0" not in fleet.varied)
         mesh = vehicle.mesh
         per_sample = 8 * mesh.ndof**2 * 40  # about 40 parts before grouping
         size = max(1, int(block_bytes // per_sample))
@@ -103,7 +103,7 @@ class ReducedFlight:
                 out.append(a)
         self.parts = parts
         self.R, self.B, self.Bt, self.d = (torch.cat(a) for a in (R, B, Bt, d))
-        self.index = {m: [i for i, p in enumerate(self.parts) if p.matrix == m] for m in "MCK"}
+        self._index()
         return self
 
     def sets(self, state: State) -> torch.Tensor | None:
