@@ -161,14 +161,18 @@ def h_rate() -> Result:
     return _result("h-convergence rate (p=3)", ref["rate"], slope, ref["tolerance"])
 
 
+H_REFINED = ([2, 4, 8, 16, 32], [3])  # (elements, degrees) of the h-refined meshes
+P_REFINED = ([2], [3, 4, 5, 6, 7, 8])  # and of the p-refined ones
+
+
 def p_versus_h() -> Result:
     """Error per dof: p-refinement on 2 elements against h-refinement with p = 3.
 
     Bound: the h-refined error at the dof count of the p = 8 mesh (interpolated on the
     log-log line); computed: the p = 8 error there. Passes if p is smaller.
     """
-    hd, he = convergence_errors([2, 4, 8, 16, 32], [3])
-    pd, pe = convergence_errors([2], [3, 4, 5, 6, 7, 8])
+    hd, he = convergence_errors(*H_REFINED)
+    pd, pe = convergence_errors(*P_REFINED)
     fit = np.polyfit(np.log(hd), np.log(he), 1)
     h_error = float(np.exp(np.polyval(fit, np.log(pd[-1]))))
     return bound("p-refined error below h-refined at equal dofs", h_error, float(pe[-1]))

@@ -202,8 +202,9 @@ MUTATIONS = [
       "new = float(value) * nominal if scale else float(value)",
       "new = float(value)", "tests/fem/test_variants.py"),
     m("per-sample parts summed with the first sample's set", "fem/flight/reduced.py",
-      "flat = parts[int(one), index].reshape(len(index), -1)",
-      "flat = parts[0, index].reshape(len(index), -1)", "tests/fem/test_variants.py"),
+      "out[mine] = _weighted_sum(w[mine][:, index], parts[int(one), index]",
+      "out[mine] = _weighted_sum(w[mine][:, index], parts[0, index]",
+      "tests/fem/test_variants.py"),
     m("per-sample bases of the nominal stiffness", "fem/flight/reduced.py",
       'props = Properties(t(fields["EI0"]), t(rhoA0), t(rhoA0 * fields["inertia"]))',
       'props = Properties(t(np.broadcast_to(fields["EI0"][:1], fields["EI0"].shape)), '

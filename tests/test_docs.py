@@ -36,7 +36,38 @@ def test_case_format_claims_hold():
         assert crit.value == pytest.approx(stated, abs=5e-3)  # the page's digits (109.69 ...)
 
 
+FREQUENCY_ROUNDOFF = 1e-9
+"""Relative round-off of a computed frequency across CPUs and processes (LAPACK's
+paths differ): about eps ||A|| / |lambda|, below 1e-9 for the unit-beam cases (the
+EI x 1000 row, a few 1e-6, is the vehicle's and has its own tolerance below)."""
+
+
+def printed(value: float) -> float:
+    """Half a unit of the last digit of ``value`` printed with 10 significant digits."""
+    return 0.5 * 10.0 ** (np.floor(np.log10(abs(value))) - 9) if value else 0.0
+
+
+def h_refined_spread() -> float:
+    """How far the p-versus-h bound (the h-refined error extrapolated to the p mesh's
+    dofs on the least-squares line through ``log e`` against ``log dofs``) can move with
+    the frequencies' round-off: ``e_i = omega_i / exact - 1`` moves by
+    ``FREQUENCY_ROUNDOFF (1 + e_i)``, its log by that over ``e_i`` (4e-5 at the finest
+    mesh's 2.6e-5), and the extrapolated log by the fit's weights times those."""
+    from fem.validation import H_REFINED, P_REFINED, convergence_errors
+
+    hd, he = convergence_errors(*H_REFINED)
+    pd, _ = convergence_errors(*P_REFINED)
+    design = np.column_stack([np.log(hd), np.ones(hd.size)])
+    weights = np.array([np.log(pd[-1]), 1.0]) @ np.linalg.pinv(design)
+    value = float(np.exp(weights @ np.log(he)))
+    return value * float(np.abs(weights) @ (FREQUENCY_ROUNDOFF * (1 + he) / he))
+
+
 def test_validation_page_is_the_computed_table():
+    """The page's table is what ``run_all`` computes, to the digits it prints: a fixed
+    reference to half a unit of its 10th digit; a computed reference (the p-versus-h
+    bound) to the spread the frequencies' round-off gives it; computed values to
+    their eigenvalue round-off."""
     from fem.flight.checks import run_all
 
     rows = {}
@@ -46,9 +77,11 @@ def test_validation_page_is_the_computed_table():
             rows[cells[0]] = cells
     results = run_all()
     assert set(rows) == {r.name for r in results}
+    spread = {"p-refined error below h-refined at equal dofs": h_refined_spread()}
     for r in results:
         _, reference, computed, error, passed = rows[r.name]
-        assert float(reference) == pytest.approx(r.reference, rel=1e-9)
+        allowed = printed(r.reference) + spread.get(r.name, 0.0)
+        assert float(reference) == pytest.approx(r.reference, rel=0, abs=allowed), r.name
         assert passed == ("yes" if r.passed else "NO")
         assert (error == "bound") == (r.kind == "bound")
         if r.kind == "bound":  # the rigid block's round-off scatter: below the bound, any

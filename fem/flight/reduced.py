@@ -261,21 +261,23 @@ class ReducedFlight:
     def _sum(self, w: torch.Tensor, parts: torch.Tensor, matrix: str,
              sets: torch.Tensor | None = None) -> torch.Tensor:
         """``sum_t w[:, t] parts[set, t]`` over the parts of ``matrix``, each state with
-        its own set (``None``: the shared one): one real matrix product per set (its
-        rows do not depend on the batch they come in; the tests check it).
+        its own set (``None``: the shared one), one vector-matrix product per state: a
+        state's numbers do not depend on the batch it comes in, on any CPU (one matrix
+        product over the batch sums in an order that its blocking, and a single row's
+        switch to a vector product, change with the batch's size; the tests check the
+        invariance bit for bit).
         """
         index = self.index[matrix]
         shape = parts.shape[2:]
         if not index:
             return torch.zeros(w.shape[0], *shape, dtype=parts.dtype)
         if sets is None:
-            flat = parts[0, index].reshape(len(index), -1)
-            return (w[:, index] @ flat).reshape(w.shape[0], *shape)
+            return _weighted_sum(w[:, index], parts[0, index]).reshape(w.shape[0], *shape)
         out = torch.empty(w.shape[0], *shape, dtype=parts.dtype)
         for one in torch.unique(sets):
             mine = sets == one
-            flat = parts[int(one), index].reshape(len(index), -1)
-            out[mine] = (w[mine][:, index] @ flat).reshape(-1, *shape)
+            out[mine] = _weighted_sum(w[mine][:, index], parts[int(one), index]
+                                      ).reshape(-1, *shape)
         return out
 
     def matrices(self, w: torch.Tensor, sets: torch.Tensor | None = None) -> Matrices:
@@ -285,6 +287,15 @@ class ReducedFlight:
 
     def coupling(self, w: torch.Tensor, sets: torch.Tensor | None = None) -> "AffineCoupling":
         return AffineCoupling(self, w, sets)
+
+
+def _weighted_sum(w: torch.Tensor, parts: torch.Tensor) -> torch.Tensor:
+    """``sum_t w[:, t] parts[t]``: ``w`` `batch x n_parts`, ``parts`` `n_parts x ...`;
+    returns `batch x prod(...)`. A batched product of `1 x n_parts` rows with the same
+    parts (not copied): each state's product has the same shape whatever the batch,
+    so the same kernel and order of sums."""
+    flat = parts.reshape(parts.shape[0], -1)
+    return torch.bmm(w[:, None, :], flat.expand(w.shape[0], *flat.shape))[:, 0]
 
 
 @dataclass(frozen=True)

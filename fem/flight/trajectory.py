@@ -62,6 +62,11 @@ def tabulated_profile(mach: list[float], ratio: list[float]) -> TabulatedProfile
     return TabulatedProfile(m, r)
 
 
+BURNOUT_TOLERANCE = 1e-8
+"""Relative shortfall of the burned mass below the propellant that still counts as
+burnt out: the integration's ``rtol = 1e-10`` accumulated over its steps, with margin;
+Newton then places the burnout on the dense output."""
+
 LIFTOFF_MESSAGE = ("motor: thrust at lift-off does not exceed the weight and drag; raise "
                    "chamber_pressure or target_thrust")
 
@@ -222,6 +227,7 @@ class Trajectories:
             if sol.status < 0:
                 raise NumericalError(f"trajectory: integration failed ({sol.message})")
             self._sol, self.c_end = sol, float(sol.t[-1])
+            self._terminated = sol.status == 1
         self._locate_burnout()
 
     def _solve_turn(self, c_end: float, propellant) -> None:
@@ -265,6 +271,7 @@ class Trajectories:
             y0[3 * n :] = np.radians(flight.pitch_over_deg)
         self._sol = _Pieces(pieces)
         self.c_end = float(pieces[-1].t[-1])
+        self._terminated = pieces[-1].status == 1
 
     def _state_at_speed(self, c: np.ndarray, rows: np.ndarray | None = None
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -287,10 +294,22 @@ class Trajectories:
         return out[0][sample, index], out[1][sample, index], out[2][sample, index], gamma
 
     def _locate_burnout(self) -> None:
+        """Each sample's burnout speed, time and Mach number.
+
+        The burn has ended for a sample at the first grid point where its burned mass is
+        within the integrator's tolerance of its propellant (``BURNOUT_TOLERANCE``
+        relative), and for every sample where the terminal event ended the integration
+        (the last burnout is the event's root: the dense output there can fall a few
+        units of round-off short, and which way it falls depends on the CPU's
+        floating-point paths). Newton on the dense output then places each burnout.
+        """
         grid = np.linspace(0.0, self.c_end, 4001)
-        propellant = np.asarray(self.fleet.rows("propellant_mass"))
+        propellant = np.broadcast_to(np.asarray(self.fleet.rows("propellant_mass"), float),
+                                     (self.n,))
         burned = self._sol.sol(grid)[2 * self.n : 3 * self.n]  # n x grid
-        reached = burned >= (propellant[:, None] if propellant.ndim else propellant)
+        reached = burned >= propellant[:, None] * (1 - BURNOUT_TOLERANCE)
+        if self._terminated:
+            reached[:, -1] = True
         if not np.all(reached[:, -1]) and self.max_mach is None:
             raise NumericalError("trajectory: a sample did not burn out within the "
                                  f"integration range (speed {self.c_end:.0f} m/s)")
