@@ -2,7 +2,7 @@
 PY      := .venv/bin/python
 VENV_OK := .venv/.installed
 
-.PHONY: demo test test-slow mutate lint bench browser clean-venv
+.PHONY: demo test test-portable test-slow mutate lint bench browser clean-venv
 
 $(VENV_OK): pyproject.toml
 	test -x $(PY) || python3 -m venv .venv
@@ -16,7 +16,12 @@ demo: $(VENV_OK)
 
 test: $(VENV_OK) browser
 	.venv/bin/ruff check .
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=15
+
+# The numerical tests again under forced CPU kernels (scripts/test_portable.py): this
+# machine standing in for others, since BLAS, LAPACK and vector loops pick theirs by CPU.
+test-portable: $(VENV_OK)
+	$(PY) scripts/test_portable.py
 
 # Headless Chromium (Debian's package) renders the report in the tests.
 browser:

@@ -17,8 +17,14 @@ them for its own held-out split and 15 % for validation), and all three are scor
 on the separate campaign. Speed: batched prediction rows per second on one core, and
 one query, timed in a fresh process that loads the trained default model.
 
+Training time: ``train_seconds`` (the ensemble), ``baseline_seconds`` (the GP and the
+quadratic surface) and ``train_wall_seconds`` (the whole ``train_campaign``, reading the
+campaign and saving the model included), trained with ``--threads`` PyTorch threads
+(default every core).
+
 Targets: on every campaign the ensemble's RMSE at or below the GP's and the
-quadratic surface's, 95 % interval coverage 90..98 %; default RMSE <= 0.002 Mach,
+quadratic surface's, 95 % interval coverage 90..98 %; on the default campaign
+training <= 20 s and the whole of it <= 60 s (2 cores); default RMSE <= 0.002 Mach,
 R^2 >= 0.999; wide RMSE <= 0.01; >= 10^6 rows/s; one query < 1 ms.
 Usage: python benchmarks/surrogate.py [--json] [--train N] [--work DIR]
 (FE campaigns are kept in --work, default benchmarks/.work, and reused.)
@@ -37,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import torch
 
 from fem.flight.parameters import nominal_values
 from lvstab.schema import validate
@@ -116,6 +123,8 @@ def main() -> None:
     parser.add_argument("--speed-only", metavar="MODEL", help=argparse.SUPPRESS)
     parser.add_argument("--train", type=int, default=1000)
     parser.add_argument("--work", type=Path, default=Path(__file__).parent / ".work")
+    parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
+                        help="PyTorch threads for training (default: every core)")
     args = parser.parse_args()
     if args.speed_only:
         print(json.dumps(speed(OnsetSurrogate.load(args.speed_only))))
@@ -125,7 +134,11 @@ def main() -> None:
     for kind in ("default", "wide", "field"):
         train_dir = campaign(args.work, f"{kind}-{args.train}", config(args.train, 2026, kind))
         test_dir = campaign(args.work, f"{kind}-test-256", config(256, 99, kind))
+        torch.set_num_threads(args.threads)  # training on every core, as `surrogate train`
+        start = time.perf_counter()
         report, path = train_campaign(train_dir, args.work / f"model-{kind}", test=test_dir)
+        wall = time.perf_counter() - start
+        torch.set_num_threads(1)
         model = OnsetSurrogate.load(path)
         separate = evaluate_on(model, open_campaign(test_dir)).as_dict()
         held_out = report.test.as_dict()
@@ -133,7 +146,10 @@ def main() -> None:
         campaigns[kind] = {"rmse": separate["rmse"], **base,
                            "coverage95": separate["coverage95"], "r2": separate["r2"],
                            "n_inputs": len(model.names),
-                           "hidden": model.metadata["settings"]["hidden"]}
+                           "hidden": model.metadata["settings"]["hidden"],
+                           "train_seconds": report.train_seconds,
+                           "baseline_seconds": report.baseline_seconds,
+                           "train_wall_seconds": wall}
         out[kind] = {"separate_test": separate, "held_out_split": {
             k: held_out[k] for k in ("rmse", "r2", "coverage95")},
             "rmse_quadratic": report.rmse_quadratic, "rmse_gp": report.rmse_gp}
@@ -156,10 +172,13 @@ def main() -> None:
         return
     print(f"trained on {args.train} FE runs; tested on a separate 256-run campaign")
     print(f"{'campaign':<10} {'inputs':>6} {'RMSE':>10} {'RMSE GP':>10} {'RMSE quad':>10} "
-          f"{'coverage':>9} {'width':>6}  target: RMSE <= GP and quadratic, 0.90..0.98")
+          f"{'coverage':>9} {'width':>6} {'train s':>8} {'base s':>7} {'wall s':>7}  "
+          "target: RMSE <= GP and quadratic, 0.90..0.98; default train <= 20 s, wall <= 60 s")
     for kind, c in campaigns.items():
         print(f"{kind:<10} {c['n_inputs']:>6} {c['rmse']:>10.3e} {c['rmse_gp']:>10.3e} "
-              f"{c['rmse_quadratic']:>10.3e} {c['coverage95']:>9.3f} {c['hidden']:>6}")
+              f"{c['rmse_quadratic']:>10.3e} {c['coverage95']:>9.3f} {c['hidden']:>6} "
+              f"{c['train_seconds']:>8.1f} {c['baseline_seconds']:>7.1f} "
+              f"{c['train_wall_seconds']:>7.1f}")
     rows = [("default R^2", d["r2"], ">= 0.999"),
             ("default RMSE (Mach)", d["rmse"], "<= 0.002"),
             ("wide campaign RMSE (Mach)", w["rmse"], "<= 0.01"),

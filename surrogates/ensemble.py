@@ -25,9 +25,11 @@ def quadratic_features(z: torch.Tensor) -> torch.Tensor:
 
 
 class Ensemble(nn.Module):
-    """``members`` MLPs of width ``hidden``, inputs `n x d`; outputs `members x n x 2`."""
+    """``members`` MLPs of width ``hidden``, inputs `n x d`; outputs `members x n x 2`;
+    parameters of ``dtype`` (their initial values drawn in double precision)."""
 
-    def __init__(self, d: int, members: int = 5, hidden: int = 32, *, seed: int = 0):
+    def __init__(self, d: int, members: int = 5, hidden: int = 32, *, seed: int = 0,
+                 dtype: torch.dtype = torch.float64):
         super().__init__()
         g = torch.Generator().manual_seed(seed)
         n_quad = 1 + d + d * (d + 1) // 2
@@ -45,13 +47,17 @@ class Ensemble(nn.Module):
         with torch.no_grad():
             self.w3.mul_(0.1)  # start near the quadratic trend
         self.wq = nn.Parameter(torch.zeros(members, n_quad, 1, dtype=torch.float64))
+        self.to(dtype)  # drawn in double precision: the same start in either
 
-    def forward(self, z: torch.Tensor) -> torch.Tensor:
+    def forward(self, z: torch.Tensor, features: torch.Tensor | None = None) -> torch.Tensor:
+        """Outputs for inputs ``z`` (`n x d`); ``features``: ``quadratic_features(z)``
+        if already at hand (training evaluates the same rows many times)."""
         members = self.w1.shape[0]
         z = z.to(self.w1.dtype)
         h = torch.tanh(torch.baddbmm(self.b1, z.expand(members, *z.shape), self.w1))
         h = torch.tanh(torch.baddbmm(self.b2, h, self.w2))
         out = torch.baddbmm(self.b3, h, self.w3)  # members x n x 2
-        trend = (quadratic_features(z) @ self.wq[..., 0].T).T  # members x n
+        features = quadratic_features(z) if features is None else features
+        trend = (features @ self.wq[..., 0].T).T  # members x n
         return torch.stack([out[..., 0] + trend, out[..., 1]], dim=-1)
 

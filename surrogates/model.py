@@ -1,110 +1,29 @@
-"""The onset surrogate: training, metrics, saving and loading, fast inference.
+"""The onset surrogate: its predictions, saving and loading, fast inference.
 
 A model directory holds ``weights.npz`` (the ensemble's arrays, loaded with
 ``numpy.load(allow_pickle=False)``: no pickled code can run) and ``metadata.json``
 (input names and domain, target scaling, calibration, training settings and report,
 the weights' SHA-256). A damaged or foreign directory is refused. Inference runs in
 NumPy (float32, in chunks that stay in cache), so a query needs no PyTorch; training
-uses PyTorch (:mod:`surrogates.ensemble`).
+uses PyTorch (:mod:`surrogates.training`, :mod:`surrogates.ensemble`); the measures of
+its accuracy are in :mod:`surrogates.metrics`.
 """
 
 import hashlib
 import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lvstab.errors import InputError, StorageError
+from lvstab.errors import StorageError
 from lvstab.storage import atomic_path, file_digest, write_json
 from surrogates.domain import Domain
 from surrogates.inference import PARAMETERS, forward
-from uq.model import Z95
-
-if TYPE_CHECKING:
-    from uq.space import InputSpace
 
 KIND = "lvstab-onset-surrogate"
 FORMAT = 2  # 2: weights.npz (format 1: weights.pt, a PyTorch state dict)
-
-
-@dataclass
-class Settings:
-    """Training settings. ``widths``: the hidden widths tried, the one with the lowest
-    validation loss kept (``hidden`` then records it); empty: ``hidden`` alone.
-    ``polish``: L-BFGS iterations after Adam (0: none)."""
-
-    members: int = 5
-    hidden: int = 32
-    epochs: int = 4000
-    learning_rate: float = 3e-3
-    patience: int = 800
-    seed: int = 0
-    validation: float = 0.15
-    test: float = 0.15
-    baselines: bool = True  # fit the quadratic surface and the GP for comparison
-    widths: tuple[int, ...] = (8, 16, 32)
-    polish: int = 3000
-
-    def as_dict(self) -> dict:
-        d = dict(self.__dict__)
-        d["widths"] = list(self.widths)
-        return d
-
-
-@dataclass(frozen=True)
-class Metrics:
-    """Errors of predictions against observed onsets: ``n`` runs, ``rmse``, ``mae``,
-    ``r2``, ``max_error`` (Mach) and ``coverage95`` (share inside the 95 % interval)."""
-
-    n: int
-    rmse: float
-    mae: float
-    r2: float
-    max_error: float
-    coverage95: float
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-def metrics(y: np.ndarray, mean: np.ndarray, std: np.ndarray) -> Metrics:
-    err = mean - y
-    ss = float(np.sum((y - y.mean()) ** 2))
-    return Metrics(int(y.size), float(np.sqrt(np.mean(err**2))), float(np.mean(np.abs(err))),
-                   float(1 - np.sum(err**2) / ss) if ss > 0 else float("nan"),
-                   float(np.max(np.abs(err))), float(np.mean(np.abs(err) <= Z95 * std)))
-
-
-@dataclass(frozen=True)
-class TrainingReport:
-    """What training measured: the held-out ``test`` split's :class:`Metrics`, the
-    quadratic surface's and the Gaussian process's RMSE on the same split (``nan`` when
-    not fitted), the ``splits`` sizes, the test split's ``test_samples`` (campaign
-    sample indices) and, when given, the metrics on a ``separate_test`` campaign."""
-
-    test: Metrics
-    rmse_quadratic: float
-    rmse_gp: float
-    splits: dict[str, int]
-    test_samples: list[int]
-    separate_test: Metrics | None = None
-
-    def as_dict(self) -> dict:
-        d = {"test": self.test.as_dict(), "rmse_quadratic": self.rmse_quadratic,
-             "rmse_gp": self.rmse_gp, "splits": dict(self.splits),
-             "test_samples": list(self.test_samples)}
-        if self.separate_test is not None:
-            d["separate_test"] = self.separate_test.as_dict()
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "TrainingReport":
-        separate = d.get("separate_test")
-        return cls(Metrics(**d["test"]), d["rmse_quadratic"], d["rmse_gp"], d["splits"],
-                   d["test_samples"], Metrics(**separate) if separate else None)
 
 
 @dataclass(frozen=True)
@@ -274,160 +193,3 @@ def _check_metadata(path: Path, meta: dict) -> None:
             raise bad(f"domain.{key}: expected {d} finite numbers")
     if not all(v > 0 for v in domain["scale"]):
         raise bad("domain.scale: expected numbers > 0")
-
-
-# -- training -------------------------------------------------------------------------
-def _loss(out, y, censored):
-    """Squared error on observed onsets, one-sided below the censoring Mach for censored
-    runs (the onset lies above it), plus cross-entropy of the censoring head."""
-    import torch
-
-    pred = out[..., 0]
-    err = torch.where(censored, torch.relu(y - pred), pred - y)
-    bce = torch.nn.functional.binary_cross_entropy_with_logits(
-        out[..., 1], censored.to(out.dtype).expand_as(out[..., 1]))
-    return (err**2).mean() + 1e-3 * bce
-
-
-def fit_ensemble(z_train, y_train, c_train, z_val, y_val, c_val, settings: Settings
-                 ) -> dict[str, np.ndarray]:
-    """The ensemble of each width in ``settings.widths`` (or ``settings.hidden``), the
-    one with the lowest validation loss kept: its weights as arrays."""
-    widths = tuple(settings.widths) or (settings.hidden,)
-    best = None
-    for width in widths:
-        one = replace(settings, hidden=width)
-        weights, loss = _fit_width(z_train, y_train, c_train, z_val, y_val, c_val, one)
-        if best is None or loss < best[1]:
-            best = (weights, loss, width)
-    settings.hidden = best[2]
-    return best[0]
-
-
-def _fit_width(z_train, y_train, c_train, z_val, y_val, c_val, settings: Settings
-               ) -> tuple[dict[str, np.ndarray], float]:
-    """Adam on full batches, the best state by validation loss kept (early stopping),
-    then the L-BFGS polish; the weights as arrays and their validation loss.
-    Deterministic for a seed: the initial weights come from the ensemble's own
-    generator, no global seed is set."""
-    import torch
-
-    from surrogates.baselines import quadratic_design
-    from surrogates.ensemble import Ensemble
-
-    t = torch.as_tensor
-    zt, yt, ct = t(z_train), t(y_train), t(c_train)
-    zv, yv, cv = t(z_val), t(y_val), t(c_val)
-    net = Ensemble(z_train.shape[1], settings.members, settings.hidden, seed=settings.seed)
-    # start the trend at the least-squares quadratic of the observed onsets
-    keep = ~c_train
-    coef, *_ = np.linalg.lstsq(quadratic_design(z_train[keep]), y_train[keep], rcond=None)
-    with torch.no_grad():
-        net.wq.copy_(torch.as_tensor(coef)[None, :, None].expand_as(net.wq))
-    opt = torch.optim.Adam(net.parameters(), lr=settings.learning_rate)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, settings.epochs)
-    best, best_state, since = np.inf, None, 0
-    for _ in range(settings.epochs):
-        opt.zero_grad()
-        loss = _loss(net(zt), yt, ct)
-        loss.backward()
-        opt.step()
-        sched.step()
-        with torch.no_grad():
-            val = float(_loss(net(zv), yv, cv))
-        if val < best:
-            best, since = val, 0
-            best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-        else:
-            since += 1
-            if since > settings.patience:
-                break
-    if settings.polish:
-        best_state, best = _polish(net, best_state, (zt, yt, ct), (zv, yv, cv), best,
-                                   settings)
-    return {k: v.numpy() for k, v in best_state.items()}, best
-
-
-def _polish(net, state: dict, train: tuple, val: tuple, best: float, settings: Settings
-            ) -> tuple[dict, float]:
-    """L-BFGS from Adam's best state on the full training batch (strong Wolfe line
-    search), ``settings.polish`` iterations in rounds of 50; the state with the lowest
-    validation loss is kept. All rounds run: on the wide campaign the validation loss
-    plateaus for several rounds and falls again (stopping after three flat rounds left
-    its RMSE 23 % higher, above the GP's)."""
-    import torch
-
-    net.load_state_dict(state)
-    opt = torch.optim.LBFGS(net.parameters(), lr=1.0, max_iter=50, history_size=50,
-                            line_search_fn="strong_wolfe", tolerance_grad=1e-12,
-                            tolerance_change=1e-15)
-
-    def closure():
-        opt.zero_grad()
-        loss = _loss(net(train[0]), train[1], train[2])
-        loss.backward()
-        return loss
-
-    for _ in range(max(1, settings.polish // 50)):
-        opt.step(closure)
-        with torch.no_grad():
-            val_loss = float(_loss(net(val[0]), val[1], val[2]))
-        if not np.isfinite(val_loss):
-            break
-        if val_loss < best:
-            best = val_loss
-            state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-    return state, best
-
-
-def training_data(results, names: list[str]) -> tuple[np.ndarray, ...]:
-    ok = results[results["status"] == "ok"].sort_values("sample")
-    if len(ok) < 20:
-        raise InputError(f"surrogate: need at least 20 successful runs to train, got {len(ok)}")
-    return (ok[names].to_numpy(float), ok["onset_mach"].to_numpy(float),
-            ok["censored"].to_numpy(bool), ok["sample"].to_numpy())
-
-
-def train(results, space: "InputSpace", settings: Settings | None = None, *,
-          metadata: dict | None = None) -> tuple[OnsetSurrogate, TrainingReport]:
-    """Fit the ensemble to a campaign's results (a DataFrame with the space's columns,
-    ``onset_mach``, ``censored``, ``status``, ``sample``); report held-out test metrics
-    and the two baselines fitted to the same training runs. ``metadata`` is stored with
-    the model (the campaign's hash, ``M_req``, ...)."""
-    settings = settings or Settings()
-    domain = Domain.of_space(space)
-    x, y, c, samples = training_data(results, list(domain.names))
-    n = y.size
-    order = np.random.default_rng(settings.seed).permutation(n)
-    n_test, n_val = round(settings.test * n), round(settings.validation * n)
-    test, val, fit = order[:n_test], order[n_test : n_test + n_val], order[n_test + n_val :]
-    z = domain.standardise(x)
-    observed = y[fit][~c[fit]]
-    y_mean, y_scale = float(observed.mean()), float(observed.std() or 1.0)
-    ys = (y - y_mean) / y_scale
-    weights = fit_ensemble(z[fit], ys[fit], c[fit], z[val], ys[val], c[val], settings)
-    model = OnsetSurrogate(domain, weights, y_mean, y_scale, 1.0)
-    # calibrate the spread on the validation split (observed onsets)
-    mean, spread, _ = model._raw(x[val])
-    keep = ~c[val]
-    ratio = np.abs(mean[keep] - y[val][keep]) / np.maximum(spread[keep], 1e-12)
-    model.calibration = float(np.quantile(ratio, 0.95) / Z95) if keep.any() else 1.0
-    tk = test[~c[test]]
-    pred = model.predict(x[tk])
-    rmse_quadratic = rmse_gp = float("nan")
-    if settings.baselines:
-        from surrogates.baselines import QuadraticSurface, gaussian_process
-
-        known = np.concatenate([fit, val])
-        known = known[~c[known]]
-        quad = QuadraticSurface().fit(z[known], y[known])
-        rmse_quadratic = float(np.sqrt(np.mean((quad.predict(z[tk]) - y[tk]) ** 2)))
-        gp = gaussian_process(z[known], y[known], seed=settings.seed)
-        rmse_gp = float(np.sqrt(np.mean((gp.predict(z[tk]) - y[tk]) ** 2)))
-    report = TrainingReport(metrics(y[tk], pred.mean, pred.std), rmse_quadratic, rmse_gp,
-                            {"train": int(fit.size), "validation": int(val.size),
-                             "test": int(test.size)},
-                            samples[tk].astype(int).tolist())
-    model.metadata = {**(metadata or {}), "settings": settings.as_dict(),
-                      "metrics": report.as_dict()}
-    return model, report

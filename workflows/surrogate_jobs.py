@@ -8,7 +8,7 @@ hashed like any other. Their random choices come from the campaign's named strea
 """
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +16,10 @@ import pandas as pd
 
 from lvstab.errors import InputError
 from lvstab.storage import atomic_path
-from surrogates.model import KIND, OnsetSurrogate, Settings, TrainingReport, metrics, train
+from surrogates.metrics import TrainingReport, metrics
+from surrogates.model import KIND, OnsetSurrogate
 from surrogates.refine import select
+from surrogates.training import Settings, train
 from uq.estimators import clopper_pearson, failures
 from uq.reliability import VerifiedEstimate, surrogate_failure_probability
 from workflows.campaign import Campaign, create, execute, open_campaign
@@ -88,10 +90,8 @@ def train_campaign(path: str | Path, out: str | Path | None = None, *,
         "campaign_hash": campaign.manifest["config_hash"], "m_req": float(config.m_req),
         "mach": config.mach.model_dump()})
     if test is not None:
-        report = TrainingReport(report.test, report.rmse_quadratic, report.rmse_gp,
-                                report.splits, report.test_samples,
-                                evaluate_on(model, open_campaign(test)))
-        model.metadata["metrics"] = report.as_dict()
+        report = replace(report, separate_test=evaluate_on(model, open_campaign(test)))
+        model.metadata["metrics"] = report.as_dict(timing=False)
     out = model_path(path, out)
     model.save(out)
     return report, out

@@ -5,7 +5,8 @@ import pandas as pd
 import pytest
 
 from lvstab.errors import StorageError
-from surrogates.model import OnsetSurrogate, Settings, _model_digest, train
+from surrogates.model import OnsetSurrogate, _model_digest
+from surrogates.training import Settings, train
 from uq.distributions import Normal, Uniform
 from uq.space import InputSpace
 
@@ -32,7 +33,7 @@ def synthetic(n: int, seed: int, *, censor_at: float | None = None) -> pd.DataFr
                          "status": "ok"})
 
 
-FAST = Settings(epochs=2500, patience=500, widths=(32,))  # one width: speed
+FAST = Settings(widths=(32,))  # one width: speed
 
 
 @pytest.fixture(scope="module")
@@ -187,24 +188,22 @@ def test_training_is_deterministic():
 
 
 def test_the_width_with_the_lowest_validation_loss_is_kept():
-    """Each width of ``widths`` is trained as it would be alone; the model keeps the one
-    whose validation loss is lowest, and its settings say which."""
-    from surrogates.model import _fit_width
+    """The widths are trained in the same steps, each as it would be alone (Adam is per
+    parameter and each member's gradient its own); the model keeps the width whose
+    members' mean validation loss is lowest, and its settings say which."""
+    from surrogates.training import fit_ensemble
 
-    data = synthetic(200, 8)
-    chosen, _ = train(data, SPACE, Settings(epochs=300, patience=300, widths=(4, 32),
-                                           polish=100, baselines=False))
-    # the split train() makes, then each width alone
-    domain = chosen.domain
-    x = domain.standardise(data[list(domain.names)].to_numpy(float))
-    y = data["onset_mach"].to_numpy(float)
-    c = data["censored"].to_numpy(bool)
-    order = np.random.default_rng(0).permutation(y.size)
-    val, fit = order[30:60], order[60:]  # the first 30: train()'s test split
-    observed = y[fit][~c[fit]]
-    ys = (y - observed.mean()) / (observed.std() or 1.0)
-    losses = {w: _fit_width(x[fit], ys[fit], c[fit], x[val], ys[val], c[val],
-                            Settings(epochs=300, patience=300, hidden=w, polish=100))[1]
-              for w in (4, 32)}
-    assert chosen.metadata["settings"]["hidden"] == min(losses, key=losses.get)
-    assert chosen.weights["w1"].shape[2] == min(losses, key=losses.get)
+    rng = np.random.default_rng(3)
+    z = rng.standard_normal((160, 3))
+    y = np.sin(2 * z[:, 0]) + z[:, 1] * z[:, 2]
+    c = np.zeros(y.size, dtype=bool)
+    split = (z[:120], y[:120], c[:120], z[120:], y[120:], c[120:])
+    # no early stop and no polish: the joint run is the runs alone, step for step
+    settings = {"epochs": 150, "patience": 150, "polish": 0}
+    both = Settings(widths=(4, 32), **settings)
+    weights, losses = fit_ensemble(*split, both)
+    alone = {w: fit_ensemble(*split, Settings(widths=(w,), **settings))[1][w] for w in (4, 32)}
+    assert losses == pytest.approx(alone, rel=1e-5)  # float32 sums in another grouping
+    assert losses[4] != pytest.approx(losses[32], rel=1e-2)  # a choice to make
+    assert both.hidden == min(losses, key=losses.get)
+    assert weights["w1"].shape[2] == both.hidden

@@ -62,7 +62,8 @@ def train(args: argparse.Namespace) -> None:
 
     report, path = train_campaign(args.dir, args.out, test=args.test)
     result = {**report.test.as_dict(), "rmse_quadratic": report.rmse_quadratic,
-              "rmse_gp": report.rmse_gp, "splits": report.splits, "model": str(path)}
+              "rmse_gp": report.rmse_gp, "splits": report.splits, "model": str(path),
+              "train_seconds": report.train_seconds, "baseline_seconds": report.baseline_seconds}
     if report.separate_test is not None:
         result["separate_test"] = report.separate_test.as_dict()
     if args.json:
@@ -74,7 +75,8 @@ def train(args: argparse.Namespace) -> None:
     rows = [("RMSE", "rmse"), ("MAE", "mae"), ("R^2", "r2"), ("max error", "max_error"),
             ("95 % interval coverage", "coverage95"),
             ("RMSE, quadratic response surface", "rmse_quadratic"),
-            ("RMSE, Gaussian process", "rmse_gp")]
+            ("RMSE, Gaussian process", "rmse_gp"),
+            ("seconds: ensemble", "train_seconds"), ("seconds: baselines", "baseline_seconds")]
     for label, key in rows:
         print(f"  {label:<34} {result[key]:.6g}")
     if report.separate_test is not None:
