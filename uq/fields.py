@@ -54,6 +54,7 @@ class KarhunenLoeve:
     modes: np.ndarray
     all_eigenvalues: np.ndarray
     total: float
+    renormalised: bool = False
 
     @property
     def terms(self) -> int:
@@ -66,32 +67,90 @@ class KarhunenLoeve:
         return float(self.eigenvalues.sum() / self.total)
 
     def field(self, xi: np.ndarray) -> np.ndarray:
-        """``std g(x_i)`` for coefficients ``xi`` (`N x m`, or `m`): `N x n` (or `n`)."""
+        """``std g(x_i)`` for coefficients ``xi`` (`N x m`, or `m`): `N x n` (or `n`).
+
+        Renormalised, each point's value is divided by the square root of its retained
+        share, so that its variance is ``std**2`` again.
+        """
         xi = np.asarray(xi, dtype=float)
         if xi.shape[-1] != self.terms:
             raise ValueError(f"xi: expected {self.terms} coefficients per sample, "
                              f"got {xi.shape[-1]}")
-        return self.std * (xi * np.sqrt(self.eigenvalues)) @ self.modes.T
+        return self.std * (xi * np.sqrt(self.eigenvalues)) @ self.scaled_modes.T
+
+    @property
+    def retained_pointwise(self) -> np.ndarray:
+        """Each point's retained share of the unit variance (`n`).
+
+        Before any renormalisation: ``sum_k lambda_k phi_k(x_i)^2``.
+        """
+        return self.modes**2 @ self.eigenvalues
+
+    @property
+    def scaled_modes(self) -> np.ndarray:
+        """The modes as the field uses them (`n x m`).
+
+        Divided pointwise by the square root of the retained share when renormalised.
+        """
+        if not self.renormalised:
+            return self.modes
+        return self.modes / np.sqrt(self.retained_pointwise)[:, None]
 
     def pointwise_variance(self) -> np.ndarray:
-        """Variance of ``std g(x_i)`` the truncated expansion keeps at each point: `n`."""
-        return self.std**2 * (self.modes**2 @ self.eigenvalues)
+        """Variance of the field at each point: `n` (``std**2`` when renormalised)."""
+        return self.std**2 * (self.scaled_modes**2 @ self.eigenvalues)
+
+
+GAUSS_POINTS = 6
+"""Gauss-Legendre points per cell for the cells' covariance (off the diagonal)."""
+
+
+def cell_covariance(edges: np.ndarray, kernel: str, length: float) -> np.ndarray:
+    """``B_ij = int_i int_j rho(x - y) dy dx`` over cells ``[e_i, e_i+1]`` (`n x n`).
+
+    Off the diagonal the kernel is smooth on each pair of cells: Gauss-Legendre with
+    :data:`GAUSS_POINTS` points each way. On it the exponential kernel has its kink at
+    ``x = y``, integrated exactly: ``2 l h - 2 l^2 (1 - exp(-h / l))``; the
+    squared-exponential one is smooth there too.
+    """
+    e = np.asarray(edges, dtype=float)
+    h, centre = np.diff(e), (e[:-1] + e[1:]) / 2
+    g, w = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+    x = (centre[:, None] + h[:, None] / 2 * g[None]).ravel()
+    wx = (h[:, None] / 2 * w[None]).ravel()
+    R = correlation(kernel, x[:, None] - x[None, :], length)
+    n = h.size
+    B = (wx[:, None] * R * wx[None, :]).reshape(n, GAUSS_POINTS, n, GAUSS_POINTS).sum((1, 3))
+    if kernel == "exponential":
+        np.fill_diagonal(B, 2 * length * h - 2 * length**2 * -np.expm1(-h / length))
+    return B
 
 
 def karhunen_loeve(points: np.ndarray, weights: np.ndarray, *, std: float,
                    correlation_length: float, kernel: str = "exponential",
-                   variance_share: float = 0.95) -> KarhunenLoeve:
+                   variance_share: float = 0.95, edges: np.ndarray | None = None
+                   ) -> KarhunenLoeve:
     """The expansion on ``points`` (`n`) with quadrature ``weights`` (`n`).
 
-    Truncated to the fewest terms that keep ``variance_share`` of the variance.
+    Truncated to the fewest terms that keep ``variance_share`` of the variance. With
+    ``edges`` (`n + 1`, the cells whose centres and lengths are ``points`` and
+    ``weights``) the field is constant on each cell and its expansion the Galerkin one
+    of those cells: ``B d = lambda W d`` with :func:`cell_covariance` ``B`` and
+    ``W = diag(weights)``, the kernel integrated over the cells instead of taken at
+    their centres (on 0.72 m cells, a 1 m exponential correlation's first eigenvalue
+    2e-4 low instead of 4 % high); the cells' values are then the field's averages.
     """
     x = np.asarray(points, dtype=float)
     w = np.asarray(weights, dtype=float)
     if not (std > 0 and correlation_length > 0 and 0 < variance_share <= 1):
         raise ValueError("expected std > 0, correlation_length > 0, 0 < variance_share <= 1")
     root = np.sqrt(w)
-    R = correlation(kernel, x[:, None] - x[None, :], correlation_length)
-    values, vectors = eigh(root[:, None] * R * root[None, :])
+    if edges is None:  # Nystroem on the points
+        R = correlation(kernel, x[:, None] - x[None, :], correlation_length)
+        values, vectors = eigh(root[:, None] * R * root[None, :])
+    else:
+        B = cell_covariance(edges, kernel, correlation_length)
+        values, vectors = eigh(B / root[:, None] / root[None, :])
     order = np.argsort(values)[::-1]
     values = np.clip(values[order], 0.0, None)
     modes = vectors[:, order] / root[:, None]  # phi_k at the points, int phi^2 = 1

@@ -207,12 +207,24 @@ def _umask() -> int:
     return mask
 
 
+def stored_form(data):
+    """A stored config as it was written: a stiffness field stored without
+    ``quadrature`` was expanded on the element centres (the campaigns made before the
+    key), not by the new default."""
+    field = data.get("fields", {}).get("stiffness") if isinstance(data, dict) and \
+        isinstance(data.get("fields"), dict) else None
+    if isinstance(field, dict) and "quadrature" not in field:
+        data = {**data, "fields": {**data["fields"],
+                                   "stiffness": {**field, "quadrature": "centres"}}}
+    return data
+
+
 def read_inputs(path: Path, problem: str) -> tuple[CampaignConfig, dict]:
     """``config.yaml`` and ``vehicle.yaml`` of a campaign directory, validated; an
     unreadable one is a :class:`StorageError` starting with ``problem``."""
     try:
-        config = CampaignConfig.model_validate(parse_yaml(
-            (path / "config.yaml").read_text(), "config.yaml"))
+        config = CampaignConfig.model_validate(stored_form(parse_yaml(
+            (path / "config.yaml").read_text(), "config.yaml")))
         vehicle = parse_yaml((path / "vehicle.yaml").read_text(), "vehicle.yaml")
         VehicleSpec.model_validate(vehicle)
     except (OSError, ValueError) as exc:  # parse_yaml's InputError is a ValueError

@@ -54,13 +54,22 @@ class Solver(Strict):
 
 
 class StiffnessField(Strict):
-    """A lognormal field ``EI(x) = EI_file(x) exp(std g(x))``, ``g`` of unit variance."""
+    """A lognormal field ``EI(x) = EI_file(x) exp(std g(x))``, ``g`` of unit variance
+    before truncation. Its truncated expansion keeps ``variance_share`` of the variance
+    on the whole (pointwise about that, less near the ends); ``renormalise: true``
+    scales each point back to ``std`` (the choice when ``std`` is a measured pointwise
+    spread). The default, ``false``, keeps the expansion as truncated: what the
+    campaigns before this option ran, bit for bit."""
 
     std: float = Field(gt=0, le=1)  # of the log-field
     correlation_length: float = Field(gt=0)  # m
     kernel: Literal[KERNELS] = "exponential"
     variance_share: float = Field(0.95, gt=0, le=1)
     terms: int | None = Field(None, ge=1, le=500)  # None: fixed by bound() on the vehicle
+    renormalise: bool = False  # each point's truncated variance scaled back to std^2
+    # the kernel integrated over the elements (Galerkin) or taken at their centres (the
+    # Nystroem form of the campaigns made before this key: theirs when it is missing)
+    quadrature: Literal["elements", "centres"] = "elements"
 
 
 class Fields(Strict):
@@ -72,7 +81,7 @@ FIELD_PREFIX = "fields/stiffness/"
 
 class CampaignConfig(Strict):
     vehicle: str = "default"
-    parameters: dict[str, Distribution]
+    parameters: dict[str, Distribution] = Field(default_factory=dict)  # or a field alone
     scaled: list[str] = Field(default_factory=list)  # the paths given with scale: true
     correlation: list[list[float]] | None = None
     fields: Fields | None = None
@@ -104,8 +113,6 @@ class CampaignConfig(Strict):
     @field_validator("parameters")
     @classmethod
     def _known_names(cls, value: dict) -> dict:
-        if not value:
-            raise ValueError("at least one uncertain parameter is needed")
         for name in value:
             if name not in NAMES and "/" not in name:
                 raise ValueError(f"unknown parameter {name!r}; allowed: {', '.join(NAMES)}, "
@@ -118,6 +125,9 @@ class CampaignConfig(Strict):
 
     @model_validator(mode="after")
     def _consistent(self) -> "CampaignConfig":
+        if not self.parameters and self.field is None:
+            raise ValueError("parameters: at least one uncertain input is needed (a "
+                             "parameter, or a stiffness field under fields.stiffness)")
         for name in self.scaled:
             if name not in self.parameters or "/" not in name:
                 raise ValueError(f"parameters.{name}.scale: only for vehicle paths (the "
@@ -171,6 +181,10 @@ class CampaignConfig(Strict):
         from fem.flight.variants import resolve
 
         spec = VehicleSpec.model_validate(vehicle)
+        if spec.flight.trajectory == "gravity_turn" and "flight/alpha0_deg" in self.paths:
+            raise InputError("parameters: flight/alpha0_deg: a trim angle with the vehicle's "
+                             "gravity_turn is not modelled (the turn assumes zero angle of "
+                             "attack); vary it on a vertical trajectory")
         for path in self.paths:
             try:
                 resolve(spec, path, scale=path in self.scaled)
@@ -222,6 +236,11 @@ class CampaignConfig(Strict):
             del data["solver"]["gradients"]
         if data["fields"] is None:
             del data["fields"]
+        elif data["fields"]["stiffness"] and not data["fields"]["stiffness"]["renormalise"]:
+            del data["fields"]["stiffness"]["renormalise"]  # the hash of earlier campaigns
+        if data.get("fields") and data["fields"]["stiffness"] \
+                and data["fields"]["stiffness"]["quadrature"] == "centres":
+            del data["fields"]["stiffness"]["quadrature"]  # likewise
         for name in data.pop("scaled"):
             data["parameters"][name]["scale"] = True
         return data
@@ -248,12 +267,14 @@ def stiffness_expansion(field: StiffnessField, spec) -> KarhunenLoeve:
     if m is not None and m > lengths.size:
         raise InputError(f"fields.stiffness.terms: expected at most the mesh's "
                          f"{lengths.size} elements, got {m}")
+    edges = np.concatenate([[0.0], np.cumsum(lengths)])
     kl = karhunen_loeve(centres, lengths, std=field.std,
                         correlation_length=field.correlation_length, kernel=field.kernel,
-                        variance_share=field.variance_share if m is None else 1.0)
+                        variance_share=field.variance_share if m is None else 1.0,
+                        edges=edges if field.quadrature == "elements" else None)
     if m is not None:
         kl = replace(kl, eigenvalues=kl.all_eigenvalues[:m], modes=kl.modes[:, :m])
-    return kl
+    return replace(kl, renormalised=field.renormalise)
 
 
 DEFAULT = {

@@ -177,7 +177,9 @@ def stiffness_field(campaign, sobol: dict, path: Path) -> dict:
                           path)
     return {"kernel": f.kernel, "std": f.std, "correlation_length": f.correlation_length,
             "variance_share": f.variance_share, "terms": kl.terms,
-            "retained_share": kl.retained_share,
+            "retained_share": kl.retained_share, "renormalise": f.renormalise,
+            "retained_pointwise_min": float(kl.retained_pointwise.min()),
+            "retained_pointwise_max": float(kl.retained_pointwise.max()),
             "S1_sum": float(sum(sobol[n]["S1"] for n in names)),
             "ST_sum": float(sum(sobol[n]["ST"] for n in names)),
             "ranking": sorted(names, key=lambda n: -sobol[n]["ST"])[:5]}

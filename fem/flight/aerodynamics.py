@@ -31,10 +31,15 @@ def normal_force_slope(x: np.ndarray, x_centres: np.ndarray, radii: np.ndarray) 
 def crossflow_slope(x: np.ndarray, x_centres: np.ndarray, radii: np.ndarray, alpha0: float,
                     eta: float, crossflow_drag: float) -> np.ndarray:
     """Eq 33's cross-flow term differentiated at the trim angle ``alpha0`` (rad): the
-    normal force per length per radian over ``q``, ``2 eta C_dn alpha0 d(x)`` with
-    ``d = 2 r(x)`` the local diameter (m). Zero at ``alpha0 = 0``."""
+    normal force per length per radian over ``q``, ``2 eta C_dn |alpha0| d(x)`` with
+    ``d = 2 r(x)`` the local diameter (m). Zero at ``alpha0 = 0``.
+
+    Eq 33 writes the term ``eta C_dn alpha^2 d``, valid for ``alpha >= 0``; its physical
+    form is ``eta C_dn alpha |alpha| d`` (the cross flow's drag opposes the cross flow),
+    whose slope is even in the trim angle: a symmetric vehicle at ``-alpha0`` is the one
+    at ``+alpha0`` seen from the other side."""
     r, _ = radius_profile(x_centres, radii)
-    return 2.0 * eta * crossflow_drag * alpha0 * 2.0 * r(x)
+    return 2.0 * eta * crossflow_drag * np.abs(alpha0) * 2.0 * r(x)
 
 
 def nose_axial_coefficient(mach: np.ndarray, half_angle_deg: float) -> np.ndarray:

@@ -22,7 +22,10 @@ error is of order ``h^2`` (1e-8 relative); the eigenvalues' round-off (1e-13 of
 one batch for all moved samples) contribute below 1e-7 relative.
 
 A sample without a crossing to differentiate (censored, unstable at the sweep's
-start, failed) gets NaN: undefined, never 0.
+start, failed) gets NaN: undefined, never 0. So does the trim angle
+(``flight/alpha0_deg``) within a step of zero: the onset is even in the trim angle
+(eq 33's cross flow as ``alpha |alpha|``) with a kink at zero, where a central
+difference would report a slope of 0 that is not there.
 """
 
 import numpy as np
@@ -35,6 +38,7 @@ from fem.stability import Bracket, critical_column, match_batch
 
 REL_STEP = 1e-4  # of each parameter's value
 DIRECTION_STEP = 1e-3  # of a stiffness field coefficient (standard normal)
+KINKED_AT_ZERO = ("flight/alpha0_deg",)  # paths whose onset has a kink at 0: NaN there
 MACH_STEP = 1e-4  # Mach
 
 
@@ -113,6 +117,10 @@ def onset_gradients(solver, p: Parameters, traj: Trajectories, brackets: list[Br
                    np.tile(base, (blocks, 1)), np.tile(cols, blocks))
     sigma = sigma.reshape(len(names), 2, n)
     d_theta = (sigma[:, 0] - sigma[:, 1]) / (2 * np.stack(steps))  # names x n
+    for j, name in enumerate(names):  # a stencil across a kink: no derivative
+        if name in KINKED_AT_ZERO:
+            value = np.broadcast_to(np.asarray(here.variants.values[name], float), (n,))
+            d_theta[j, np.abs(value) <= steps[j]] = np.nan
     out[rows] = (-d_theta / d_mach).T
     return out
 

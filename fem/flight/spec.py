@@ -89,6 +89,13 @@ class FlightSpec(Strict):
     def _turn_needs_gravity(self) -> "FlightSpec":
         if self.trajectory == "gravity_turn" and not self.gravity:
             raise ValueError("trajectory: gravity_turn needs gravity: true")
+        if self.trajectory == "gravity_turn" and self.alpha0_deg != 0:
+            # at a trim angle the thrust's normal component and the trimmed normal force
+            # turn the path at first order, and gravity meets the axis at gamma + alpha0:
+            # not modelled yet, so never combined silently
+            raise ValueError("alpha0_deg: a trim angle with trajectory: gravity_turn is not "
+                             "modelled (the turn assumes zero angle of attack); use 0 or a "
+                             "vertical trajectory")
         return self
 
 

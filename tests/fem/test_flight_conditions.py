@@ -32,7 +32,7 @@ def test_both_are_off_by_default():
 
 
 def test_the_cross_flow_slope_is_eq_33_differentiated_at_the_trim_angle():
-    """``d/dalpha (eta C_dn alpha^2 d(x)) = 2 eta C_dn alpha0 d(x)`` added to the
+    """``d/dalpha (eta C_dn alpha |alpha| d(x)) = 2 eta C_dn |alpha0| d(x)`` added to the
     slender-body ``2 dS/dx``: on the cylinder (zero slender-body slope) by hand,
     ``4 eta C_dn alpha0 r`` with eta = 0.68, C_dn = 1.2 and the stage's thin-walled
     radius ``r = sqrt(2 I2/A) = sqrt(2 0.9744)`` m, at 2 degrees."""
@@ -85,6 +85,44 @@ def test_reduced_parts_sum_to_the_assembly_at_a_trim_angle():
         assert float((a - b).abs().max() / a.abs().max()) < 1e-13, X
 
 
+def test_the_onset_is_even_in_the_trim_angle():
+    """A symmetric vehicle trimmed at ``-a`` is the one at ``+a`` seen from the other
+    side: the cross flow's ``alpha |alpha|`` (eq 33 writes ``alpha^2``, for
+    ``alpha >= 0``) gives the same normal force slope, the c_x and c_z terms are even.
+    All six trims in one batch (per-sample vehicles); the same onset to the kernel's
+    bisection tolerance (1e-6 Mach) and the slope the same to round-off."""
+    from fem.flight.variants import Variants
+
+    v = default_vehicle()
+    angles = np.array([1.0, 2.0, 5.0])
+    for a in angles:
+        np.testing.assert_allclose(flying(alpha0_deg=-a).aero_slope(),
+                                   flying(alpha0_deg=a).aero_slope(), rtol=1e-15, atol=0)
+    trims = Variants({"flight/alpha0_deg": np.concatenate([angles, -angles])})
+    o = onset_mach(v, Parameters(variants=trims))
+    assert np.all(o.status == "ok") and not np.any(o.censored)
+    np.testing.assert_allclose(o.mach[3:], o.mach[:3], atol=1e-6)
+    assert len(set(np.round(o.mach[:3], 3))) == 3  # each trim its own onset
+
+
+def test_the_onset_gradient_in_the_trim_angle_is_undefined_at_zero():
+    """Even with a kink at zero: no slope there (NaN, as for every undefined gradient);
+    away from zero a slope that a central difference of the onsets confirms."""
+    from fem.flight.gradient import KINKED_AT_ZERO
+    from fem.flight.variants import Variants
+
+    name = KINKED_AT_ZERO[0]
+    v = default_vehicle()
+    o = onset_mach(v, Parameters(variants=Variants({name: np.array([0.0, 2.0])})),
+                   gradient=True)
+    column = o.gradient[:, list(o.gradient_names).index(name)]
+    assert np.isnan(column[0])
+    h = 0.05  # degrees: the onset's bisection error (1e-6) is 1e-5 of this difference
+    moved = onset_mach(v, Parameters(variants=Variants({name: np.array([2 - h, 2 + h])})))
+    assert column[1] == pytest.approx((moved.mach[1] - moved.mach[0]) / (2 * h), rel=2e-2)
+    assert abs(column[1]) > 1e-3  # a slope worth the name
+
+
 def test_a_trim_angle_moves_the_onset_and_reduced_meets_full():
     level = onset_mach(default_vehicle(), Parameters()).mach[0]
     trimmed = {m: onset_mach(flying(alpha0_deg=3.0), Parameters(), method=m).mach[0]
@@ -130,3 +168,21 @@ def test_a_gravity_turn_needs_gravity():
         from fem.flight.variants import resolve
 
         resolve(default_vehicle().spec, "flight/pitch_over_deg")
+
+
+def test_a_trim_angle_on_a_gravity_turn_is_refused_not_combined():
+    """At a trim angle the turn gains ``(f_t sin alpha0 + N(alpha0)) / (m c)`` and gravity
+    meets the axis at ``gamma + alpha0``: not modelled, so refused in the vehicle file,
+    by a campaign path on such a vehicle, and never combined silently."""
+    with pytest.raises(ValueError, match="alpha0_deg: a trim angle with trajectory: "
+                                         "gravity_turn is not modelled"):
+        flying(gravity=True, trajectory="gravity_turn", alpha0_deg=2.0)
+    from lvstab.schema import validate
+    from workflows.config import CampaignConfig
+
+    turn = flying(gravity=True, trajectory="gravity_turn").spec.model_dump(mode="json")
+    config = validate(CampaignConfig, {"parameters": {"flight/alpha0_deg": {
+        "dist": "uniform", "low": 0.0, "high": 2.0}}})
+    with pytest.raises(InputError, match="flight/alpha0_deg: a trim angle with the vehicle's "
+                                         "gravity_turn is not modelled"):
+        config.bound(turn)

@@ -69,3 +69,65 @@ def test_the_full_expansion_reproduces_the_covariance_and_the_signs_are_fixed():
         assert np.all((w * (1 + x / L)) @ kl.modes > 0)
     with pytest.raises(ValueError, match="kernel: expected exponential"):
         correlation("matern", x, 1.0)
+
+
+def edges_of(n: int) -> np.ndarray:
+    return np.linspace(0.0, L, n + 1)
+
+
+def test_element_integrals_keep_the_eigenvalues_at_a_correlation_near_the_element_size():
+    """56 elements of 0.71 m and a 1 m exponential correlation: the kernel at the
+    centres puts the first eight eigenvalues 4-5 % high; integrated over the elements
+    (Galerkin, exact on the diagonal's kink) the first is 2e-4 low and the eighth
+    1.4e-2, and they converge from below at second order (Galerkin eigenvalues are
+    lower bounds)."""
+    exact = exponential_eigenvalues(1.0, L, 8)
+    centres = karhunen_loeve(*mesh(56), std=1.0, correlation_length=1.0)
+    assert np.all(centres.all_eigenvalues[:8] / exact - 1 > 0.04)
+    errors = []
+    for n in (56, 112, 224):
+        kl = karhunen_loeve(*mesh(n), std=1.0, correlation_length=1.0, edges=edges_of(n))
+        err = kl.all_eigenvalues[:8] / exact - 1
+        assert np.all(err < 1e-12)  # from below
+        errors.append(np.abs(err).max())
+    assert errors[0] < 1.5e-2
+    assert exact[0] - karhunen_loeve(*mesh(56), std=1.0, correlation_length=1.0,
+                                     edges=edges_of(56)).all_eigenvalues[0] < 5e-4 * exact[0]
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(rates > 1.8)
+
+
+def test_the_cell_covariance_is_the_double_integral_of_the_kernel():
+    """Both kernels: each ``B_ij`` against a fine midpoint double integral (4000 points
+    per cell pair: error ~1e-7 relative on the smooth blocks, ~1e-4 on the exponential
+    kernel's diagonal, whose exact form the code uses)."""
+    from uq.fields import cell_covariance
+
+    e = np.array([0.0, 0.5, 1.3, 2.0])
+    for kernel, rtol in (("exponential", 5e-4), ("squared_exponential", 1e-6)):
+        B = cell_covariance(e, kernel, 0.8)
+        for i in range(3):
+            for j in range(3):
+                x = np.linspace(e[i], e[i + 1], 2001)[:-1] + (e[i + 1] - e[i]) / 4000
+                y = np.linspace(e[j], e[j + 1], 2001)[:-1] + (e[j + 1] - e[j]) / 4000
+                fine = correlation(kernel, x[:, None] - y[None], 0.8).mean() \
+                    * (e[i + 1] - e[i]) * (e[j + 1] - e[j])
+                assert B[i, j] == pytest.approx(fine, rel=rtol), (kernel, i, j)
+
+
+def test_renormalised_fields_have_the_stated_pointwise_variance():
+    """A truncated expansion keeps about its variance share at each point (less at the
+    ends); renormalised, every point's variance is ``std^2``: in the formula exactly
+    and in 20000 realisations to Monte Carlo error (the sample variance's standard
+    error is ``sqrt(2 / N)`` of it: 1 %; 5 of it allowed at every one of 56 points)."""
+    x, w = mesh(56)
+    kl = karhunen_loeve(x, w, std=0.1, correlation_length=1.0, edges=edges_of(56))
+    assert kl.retained_pointwise.min() < 0.93 and kl.retained_pointwise.max() < 1.0
+    from dataclasses import replace
+
+    full = replace(kl, renormalised=True)
+    np.testing.assert_allclose(full.pointwise_variance(), 0.01, rtol=1e-12)
+    xi = np.random.default_rng(4).standard_normal((20000, kl.terms))
+    np.testing.assert_allclose(full.field(xi).var(axis=0), 0.01, rtol=5 * np.sqrt(2 / 20000))
+    np.testing.assert_allclose(kl.field(xi).var(axis=0), 0.01 * kl.retained_pointwise,
+                               rtol=5 * np.sqrt(2 / 20000))

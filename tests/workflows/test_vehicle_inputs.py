@@ -42,10 +42,11 @@ def config(text: str = CAMPAIGN) -> CampaignConfig:
 
 def test_paths_scale_and_fields_round_trip_and_old_configs_keep_their_form():
     c = config().bound(default_vehicle_spec().model_dump(mode="json"))
-    assert c.field.terms == 16  # 95 % of the exponential field's variance on this mesh
+    # 95 % of the exponential field's variance on this mesh (the element integrals)
+    assert c.field.terms == 18
     assert c.names[:3] == ["stiffness_scale", STAGE, PAYLOAD]
-    assert c.names[3:] == [f"fields/stiffness/{k}" for k in range(1, 17)]
-    assert c.extra_inputs == c.names[1:] and c.space.dimension == 19
+    assert c.names[3:] == [f"fields/stiffness/{k}" for k in range(1, 19)]
+    assert c.extra_inputs == c.names[1:] and c.space.dimension == 21
     data = c.normalised()
     assert data["parameters"][STAGE]["scale"] is True and "scale" not in data["parameters"][PAYLOAD]
     assert "scaled" not in data
@@ -56,6 +57,16 @@ def test_paths_scale_and_fields_round_trip_and_old_configs_keep_their_form():
     eight = validate(CampaignConfig, data).bound(default_vehicle_spec().model_dump(mode="json"))
     kl = stiffness_expansion(eight.field, default_vehicle_spec())
     assert eight.field.terms == kl.terms == 8 and kl.retained_share < 0.95
+    # a field stored before the quadrature key: read as the centres it was expanded on,
+    # hashed as it was; a new file gets the element integrals
+    from workflows.campaign import stored_form
+
+    legacy = yaml.safe_load(CAMPAIGN)
+    old_field = validate(CampaignConfig, stored_form(legacy))
+    assert old_field.field.quadrature == "centres"
+    assert old_field.normalised()["fields"]["stiffness"] == {
+        **legacy["fields"]["stiffness"], "variance_share": 0.95, "terms": None}
+    assert validate(CampaignConfig, legacy).field.quadrature == "elements"
     # a campaign without paths or fields stores exactly what it stored before
     old = default_campaign().normalised()
     assert "fields" not in old and "scaled" not in old
@@ -77,6 +88,9 @@ def test_paths_scale_and_fields_round_trip_and_old_configs_keep_their_form():
      "fields.stiffness.kernel: Input should be 'exponential' or 'squared_exponential'"),
     (lambda d: d["fields"]["stiffness"].update(std=-1),
      "fields.stiffness.std: Input should be greater than 0"),
+    (lambda d: (d.pop("parameters"), d.pop("fields")),
+     "parameters: at least one uncertain input is needed (a parameter, or a stiffness "
+     "field under fields.stiffness)"),
 ])
 def test_bad_inputs_get_one_line_exit_2_and_no_directory(tmp_path, edit, message):
     data = yaml.safe_load(CAMPAIGN)
@@ -142,7 +156,7 @@ def campaign(cluster, tmp_path_factory):
 def test_a_campaign_over_a_segment_payload_and_field_runs(campaign):
     r = campaign.results().sort_values("sample").reset_index(drop=True)
     c = campaign.config
-    assert c.field.terms == 16 and len(r) == 24 and (r["status"] == "ok").all()
+    assert c.field.terms == 18 and len(r) == 24 and (r["status"] == "ok").all()
     extra = c.extra_inputs
     assert list(r.columns[1:6 + len(extra)]) == ["stiffness_scale", "normal_force_scale",
                                                  "nose_drag_scale", "friction_scale",
@@ -163,6 +177,28 @@ def test_a_campaign_over_a_segment_payload_and_field_runs(campaign):
     log = 0.05 * (kl.modes @ (np.sqrt(kl.eigenvalues) * xi))
     alone = onset_mach(own, Parameters(stiffness_scale=row["stiffness_scale"],
                                        variants=Variants(log_stiffness=log[None])))
+    assert r["onset_mach"][0] == pytest.approx(alone.mach[0], abs=1e-6)
+
+
+def test_a_campaign_of_a_field_alone_runs(cluster, tmp_path):
+    """No ``parameters:``, a field: an uncertain input like any other. The five named
+    parameters stay at their nominal values, the coefficients are the inputs, and a
+    sample's onset is its own field's, analysed alone."""
+    from distributed import Client
+
+    from workflows.campaign import create, execute
+
+    data = {"fields": {"stiffness": {"std": 0.05, "correlation_length": 20.0}},
+            "design": {"method": "lhs", "samples": 6, "seed": 5}}
+    with Client(cluster) as c:
+        run = execute(create(validate(CampaignConfig, data), tmp_path / "f"), c,
+                      progress=False)
+    r = run.results().sort_values("sample").reset_index(drop=True)
+    assert run.config.names == run.config.field_names and (r["status"] == "ok").all()
+    assert (r["stiffness_scale"] == 1.0).all() and r["onset_mach"].nunique() == 6
+    kl = stiffness_expansion(run.config.field, default_vehicle_spec())
+    xi = r[run.config.field_names].to_numpy(dtype=float)[:1]
+    alone = onset_mach(default_vehicle(), Parameters(variants=Variants(log_stiffness=kl.field(xi))))
     assert r["onset_mach"][0] == pytest.approx(alone.mach[0], abs=1e-6)
 
 
@@ -192,7 +228,7 @@ def test_the_report_shows_the_field_and_its_sensitivity(campaign, tmp_path):
         page = build(copy, client, n_surrogate=100_000, max_verify=8, sweep_points=40)
     s = json.loads((page.parent / "summary.json").read_text())
     f = s["field"]
-    assert f["terms"] == 16 and f["kernel"] == "exponential"
+    assert f["terms"] == 18 and f["kernel"] == "exponential"
     assert f["retained_share"] >= 0.95 and f["ranking"][0].startswith("fields/stiffness/")
     names = campaign.config.field_names
     assert f["S1_sum"] == pytest.approx(sum(s["sobol"][n]["S1"] for n in names))
