@@ -94,7 +94,8 @@ def main() -> int:
         if seen["torch"] != want["torch"] or seen["numpy_found"] != want["numpy_found"]:
             print(f"{name}: the forced kernels did not take effect (expected {want})")
             return 1
-        run = subprocess.run([sys.executable, "-m", "pytest", "-q", *TESTS, *pytest_args],
+        run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-n", "2", *TESTS,
+                              *pytest_args],
                              env=full, cwd=ROOT)
         if run.returncode:
             return run.returncode

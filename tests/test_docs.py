@@ -124,7 +124,7 @@ def test_readme_campaign_example_is_a_valid_campaign():
     config = CampaignConfig.model_validate(yaml.safe_load(block))
     bound = config.bound(default_vehicle_spec().model_dump(mode="json"))
     assert bound.paths == ["segments/stage 1/E_over_rho", "segments/payload bay/mass_per_length"]
-    assert bound.field.terms == 16
+    assert bound.field.terms == 18  # the element integrals (docs/model.md)
 
 
 @pytest.mark.parametrize("block", yaml_blocks("docs/vehicle-format.md"))

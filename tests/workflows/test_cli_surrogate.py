@@ -1,6 +1,7 @@
 """The surrogate commands end to end on a small real campaign."""
 
 import json
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -28,6 +29,11 @@ def test_train_reports_metrics_and_baselines(model):
     assert set(metrics) >= {"rmse", "mae", "r2", "max_error", "coverage95", "rmse_quadratic",
                             "rmse_gp"}
     assert metrics["rmse"] < 0.01 and metrics["r2"] > 0.99  # 64 runs only
+    # the seconds each part took, the model files free of them (the same campaign and
+    # seed give the same files)
+    assert metrics["train_seconds"] > 0 and metrics["baseline_seconds"] > 0
+    meta = json.loads((Path(metrics["model"]) / "metadata.json").read_text())
+    assert "train_seconds" not in meta["metrics"] and meta["settings"]["precision"] == "float32"
 
 
 def test_predict_from_and_to_files(model, tmp_path):
