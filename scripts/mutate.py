@@ -234,12 +234,14 @@ MUTATIONS = [
       "        log = kl.field(xi)\n", "        log = kl.field(xi[::-1])\n",
       "tests/workflows/test_vehicle_inputs.py::test_a_campaign_over_a_segment_payload_and_field_runs"),
     # -- issues 21, 22, 27: portable burnout, symmetric trim, element integrals, training
-    m("burnout decided by the last bits at the terminal event", "fem/flight/trajectory.py",
-      "        if self._terminated:\n            reached[:, -1] = True\n", "",
-      "tests/fem/test_trajectory.py"),
-    m("burnout tolerance as an exact comparison", "fem/flight/trajectory.py",
-      "reached = burned >= propellant[:, None] * (1 - BURNOUT_TOLERANCE)",
-      "reached = burned >= propellant[:, None]", "tests/fem/test_trajectory.py"),
+    # either guard alone covers the knife edge the test draws (the terminal event's
+    # shortfall is well inside the tolerance): the bug is losing both, as before
+    Mutation("burnout decided by the last bits of the terminal event", (
+        ("fem/flight/trajectory.py", "        if self._terminated:\n"
+         "            reached[:, -1] = True\n", ""),
+        ("fem/flight/trajectory.py",
+         "reached = burned >= propellant[:, None] * (1 - BURNOUT_TOLERANCE)",
+         "reached = burned >= propellant[:, None]")), ("tests/fem/test_trajectory.py",)),
     m("the trim angle's sign kept in the cross flow", "fem/flight/aerodynamics.py",
       "crossflow_drag * np.abs(alpha0) * 2.0", "crossflow_drag * alpha0 * 2.0",
       "tests/fem/test_flight_conditions.py", "-k", "even"),
@@ -259,7 +261,7 @@ MUTATIONS = [
     m("a member kept at another member's best state", "surrogates/training.py",
       "state[k] = torch.where(pick, v.detach(), state[k])",
       "state[k] = torch.where(pick.any(), v.detach(), state[k])",
-      "tests/surrogates/test_model.py"),
+      "tests/surrogates/test_model.py", "-k", "own_best"),
     m("the widest width kept whatever its loss", "surrogates/training.py",
       "chosen = min(widths, key=losses.get)", "chosen = max(widths)",
       "tests/surrogates/test_model.py", "-k", "width"),

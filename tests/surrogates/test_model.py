@@ -207,3 +207,59 @@ def test_the_width_with_the_lowest_validation_loss_is_kept():
     assert losses[4] != pytest.approx(losses[32], rel=1e-2)  # a choice to make
     assert both.hidden == min(losses, key=losses.get)
     assert weights["w1"].shape[2] == both.hidden
+
+
+def test_untrained_widths_are_ranked_by_their_own_validation_loss():
+    """With a zero learning rate no width moves from its start (the least-squares
+    quadratic trend and its own initial network), so the validation losses can be
+    computed by hand from ``Ensemble``'s forward pass: squared error plus 1e-3 of the
+    censoring head's cross-entropy ``log(1 + exp(logit))`` for observed runs. The
+    width kept is the one whose members' mean is lowest (here the narrower one, by
+    about 10 %: far beyond float32 round-off)."""
+    import torch
+
+    from surrogates.baselines import quadratic_design
+    from surrogates.ensemble import Ensemble
+    from surrogates.training import fit_ensemble
+
+    rng = np.random.default_rng(3)
+    z = rng.standard_normal((60, 3))
+    y = 1 + z[:, 0] - 0.5 * z[:, 1] * z[:, 2]
+    c = np.zeros(60, dtype=bool)
+    settings = Settings(widths=(4, 32), epochs=1, learning_rate=0.0, polish=0, seed=5)
+    weights, losses = fit_ensemble(z[:30], y[:30], c[:30], z[30:], y[30:], c[30:], settings)
+    coef, *_ = np.linalg.lstsq(quadratic_design(z[:30]), y[:30], rcond=None)
+    hand = {}
+    for w in (4, 32):
+        net = Ensemble(3, 5, w, seed=5, dtype=torch.float32)
+        with torch.no_grad():
+            net.wq.copy_(torch.as_tensor(coef, dtype=torch.float32)[None, :, None]
+                         .expand_as(net.wq))
+            out = net(torch.as_tensor(z[30:], dtype=torch.float32)).double().numpy()
+        err = ((out[..., 0] - y[30:]) ** 2).mean(axis=1)
+        bce = np.log1p(np.exp(out[..., 1])).mean(axis=1)
+        hand[w] = float((err + 1e-3 * bce).mean())
+    assert losses == pytest.approx(hand, rel=1e-4)  # float32 sums
+    assert hand[4] < 0.95 * hand[32]
+    assert settings.hidden == 4 and weights["w1"].shape[2] == 4
+
+
+def test_each_member_keeps_its_own_best_state():
+    """Early stopping per member: a member whose validation loss falls takes its current
+    state; the others keep theirs, whatever the rest of the ensemble did."""
+    import torch
+
+    from surrogates.ensemble import Ensemble
+    from surrogates.training import _Group
+
+    net = Ensemble(2, members=2, hidden=3, seed=0)
+    group = _Group([net])
+    start = net.w1.detach().clone()
+    assert group.keep_better(torch.tensor([[1.0, 2.0]]))
+    with torch.no_grad():
+        net.w1.add_(1.0)
+    assert group.keep_better(torch.tensor([[0.5, 3.0]]))  # member 0 better, 1 worse
+    torch.testing.assert_close(group.state[0]["w1"][0], start[0] + 1.0)
+    torch.testing.assert_close(group.state[0]["w1"][1], start[1])
+    assert group.best.tolist() == [[0.5, 2.0]]
+    assert not group.keep_better(torch.tensor([[0.6, float("nan")]]))  # NaN never best
