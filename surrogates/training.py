@@ -1,16 +1,17 @@
 """Training the onset surrogate: every width and member in the same steps.
 
-The ensemble of every hidden width in ``Settings.widths`` is one padded
-:class:`surrogates.ensemble.Ensemble` (``members x len(widths)`` networks). Its loss is
-the sum of the members' own losses, so each member's gradient is its own: Adam on the
-sum trains each as it would be trained alone, and each keeps the state of its own
-lowest validation loss (early stopping per member). An L-BFGS polish on the same sum
-follows from those states, again keeping each member's best, and stops when no member
-has improved for ``polish_patience`` iterations; at a plateau (a round without any
-improvement) its curvature history is dropped and it starts afresh, which is what gets
-the wide campaign past its plateaus. The width whose members' mean validation loss is
-lowest is kept. Deterministic for a seed: the initial weights come from the ensemble's
-own generator, no global seed is set.
+One :class:`surrogates.ensemble.Ensemble` per hidden width of ``Settings.widths``
+(``members`` networks each), all trained by one optimiser on the sum of the members'
+own losses, so each member's gradient is its own: Adam on the sum trains each as it
+would be trained alone, and each keeps the state of its own lowest validation loss
+(early stopping per member). The width whose members' mean validation loss is then
+lowest is kept, and only it is polished by L-BFGS from those states, again keeping
+each member's best; the polish stops when no member has improved for
+``polish_patience`` iterations, and at a plateau (a round without any improvement) it
+drops its curvature history and starts afresh, which is what gets the wide campaign
+past its plateaus. Single precision by default, as inference runs. Deterministic for a
+seed: the initial weights come from the ensemble's own generator, no global seed is
+set.
 """
 
 import time
@@ -127,8 +128,9 @@ class _Group:
 def fit_ensemble(z_train, y_train, c_train, z_val, y_val, c_val, settings: Settings
                  ) -> tuple[dict[str, np.ndarray], dict[int, float]]:
     """Every width of ``settings.widths`` (or ``settings.hidden``) trained at once; the
-    weights of the width whose members' mean validation loss is lowest (``settings.hidden``
-    records it) and each width's mean validation loss."""
+    weights of the width whose members' mean validation loss after Adam is lowest
+    (``settings.hidden`` records it; it alone is polished) and each width's mean
+    validation loss after Adam, on which the choice was made."""
     import torch
 
     from surrogates.baselines import quadratic_design

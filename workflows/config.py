@@ -58,8 +58,8 @@ class StiffnessField(Strict):
     before truncation. Its truncated expansion keeps ``variance_share`` of the variance
     on the whole (pointwise about that, less near the ends); ``renormalise: true``
     scales each point back to ``std`` (the choice when ``std`` is a measured pointwise
-    spread). The default, ``false``, keeps the expansion as truncated: what the
-    campaigns before this option ran, bit for bit."""
+    spread). The default, ``false``, keeps the expansion as truncated (docs/model.md,
+    "Stiffness as a random field")."""
 
     std: float = Field(gt=0, le=1)  # of the log-field
     correlation_length: float = Field(gt=0)  # m
