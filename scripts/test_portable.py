@@ -12,6 +12,9 @@ be forced, so one machine can stand in for others:
   MKL ``AVX2``, NumPy without X86_V4); only where this CPU has AVX2 and FMA (a kernel
   the CPU lacks would crash, not stand in).
 
+Where the machine sets ``OPENBLAS_CORETYPE`` itself (processors on which older OpenBLAS
+builds go wrong), that setting is kept and OpenBLAS is not forced.
+
 Each setting first prints the kernels the libraries then report (PyTorch's capability,
 OpenBLAS's core through threadpoolctl, NumPy's dispatch) and stops if one did not take
 effect; then it runs the fem, uq and docs tests (the onset kernel's among them).
@@ -62,10 +65,15 @@ def cpu_flags() -> set[str]:
 
 
 def settings() -> dict[str, dict[str, str]]:
-    """The settings this CPU can stand in for."""
-    out = {"baseline": SETTINGS["baseline"]}
+    """The settings this CPU can stand in for. Where the machine already sets
+    ``OPENBLAS_CORETYPE`` (some processors need it: older OpenBLAS builds compute wrong
+    results or crash on them), it is kept and only the other libraries are forced."""
+    out = {"baseline": dict(SETTINGS["baseline"])}
     if {"avx2", "fma"} <= cpu_flags():
-        out["avx2"] = SETTINGS["avx2"]
+        out["avx2"] = dict(SETTINGS["avx2"])
+    if "OPENBLAS_CORETYPE" in os.environ:
+        for env in out.values():
+            env.pop("OPENBLAS_CORETYPE")
     return out
 
 
