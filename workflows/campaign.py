@@ -33,7 +33,7 @@ from lvstab.schema import dump_yaml, parse_yaml
 from lvstab.storage import atomic_path, directory_lock, file_digest, write_json
 from uq.estimators import Summary, convergence, summarise
 from workflows.columns import belongs, result_columns
-from workflows.config import CampaignConfig
+from workflows.config import CampaignConfig, stored_form
 from workflows.manifest import (
     FORMAT,
     INPUTS,
@@ -205,18 +205,6 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-def stored_form(data):
-    """A stored config as it was written: a stiffness field stored without
-    ``quadrature`` was expanded on the element centres (the campaigns made before the
-    key), not by the new default."""
-    field = data.get("fields", {}).get("stiffness") if isinstance(data, dict) and \
-        isinstance(data.get("fields"), dict) else None
-    if isinstance(field, dict) and "quadrature" not in field:
-        data = {**data, "fields": {**data["fields"],
-                                   "stiffness": {**field, "quadrature": "centres"}}}
-    return data
 
 
 def read_inputs(path: Path, problem: str) -> tuple[CampaignConfig, dict]:

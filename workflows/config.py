@@ -77,6 +77,20 @@ class Fields(Strict):
 
 
 FIELD_PREFIX = "fields/stiffness/"
+FIELD_KEYS_BEFORE = {"renormalise": False, "quadrature": "centres"}
+"""The stiffness field's later keys, at what a campaign stored before them meant: a
+stored config without one is read so (:func:`stored_form`) and written without it
+(``CampaignConfig.normalised``), so its hash and its results stay as they were."""
+
+
+def stored_form(data):
+    """A stored config's data as it was meant: a stiffness field without a key of
+    :data:`FIELD_KEYS_BEFORE` takes that key's earlier value (not today's default)."""
+    field = ((data.get("fields") or {}).get("stiffness") if isinstance(data, dict) else None)
+    if not isinstance(field, dict):
+        return data
+    field = {**FIELD_KEYS_BEFORE, **field}
+    return {**data, "fields": {**data["fields"], "stiffness": field}}
 
 
 class CampaignConfig(Strict):
@@ -236,11 +250,11 @@ class CampaignConfig(Strict):
             del data["solver"]["gradients"]
         if data["fields"] is None:
             del data["fields"]
-        elif data["fields"]["stiffness"] and not data["fields"]["stiffness"]["renormalise"]:
-            del data["fields"]["stiffness"]["renormalise"]  # the hash of earlier campaigns
-        if data.get("fields") and data["fields"]["stiffness"] \
-                and data["fields"]["stiffness"]["quadrature"] == "centres":
-            del data["fields"]["stiffness"]["quadrature"]  # likewise
+        elif data["fields"]["stiffness"]:  # a key at its earlier meaning: left out, as then
+            field = data["fields"]["stiffness"]
+            for key, before in FIELD_KEYS_BEFORE.items():
+                if field[key] == before:
+                    del field[key]
         for name in data.pop("scaled"):
             data["parameters"][name]["scale"] = True
         return data

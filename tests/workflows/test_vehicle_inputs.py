@@ -59,7 +59,7 @@ def test_paths_scale_and_fields_round_trip_and_old_configs_keep_their_form():
     assert eight.field.terms == kl.terms == 8 and kl.retained_share < 0.95
     # a field stored before the quadrature key: read as the centres it was expanded on,
     # hashed as it was; a new file gets the element integrals
-    from workflows.campaign import stored_form
+    from workflows.config import stored_form
 
     legacy = yaml.safe_load(CAMPAIGN)
     old_field = validate(CampaignConfig, stored_form(legacy))
