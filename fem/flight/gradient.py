@@ -119,8 +119,7 @@ def onset_gradients(solver, p: Parameters, traj: Trajectories, brackets: list[Br
     d_theta = (sigma[:, 0] - sigma[:, 1]) / (2 * np.stack(steps))  # names x n
     for j, name in enumerate(names):  # a stencil across a kink: no derivative
         if name in KINKED_AT_ZERO:
-            value = np.broadcast_to(np.asarray(here.variants.values[name], float), (n,))
-            d_theta[j, np.abs(value) <= steps[j]] = np.nan
+            d_theta[j, np.abs(_path_value(here.variants, name, n)) <= steps[j]] = np.nan
     out[rows] = (-d_theta / d_mach).T
     return out
 
@@ -130,8 +129,13 @@ def _step(variants: Variants, name: str, n: int) -> np.ndarray:
     coefficient: `n`."""
     if name in variants.directions:
         return np.full(n, DIRECTION_STEP)
-    value = np.abs(np.broadcast_to(np.asarray(variants.values[name], dtype=float), (n,)))
+    value = np.abs(_path_value(variants, name, n))
     return REL_STEP * np.where(value > 0, value, 1.0)
+
+
+def _path_value(variants: Variants, name: str, n: int) -> np.ndarray:
+    """A vehicle path's values (`n`; a shared value broadcast)."""
+    return np.broadcast_to(np.asarray(variants.values[name], dtype=float), (n,))
 
 
 def _moved_variants(variants: Variants, names: tuple[str, ...], steps: list, n: int
