@@ -16,7 +16,7 @@ demo: $(VENV_OK)
 
 test: $(VENV_OK) browser
 	.venv/bin/ruff check .
-	$(PY) -m pytest -q -n 2 --durations=15
+	$(PY) -m pytest -q -n 2 --dist loadgroup --durations=15
 
 # The numerical tests again under forced CPU kernels (scripts/test_portable.py): this
 # machine standing in for others, since BLAS, LAPACK and vector loops pick theirs by CPU.

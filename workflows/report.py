@@ -97,8 +97,13 @@ def rare_events(campaign, model, client, out: Path) -> dict:
 
 
 def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int = 256,
-          sweep_points: int = 111) -> Path:
-    """Write ``DIR/report/``; train the surrogate first if the campaign has none."""
+          sweep_points: int = 111, rare: bool = True) -> Path:
+    """Write ``DIR/report/``; train the surrogate first if the campaign has none.
+
+    ``rare=False`` leaves the rare-event section out (its FE FORM, SORM and importance
+    sampling are most of a report's cost when the inputs are many, a stiffness field's
+    coefficients among them); the page says so and how to compute them.
+    """
     campaign = open_campaign(path)
     if campaign.missing():
         raise InputError(f"{path}: the campaign is incomplete; resume it before reporting")
@@ -115,7 +120,9 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
     sobol = sobol_indices(model, campaign.config.space,
                           seed=stream(campaign.config.design.seed, "sobol"))
     s["sobol"], s["sobol_ranking"] = sobol.as_dict(), sobol.ranking()
-    s["rare_events"] = rare_events(campaign, model, client, out)
+    s["rare_events"] = (rare_events(campaign, model, client, out) if rare else
+                        {"converged": False, "computed": False,
+                         "message": "not computed in this report (--no-rare-events)"})
     metrics = model.metadata["metrics"]
     s["surrogate"] = {**metrics["test"], "rmse_quadratic": metrics["rmse_quadratic"],
                       "rmse_gp": metrics["rmse_gp"], "splits": metrics["splits"]}

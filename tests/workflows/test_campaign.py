@@ -35,6 +35,9 @@ mach: {min: 0.05, max: 2.8}
 m_req: 0.9
 """
 
+# Its module-scoped fixtures are built once: every test of the module on one xdist worker.
+pytestmark = pytest.mark.xdist_group("campaign")
+
 
 def small(samples: int = 16, chunk: int = 4, **changes) -> CampaignConfig:
     data = yaml.safe_load(SECTION_11)

@@ -8,6 +8,9 @@ import pytest
 
 from tests.workflows.test_cli import lvstab
 
+# Its module-scoped fixtures are built once: every test of the module on one xdist worker.
+pytestmark = pytest.mark.xdist_group("cli-surrogate")
+
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
@@ -156,29 +159,14 @@ def test_train_with_a_separate_test_campaign(campaign, tmp_path):
 
 
 def test_report_command(campaign, model):
-    out = lvstab("report", str(campaign), "--samples", "20000", "--verify", "8")
+    """The command's options reach the report (the rare events left out here: they are
+    the library report's and the demo's, tests/workflows/test_report.py)."""
+    out = lvstab("report", str(campaign), "--samples", "20000", "--verify", "8",
+                 "--no-rare-events")
     assert out.returncode == 0, out.stderr
     page = campaign / "report" / "index.html"
     assert out.stdout.strip() == f"report: {page}"
     summary = json.loads((page.parent / "summary.json").read_text())
     assert summary["campaign"]["n"] == 64 and summary["reliability"]["n"] == 20000
+    assert summary["reliability"]["verified"] <= 8 and not summary["rare_events"]["computed"]
     assert "<h2>Model form</h2>" in page.read_text()
-
-
-def test_demo_runs_the_main_job_end_to_end(tmp_path):
-    """The main job at a small size: campaign, surrogate, report, headline numbers."""
-    out_dir = tmp_path / "demo"
-    out = lvstab("demo", "--samples", "32", "--out", str(out_dir), "--json")
-    assert out.returncode == 0, out.stderr
-    r = json.loads(out.stdout)
-    assert r["report"] == str(out_dir / "report" / "index.html")
-    assert (out_dir / "report" / "index.html").is_file()
-    assert 0 <= r["p_failure_ci"][0] <= r["p_failure"] <= r["p_failure_ci"][1] <= 1
-    assert r["nominal_onset"] == pytest.approx(1.0525, abs=5e-4)  # the full model's, 4 digits
-    assert [f["model"] for f in r["model_forms"]] == ["paper", "consistent-loads", "body-frame"]
-    assert "lvstab demo: training the surrogate" in out.stderr  # progress, not on stdout
-    assert r["rare_events"]["converged"] and r["rare_events"]["beta"] > 0
-    text = lvstab("demo", "--samples", "32", "--out", str(out_dir))  # continues: no new runs
-    assert text.returncode == 0, text.stderr
-    lines = text.stdout.splitlines()
-    assert lines[-1].startswith("  rare events: FORM beta ") and "importance sampling" in lines[-1]

@@ -27,7 +27,13 @@ parameters:
   chamber_pressure: {dist: lognormal, mean: 7.0e6, std: 2.45e5}
 design: {method: lhs, samples: 64, seed: 2026}
 m_req: 0.85
+solver: {modes: 8}
 """
+# Eight reduced modes: the FE model still (its onset 1e-4 Mach from sixteen modes'),
+# at a third of the cost; the methods are compared on the limit state they share.
+
+# Its module-scoped fixtures are built once: every test of the module on one xdist worker.
+pytestmark = pytest.mark.xdist_group("rare-events")
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +68,8 @@ def test_form_with_onset_gradients_finds_the_design_point_of_the_fe_model(config
     f = form(g, tol=1e-5)
     assert f.calls <= 50  # the issue's bar for FORM with gradients
     x = config.space.from_standard_normal(f.design_point)[0]
-    o = onset_mach(default_vehicle(), Parameters(stiffness_scale=x[0], chamber_pressure=x[1]))
+    o = onset_mach(default_vehicle(), Parameters(stiffness_scale=x[0], chamber_pressure=x[1]),
+                  k=config.solver.modes)
     # the search stops at |g| <= 1e-5 |g(0)|; the onset is located to about 1e-7 Mach
     assert o.mach[0] == pytest.approx(config.m_req, abs=1e-5)
 

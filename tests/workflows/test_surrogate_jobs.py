@@ -20,6 +20,9 @@ from workflows.surrogate_jobs import (
     train_campaign,
 )
 
+# Its module-scoped fixtures are built once: every test of the module on one xdist worker.
+pytestmark = pytest.mark.xdist_group("surrogate-jobs")
+
 
 @pytest.fixture(scope="module")
 def client():

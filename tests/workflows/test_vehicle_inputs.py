@@ -35,6 +35,9 @@ design: {{method: lhs, samples: 24, seed: 11}}
 solver: {{chunk: 8}}
 """
 
+# Its module-scoped fixtures are built once: every test of the module on one xdist worker.
+pytestmark = pytest.mark.xdist_group("vehicle-inputs")
+
 
 def config(text: str = CAMPAIGN) -> CampaignConfig:
     return validate(CampaignConfig, yaml.safe_load(text))
@@ -225,8 +228,12 @@ def test_the_report_shows_the_field_and_its_sensitivity(campaign, tmp_path):
     copy = tmp_path / "report"
     shutil.copytree(campaign.path, copy)
     with dask_client(workers=2) as client:
-        page = build(copy, client, n_surrogate=100_000, max_verify=8, sweep_points=40)
+        # the rare events (FE FORM, SORM, IS in 23 inputs: most of the cost) are the
+        # default report's, tested there; here the page says they were left out
+        page = build(copy, client, n_surrogate=100_000, max_verify=8, sweep_points=40,
+                     rare=False)
     s = json.loads((page.parent / "summary.json").read_text())
+    assert s["rare_events"]["computed"] is False
     f = s["field"]
     assert f["terms"] == 18 and f["kernel"] == "exponential"
     assert f["retained_share"] >= 0.95 and f["ranking"][0].startswith("fields/stiffness/")
@@ -235,6 +242,8 @@ def test_the_report_shows_the_field_and_its_sensitivity(campaign, tmp_path):
     assert set(names) <= set(s["sobol"])  # every coefficient's indices
     text = page.read_text()
     assert "<h2>Stiffness field</h2>" in text and 'src="stiffness-field.png"' in text
+    assert "Rare events: not computed in this report (--no-rare-events)" in text
+    assert 'src="importance.png"' not in text
     assert (page.parent / "stiffness-field.png").stat().st_size > 10_000
     with pytest.raises(InputError, match="bind the config"):  # unbound: no silent guess
         _ = config().names

@@ -20,6 +20,8 @@ def register(sub) -> None:
                    help="surrogate samples")
     p.add_argument("--verify", type=bounded(1, 10_000), default=256,
                    help="FE runs in the uncertain band")
+    p.add_argument("--no-rare-events", dest="rare", action="store_false",
+                   help="leave out FORM, SORM and importance sampling on the FE model")
     cluster_options(p)
     p.set_defaults(func=report)
 
@@ -36,7 +38,8 @@ def report(args: argparse.Namespace) -> None:
     from workflows.report import build
 
     with dask_client(**cluster_kwargs(args)) as client:
-        page = build(args.dir, client, n_surrogate=args.samples, max_verify=args.verify)
+        page = build(args.dir, client, n_surrogate=args.samples, max_verify=args.verify,
+                     rare=args.rare)
     print(f"report: {page}")
 
 
