@@ -161,6 +161,24 @@ def test_a_gravity_turn_follows_its_equations_by_hand():
     assert onset_mach(v, Parameters()).status[0] == "ok"
 
 
+def test_the_turn_starts_at_the_pitch_over_angle_in_degrees():
+    """From the kick at 50 m/s the angle obeys ``d ln tan(gamma / 2) / dc = g / (c cdot)``
+    (``gamma' = g sin(gamma) / c`` in time): integrated here by the trapezoid rule over
+    the states' own accelerations (4001 states to Mach 1.2, 0.1 m/s apart: truncation
+    below 1e-8), from ``gamma_0`` = 2 degrees, it gives the states' angle everywhere
+    after the kick to the integrator's tolerance (1e-10; 1e-6 allowed for the first
+    step from the kick, taken with the rate at its end)."""
+    v = flying(gravity=True, trajectory="gravity_turn", pitch_over_speed=50.0,
+               pitch_over_deg=2.0)
+    s = trajectories(v, Parameters()).at_mach(np.linspace(0.14, 1.2, 4001))
+    after = s.speed[0] > 50.0
+    c, cdot, gamma = s.speed[0, after], s.acceleration[0, after], s.theta_g[0, after]
+    rate = G0 / (c * cdot)
+    integral = rate[0] * (c[0] - 50.0) + np.concatenate(
+        [[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(c))])
+    hand = 2 * np.arctan(np.tan(np.radians(2.0) / 2) * np.exp(integral))
+    np.testing.assert_allclose(gamma, hand, rtol=1e-6)
+
 def test_a_gravity_turn_needs_gravity():
     with pytest.raises(ValueError, match="gravity_turn needs gravity: true"):
         flying(trajectory="gravity_turn")

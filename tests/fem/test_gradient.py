@@ -28,14 +28,18 @@ def perturbed(n: int, seed: int = 20261215) -> dict[str, np.ndarray]:
 
 
 def test_gradients_match_central_differences_of_the_onset(vehicle):
-    """Relative error <= 1e-3 (the issue's bar) for every parameter, default + 5 others.
+    """Every parameter, default + 5 others, against a reference accurate to about 1e-6.
 
     Reference: ``(M*(theta + h) - M*(theta - h)) / 2h`` with ``h = 1e-3`` of the value:
-    the onset moves by about 1e-3 Mach, the central difference's truncation error is
-    of order ``h^2`` relative (1e-6), and the onsets are located with ``tol = 1e-9``
-    (bisection, then the secant step) so that their error, divided by the step, stays
-    near 1e-9. Each parameter's ``+h`` and ``-h`` samples are one batch: their
-    trajectories share the integrator's steps.
+    the onset moves by 1e-4 .. 1e-3 Mach, the central difference's truncation error is
+    of order ``h^2`` relative (1e-6), and the onsets are located with ``tol = 1e-11``
+    (bisection, then the secant step), 1e-7 of the smallest move. Each parameter's
+    ``+h`` and ``-h`` samples are one batch: their trajectories share the integrator's
+    steps. Measured here: at most 1.2e-6 for four parameters, so 2e-5 bounds them with
+    room. The stiffness scale's gradient leaves out that the threshold
+    ``sigma_tol = 1e-6 omega_1`` moves with it (module docstring): 4.4e-5, so 1e-4.
+    A one-sided difference in Mach is 1.2e-4 off for all five, a one-sided one in the
+    stiffness 1.6e-4, a step that ignores the chamber pressure's scale 1.8e-2.
     """
     n, h = 6, 1e-3
     values = perturbed(n)
@@ -44,9 +48,10 @@ def test_gradients_match_central_differences_of_the_onset(vehicle):
     for j, name in enumerate(GRADIENT_NAMES):
         moved = {k: np.concatenate([v, v]) for k, v in values.items()}
         moved[name] = np.concatenate([values[name] * (1 + h), values[name] * (1 - h)])
-        o = onset_mach(vehicle, Parameters(**moved), tol=1e-9)
+        o = onset_mach(vehicle, Parameters(**moved), tol=1e-11)
         reference = (o.mach[:n] - o.mach[n:]) / (2 * h * values[name])
-        np.testing.assert_allclose(got.gradient[:, j], reference, rtol=1e-3, err_msg=name)
+        rtol = 1e-4 if name == "stiffness_scale" else 2e-5
+        np.testing.assert_allclose(got.gradient[:, j], reference, rtol=rtol, err_msg=name)
     # signs a reader can check: stiffer and larger normal force slope (the follower
     # load's lever) both raise the onset here, a higher chamber pressure lowers it
     assert (got.gradient[:, 0] > 0).all() and (got.gradient[:, -1] < 0).all()

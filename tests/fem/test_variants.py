@@ -136,6 +136,18 @@ def test_an_invalid_sample_is_recorded_and_the_others_go_on(vehicle):
     assert o.mach[0] == pytest.approx(alone.mach[0], abs=1e-6)
 
 
+def test_one_non_finite_field_value_fails_its_sample_only(vehicle):
+    """A sample is valid when every one of its values is finite: a field with a single
+    NaN element fails that sample (not only a field that is NaN everywhere), and the
+    other samples keep their own fields."""
+    log = np.zeros((3, vehicle.mesh.n_elem))
+    log[1, 5] = np.nan
+    log[2] = 0.01
+    fleet, messages = build_fleet(vehicle, Variants(log_stiffness=log), 3)
+    assert messages.tolist() == ["", "fields.stiffness: non-finite field values", ""]
+    ei = np.broadcast_to(fleet.rows("EI0"), (3, vehicle.mesh.n_elem))
+    np.testing.assert_allclose(ei[2], ei[0] * np.exp(0.01), rtol=1e-14)
+
 def test_unchanged_variants_change_nothing(vehicle):
     """Scale 1 on a split field: the parts split element by element sum to the fixed
     ones (round-off apart)."""

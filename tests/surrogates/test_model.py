@@ -15,6 +15,9 @@ SPACE = InputSpace(("stiffness_scale", "normal_force_scale", "chamber_pressure")
                     Uniform(dist="uniform", low=0.8, high=1.2),
                     Normal(dist="normal", mean=7.0e6, std=2.45e5)))
 
+# Its module-scoped fixtures are built once: every test of the module on one xdist worker.
+pytestmark = pytest.mark.xdist_group("surrogate-model")
+
 
 def synthetic(n: int, seed: int, *, censor_at: float | None = None) -> pd.DataFrame:
     """A smooth, not quadratic, onset function of the three parameters."""
@@ -263,3 +266,24 @@ def test_each_member_keeps_its_own_best_state():
     torch.testing.assert_close(group.state[0]["w1"][1], start[1])
     assert group.best.tolist() == [[0.5, 2.0]]
     assert not group.keep_better(torch.tensor([[0.6, float("nan")]]))  # NaN never best
+
+
+def test_the_censoring_probability_is_the_members_mean_probability(trained):
+    """``p_censored`` averages the members' probabilities (the ensemble as a mixture),
+    not the sigmoid of their mean logit: with the censoring head of each member set
+    to a constant logit, ``mean(expit(logits))`` is known by hand (0.5505 for logits 4
+    and -2; the sigmoid of their mean, 0.7311, is not it)."""
+    from dataclasses import replace
+
+    from scipy.special import expit
+
+    model, _ = trained
+    members = model.weights["w3"].shape[0]
+    logits = np.linspace(4.0, -2.0, members)
+    w3, b3 = np.array(model.weights["w3"]), np.array(model.weights["b3"])
+    w3[..., 1] = 0.0
+    b3[:, 0, 1] = logits
+    constant = replace(model, weights={**model.weights, "w3": w3, "b3": b3})
+    p = constant.predict(synthetic(7, 8)).p_censored
+    np.testing.assert_allclose(p, expit(logits).mean(), rtol=1e-6)  # float32 inference
+    assert abs(expit(logits).mean() - expit(logits.mean())) > 0.1

@@ -151,3 +151,16 @@ def test_convergence_table_against_prefixes():
         ci = stats.binomtest(k, int(keep.sum())).proportion_ci(method="exact")
         assert r["p_failure_ci"] == pytest.approx([ci.low, ci.high], rel=1e-10)
         assert r["onset_mean"] == pytest.approx(x[~c].mean(), rel=1e-14)
+
+
+def test_shares_are_of_the_solved_runs_only():
+    """Every share's denominator is the runs that solved: failed solves (``ok`` False,
+    some of them flagged at the start by whatever they held) count in none of them."""
+    onset, kind, censored, ok = _campaign_like(12)
+    at_start = np.random.default_rng(5).random(onset.size) < 0.1
+    s = summarise(onset, kind, censored, ok, 0.9, at_start=at_start, resamples=20)
+    assert (~ok).sum() > 5 and (at_start & ~ok).any()
+    assert s.shares["at_start"] == pytest.approx(at_start[ok].sum() / ok.sum(), rel=1e-14)
+    assert s.shares["divergence"] == pytest.approx(np.sum(kind[ok] == "divergence") / ok.sum(),
+                                                   rel=1e-14)
+    assert s.shares["censored"] == pytest.approx(censored[ok].sum() / ok.sum(), rel=1e-14)

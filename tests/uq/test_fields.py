@@ -131,3 +131,34 @@ def test_renormalised_fields_have_the_stated_pointwise_variance():
     np.testing.assert_allclose(full.field(xi).var(axis=0), 0.01, rtol=5 * np.sqrt(2 / 20000))
     np.testing.assert_allclose(kl.field(xi).var(axis=0), 0.01 * kl.retained_pointwise,
                                rtol=5 * np.sqrt(2 / 20000))
+
+
+def test_squared_exponential_eigenvalues_against_a_fine_grid_and_openturns():
+    """``exp(-d^2 / (2 l^2))`` (the OpenTURNS convention): the first eight eigenvalues
+    on 200 cells, at the centres and integrated over the cells, against the kernel
+    written here and solved on 3000 midpoints (its midpoint error is O(h^2): 2e-6 at
+    h = 0.013) and against OpenTURNS' P1 expansion of its
+    ``SquaredExponential`` on the same 200 cells. The coarse expansions' own error is
+    the midpoint rule's on the modes, about ``h^2 k^2 / 24`` (``k`` the mode's
+    wavenumber): 3e-5 for the first, 1.3e-3 for the eighth at h = 0.2, so 2e-3 for all
+    three. A length scale off by sqrt(2) moves the eigenvalues by tens of percent."""
+    import openturns as ot
+
+    length, n = 6.0, 200
+    from scipy.linalg import eigh
+
+    m = 3000
+    xf = (np.arange(m) + 0.5) * L / m
+    fine = eigh(np.exp(-((xf[:, None] - xf[None, :]) ** 2) / (2 * length**2)) * (L / m),
+                eigvals_only=True, subset_by_index=[m - 8, m - 1])[::-1]
+    x, w = mesh(n)
+    edges = np.linspace(0.0, L, n + 1)
+    for cells in (None, edges):
+        kl = karhunen_loeve(x, w, std=1.0, correlation_length=length,
+                            kernel="squared_exponential", edges=cells)
+        np.testing.assert_allclose(kl.all_eigenvalues[:8], fine, rtol=2e-3)
+    algo = ot.KarhunenLoeveP1Algorithm(ot.IntervalMesher([n]).build(ot.Interval(0.0, L)),
+                                       ot.SquaredExponential([length], [1.0]), 1e-10)
+    algo.run()
+    np.testing.assert_allclose(np.array(algo.getResult().getEigenvalues())[:8], fine,
+                               rtol=2e-3)

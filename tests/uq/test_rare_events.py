@@ -244,3 +244,50 @@ def test_form_never_spends_more_than_its_budget():
     with pytest.raises(NotConverged, match="no convergence within 3 limit-state"):
         form(g, start=np.array([2.0, 0.0]), max_calls=3)
     assert g.calls <= 3
+
+
+def test_each_level_threshold_leaves_p0_of_its_samples_below():
+    """The threshold is the ``p0 N``-th smallest value of the level (an order statistic
+    one off keeps ``p0 N + 1`` seeds and biases every level's probability): checked on
+    the first level, whose ``N`` values are the first evaluation the method asks for."""
+    calls = []
+    base = linear(-stats.norm.ppf(1e-3), d=2)
+
+    def recorded(u):
+        v = base(u)
+        calls.append(v)
+        return v
+
+    est = subset_simulation(LimitState(recorded, 2), samples=1000, p0=0.1, seed=2)
+    first = calls[0]
+    assert first.size == 1000
+    threshold = est.details["thresholds"][0]
+    assert np.count_nonzero(first <= threshold) == 100  # p0 N of them, continuous g
+    assert threshold == np.sort(first)[99]
+
+
+def test_subset_cov_is_the_spread_of_repeated_runs():
+    """The reported CoV (Au and Beck's, chain correlation included) against the spread
+    of 400 independent runs at ``P_f = 1e-3``. Au and Beck take the levels as
+    independent, which understates the CoV somewhat (0.80 of the spread here); the
+    sample CoV of 400 skewed estimates has a relative standard error near 0.05, so the
+    bounds 0.65 .. 1.25 sit three of them or more from it. Without the chains'
+    correlation factor the ratio is 0.50: an estimator that understates its own CoV
+    fails."""
+    beta = -stats.norm.ppf(1e-3)
+    runs = [subset_simulation(linear(beta, d=2), samples=1000, p0=0.1, seed=1000 + r)
+            for r in range(400)]
+    p = np.array([r.p_failure for r in runs])
+    spread = p.std(ddof=1) / p.mean()
+    assert abs(p.mean() / 1e-3 - 1) < 3 * spread / np.sqrt(p.size)  # unbiased, too
+    assert 0.65 < np.mean([r.cov for r in runs]) / spread < 1.25
+
+
+def test_form_beta_is_negative_when_the_origin_fails():
+    """``g(0) < 0``: the design point lies on the safe side of the origin's failure, and
+    ``beta = alpha . u*`` is negative (``P_f = Phi(-beta) > 0.5``), not ``|u*|``."""
+    g = linear(-1.5)
+    f = form(g)
+    assert f.beta == pytest.approx(-1.5, rel=1e-6)
+    assert f.p_failure == pytest.approx(stats.norm.cdf(1.5), rel=1e-6)
+    assert form(g, start=np.full(3, 2.0)).beta == pytest.approx(-1.5, rel=1e-6)

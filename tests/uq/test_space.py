@@ -54,3 +54,21 @@ def test_designs_through_the_space_and_nominal_values():
     assert SPACE.nominal() == pytest.approx({"s": 1.0, "p": 7e6, "f": 1.0}, rel=1e-12)
     with pytest.raises(ValueError, match="names and marginals"):
         InputSpace(("a",), ())
+
+
+def test_the_jacobian_with_a_correlation_is_the_transforms_derivative():
+    """``dx/dz`` with the correlated space against central differences of
+    :meth:`from_standard_normal` itself (step 1e-5 in ``z``: truncation 1e-10 relative,
+    round-off 1e-11 of ``x`` over the step, so 1e-6 holds with room): every entry,
+    the off-diagonal ones that the correlation creates included."""
+    z = np.random.default_rng(4).uniform(-2.0, 2.0, (5, 3))
+    jac = SPACE.jacobian(z)
+    h = 1e-5
+    for k in range(3):
+        step = np.zeros(3)
+        step[k] = h
+        column = (SPACE.from_standard_normal(z + step)
+                  - SPACE.from_standard_normal(z - step)) / (2 * h)
+        np.testing.assert_allclose(jac[:, :, k], column, rtol=1e-6,
+                                   atol=1e-9 * np.abs(column).max())
+    assert np.abs(jac[:, 0, 1]).max() == 0 and np.abs(jac[:, 1, 0]).min() > 0  # L lower

@@ -16,6 +16,9 @@ from tests.workflows.test_campaign import ROOT, small, sorted_results
 from tests.workflows.test_cli import lvstab
 from workflows.campaign import create, execute, open_campaign, resume
 
+# Its module-scoped fixtures are built once: every test of the module on one xdist worker.
+pytestmark = pytest.mark.xdist_group("integrity")
+
 
 @pytest.fixture(scope="module")
 def undamaged(cluster, tmp_path_factory):
@@ -121,17 +124,23 @@ def test_a_manifest_without_its_inputs_is_refused_with_the_reason(undamaged, tmp
     assert "cannot be rebuilt" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
+def hold_lock(path):
+    """Another process holding ``path``'s one-writer lock until killed."""
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from lvstab.storage import directory_lock\n"
+         "with directory_lock(sys.argv[1]):\n    print('held', flush=True); time.sleep(60)",
+         str(path)], stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    assert holder.stdout.readline().strip() == "held"
+    return holder
+
+
 def test_one_writer_at_a_time(undamaged, tmp_path):
     """A second writer is refused at once with the holder's PID; readers go on; the
     lock dies with its holder."""
     out = copy(undamaged, tmp_path)
     (out / "results" / "part-00002.parquet").unlink()
-    holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time; from lvstab.storage import directory_lock\n"
-         "with directory_lock(sys.argv[1]):\n    print('held', flush=True); time.sleep(60)",
-         str(out)], stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    holder = hold_lock(out)
     try:
-        assert holder.stdout.readline().strip() == "held"
         start = time.perf_counter()
         second = lvstab("campaign", "resume", str(out))
         assert second.returncode == 2 and time.perf_counter() - start < 30  # at once
@@ -144,6 +153,44 @@ def test_one_writer_at_a_time(undamaged, tmp_path):
         pass
     assert lvstab("campaign", "resume", str(out), "--no-progress").returncode == 0
 
+
+def test_running_a_campaign_takes_the_lock(undamaged, tmp_path, client):
+    """``execute`` (``campaign run``, the demo, resume's computing step) is a writer:
+    while another process holds the lock it refuses before computing, and writes
+    nothing."""
+    out = copy(undamaged, tmp_path)
+    (out / "results" / "part-00001.parquet").unlink()
+    manifest = (out / "manifest.json").read_bytes()
+    holder = hold_lock(out)
+    try:
+        with pytest.raises(StorageError, match=f"PID {holder.pid}"):
+            execute(open_campaign(out), client, progress=False)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert not (out / "results" / "part-00001.parquet").exists()
+    assert (out / "manifest.json").read_bytes() == manifest
+
+
+def add_a_comment(path):
+    path.write_text(path.read_text() + "# an edit that changes no value\n")
+
+
+@pytest.mark.parametrize(("name", "damage"), [("config.yaml", add_a_comment),
+                                              ("vehicle.yaml", add_a_comment),
+                                              ("samples.parquet", flip_byte)])
+def test_a_changed_input_file_is_reported_by_status(name, damage, undamaged, tmp_path):
+    """Every input beside the parts is checked by its digest: one changed byte, even one
+    that changes no value, makes the campaign unhealthy and is named (exit code 1)."""
+    from workflows.manifest import status
+
+    out = copy(undamaged, tmp_path)
+    assert status(out).healthy
+    damage(out / name)
+    s = status(out)
+    assert s.changed_inputs == [name] and not s.healthy
+    r = lvstab("campaign", "status", str(out))
+    assert r.returncode == 1 and f"  changed: {name}" in r.stdout
 
 def test_a_failing_write_stops_the_run_leaves_nothing_partial_and_resume_completes(
         undamaged, tmp_path, client, monkeypatch):

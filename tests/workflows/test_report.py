@@ -10,6 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# Its module-scoped fixtures are built once: every test of the module on one xdist worker.
+pytestmark = pytest.mark.xdist_group("report")
+
 
 def value_at(summary: dict, key: str):
     """The test's own walk of a dotted key (list indices as numbers)."""
@@ -245,3 +248,21 @@ def test_hostile_names_and_manifest_fields_are_shown_not_run(report, tmp_path):
     # the parameter's numbers are still found by their (escaped) keys
     keys = {k for k, _, _ in parse(target).numbers}
     assert f"inputs.parameters.{HOSTILE_KEY}.mean" in keys
+
+
+def test_the_baselines_are_shown_under_their_own_names(report):
+    """The quadratic surface's and the Gaussian process's test RMSE, as the trained
+    model's metadata records them (another file than the summary), each in the page
+    right after its own label."""
+    page, s = report
+    meta = json.loads((page.parent.parent / "surrogate" / "metadata.json").read_text())
+    assert meta["metrics"]["rmse_quadratic"] != meta["metrics"]["rmse_gp"]
+    text = " ".join(page.read_text().split())
+    for label, key in (("quadratic response surface RMSE", "rmse_quadratic"),
+                       ("Gaussian process RMSE", "rmse_gp")):
+        value = meta["metrics"][key]
+        assert s["surrogate"][key] == value
+        span = re.search(re.escape(label) + r' <span class="num" data-key="([^"]+)" '
+                         r'data-value="([^"]+)"', text)
+        assert span is not None, label
+        assert span.group(1) == f"surrogate.{key}" and float(span.group(2)) == value
