@@ -1,14 +1,14 @@
-"""lvstab's deterministic model: the beam finite element core and the vehicle in flight.
+"""lvstab's deterministic model: the beam finite element core.
 
-The launch vehicle's physics lives in :mod:`fem.flight`.
+Elements, meshes, assembly, the eigen solution and the stability checks; it knows
+nothing of the vehicle in flight, which lives in :mod:`fem.flight` and builds on it.
 
-The entry points most users need::
+The core's entry points::
 
-    from fem import default_vehicle, onset_mach, Parameters
-    onset = onset_mach(default_vehicle(), Parameters(stiffness_scale=[0.95, 1.0, 1.05]))
+    from fem import Mesh, Properties, assemble, eigenvalues
 
-They are imported on first use, so that importing a light module of the package (a
-schema, the parameter names) does not import PyTorch.
+They are imported on first use, so that importing a light module of the package does
+not import PyTorch.
 """
 
 from importlib import import_module
@@ -17,9 +17,7 @@ _EXPORTS = {
     "Case": "fem.case", "Loads": "fem.assembly", "Matrices": "fem.assembly",
     "Properties": "fem.assembly", "assemble": "fem.assembly", "element_system": "fem.assembly",
     "ReducedBasis": "fem.eigen", "eigenvalues": "fem.eigen", "Mesh": "fem.mesh",
-    "Segment": "fem.mesh", "Onset": "fem.flight.onset", "onset_mach": "fem.flight.onset",
-    "Parameters": "fem.flight.parameters", "Vehicle": "fem.flight.vehicle",
-    "default_vehicle": "fem.flight.vehicle", "load_vehicle": "fem.flight.vehicle",
+    "Segment": "fem.mesh",
 }
 __all__ = sorted(_EXPORTS)
 

@@ -1,13 +1,17 @@
-"""The layers, enforced: every import of every module walked (AST), upward ones refused.
+"""The layers, enforced: every import of every module walked (AST), upward ones refused,
+and no two modules importing each other, however indirectly.
 
 Bottom up (docs/architecture.md): ``lvstab`` (errors, strict schemas, atomic storage)
 <- ``fem`` (the finite element core) <- ``fem.flight`` (the vehicle physics) <-
 ``workflows``; and ``uq`` <- ``surrogates`` <- ``workflows``. ``uq`` and ``surrogates``
 import nothing of ``fem`` or ``workflows``; ``lvstab`` imports none of the others.
-Imports inside functions count too: a lazy upward import is still upward.
+Imports inside functions count too: a lazy upward import is still upward. So do the
+module names a module hands to ``importlib.import_module`` as string literals (the
+packages' lazy exports): a string import upward is still upward.
 """
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -31,10 +35,19 @@ def layer(module: str) -> str | None:
     return top if top in PACKAGES else None
 
 
+OWN_MODULE = re.compile(r"(lvstab|fem|uq|surrogates|workflows)(\.\w+)*")
+
+
 def imports(path: Path) -> list[tuple[int, str]]:
     tree = ast.parse(path.read_text(), filename=str(path))
     out = []
+    strings = any((isinstance(n, ast.Name) and n.id == "import_module")
+                  or (isinstance(n, ast.Attribute) and n.attr == "import_module")
+                  for n in ast.walk(tree))
     for node in ast.walk(tree):
+        if strings and isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                and OWN_MODULE.fullmatch(node.value):
+            out.append((node.lineno, node.value))  # a module name import_module may get
         if isinstance(node, ast.Import):
             out += [(node.lineno, alias.name) for alias in node.names]
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
@@ -66,3 +79,73 @@ def test_the_walk_sees_every_package_and_would_catch_an_upward_import(tmp_path):
     sneaky = tmp_path / "x.py"
     sneaky.write_text("def f():\n    from workflows.campaign import run\n")
     assert imports(sneaky) == [(2, "workflows.campaign")]
+
+
+def test_a_string_import_is_an_import(tmp_path):
+    sneaky = tmp_path / "x.py"
+    sneaky.write_text("from importlib import import_module\n"
+                      "TABLE = {'run': 'workflows.campaign'}\n"
+                      "def f(name):\n    return import_module(TABLE[name])\n")
+    assert (2, "workflows.campaign") in imports(sneaky)
+
+
+def graph() -> dict[str, set[str]]:
+    """Each module's imports of the packages' modules (a package's ``__init__`` as the
+    package), lazy ones included."""
+    known = dict(modules())
+    edges = {}
+    for module, path in known.items():
+        targets = set()
+        for _, name in imports(path):
+            while name and name not in known:  # ``from a.b import c``: c may be a name
+                name = name.rpartition(".")[0]
+            if name and name != module:
+                targets.add(name)
+        edges[module] = targets
+    return edges
+
+
+def cycles(edges: dict[str, set[str]]) -> list[list[str]]:
+    """The import cycles (Tarjan's strongly connected components of two or more)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in edges.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in sorted(edges):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_cycle():
+    """A package's ``__init__`` importing its own modules lazily is no cycle of theirs
+    (they import the package only as the parent of their own name)."""
+    edges = graph()
+    for package in (m for m in edges if any(k.startswith(m + ".") for k in edges)):
+        for module in edges:
+            if module.startswith(package + "."):
+                edges[module].discard(package)
+    assert cycles(edges) == []
+
+
+def test_the_cycle_check_would_catch_one():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]

@@ -1,13 +1,5 @@
-"""Monte Carlo campaigns: a directory of inputs and results, executed on dask.
-
-Layout of a campaign directory::
-
-    config.yaml        the normalised campaign config
-    vehicle.yaml       the vehicle it runs on (a copy: the campaign does not depend
-                       on files elsewhere)
-    manifest.json      hashes, seed, package versions, counts, status
-    samples.parquet    every sample's parameter values, drawn before any dispatch
-    results/part-NNNNN.parquet   one file per chunk of samples, written atomically
+"""Monte Carlo campaigns: a directory of inputs and results (:mod:`workflows.directory`),
+executed on dask.
 
 All samples are drawn up front and chunked by index, and each chunk is a pure
 function of its samples, so the results do not depend on the number of workers, on
@@ -16,49 +8,27 @@ missing, and refuses a directory whose config, vehicle or samples changed.
 """
 
 import os
-import platform
 import shutil
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from fem.flight.spec import VehicleSpec, default_vehicle_spec, load_vehicle_spec
 from lvstab.errors import InputError, StorageError
-from lvstab.schema import dump_yaml, parse_yaml
-from lvstab.storage import atomic_path, directory_lock, file_digest, write_json
+from lvstab.schema import dump_yaml
+from lvstab.storage import atomic_path, directory_lock, write_json
 from uq.estimators import Summary, convergence, summarise
-from workflows.columns import belongs, result_columns
-from workflows.config import CampaignConfig, stored_form
-from workflows.manifest import (
-    FORMAT,
-    INPUTS,
-    CampaignStatus,
-    damage_message,
-    now,
-    part_problems,
-    record_part,
-)
-from workflows.manifest import read as read_manifest
+from workflows.config import CampaignConfig
+from workflows.directory import Campaign, new_manifest, open_campaign, resolve_vehicle
+from workflows.manifest import CampaignStatus, record_part
 from workflows.manifest import status as campaign_status
 from workflows.manifest import update as update_manifest
+from workflows.recovery import repair
 
 WINDOW_PER_WORKER = 4  # chunks in flight per worker (enough to keep each one busy)
-PACKAGES = ("lvstab", "torch", "numpy", "scipy", "pandas", "pyarrow", "dask", "distributed")
-
-
-def _versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
 
 
 def draw_samples(config: CampaignConfig) -> pd.DataFrame:
@@ -68,74 +38,6 @@ def draw_samples(config: CampaignConfig) -> pd.DataFrame:
     frame = pd.DataFrame(x, columns=config.names)
     frame.insert(0, "sample", np.arange(d.samples, dtype=np.int64))
     return frame
-
-
-def resolve_vehicle(config: CampaignConfig, base: Path | None) -> dict:
-    """The vehicle spec (as a plain dict) that a campaign runs on."""
-    if config.vehicle == "default":
-        return default_vehicle_spec().model_dump(mode="json")
-    path = Path(config.vehicle)
-    if not path.is_absolute() and base is not None:
-        path = base / path
-    return load_vehicle_spec(path).model_dump(mode="json")
-
-
-@dataclass(frozen=True)
-class Campaign:
-    """An opened campaign directory."""
-
-    path: Path
-    config: CampaignConfig
-    vehicle: dict
-    manifest: dict
-    samples: pd.DataFrame
-
-    @property
-    def results_dir(self) -> Path:
-        return self.path / "results"
-
-    @property
-    def chunk(self) -> int:
-        return int(self.manifest["chunk"])
-
-    def chunk_rows(self, index: int) -> slice:
-        return slice(index * self.chunk, min(len(self.samples), (index + 1) * self.chunk))
-
-    def part_path(self, index: int) -> Path:
-        return self.results_dir / f"part-{index:05d}.parquet"
-
-    def missing(self) -> list[int]:
-        return [i for i in range(self.manifest["n_chunks"]) if not self.part_path(i).is_file()]
-
-    def damaged(self) -> dict[int, str]:
-        """Present parts that do not verify against the manifest, with the reason."""
-        return part_problems(self.path, self.manifest)
-
-    def results(self) -> pd.DataFrame:
-        """All stored result rows, verified: every part's SHA-256 as recorded when it was
-        written, its columns the campaign's, each sample once and in its own chunk.
-
-        A damaged campaign is refused with one line naming the parts and the command
-        that repairs them (:class:`lvstab.errors.StorageError`).
-        """
-        problems = self.damaged()
-        if problems:
-            raise StorageError(damage_message(self.path, problems))
-        columns = list(result_columns(self.config.solver.gradients, self.config.extra_inputs))
-        frames = []
-        for i in range(self.manifest["n_chunks"]):
-            part = self.part_path(i)
-            if not part.is_file():
-                continue
-            frame = pd.read_parquet(part)
-            if not belongs(frame, columns, self.samples["sample"].to_numpy()[self.chunk_rows(i)]):
-                raise StorageError(f"{part}: not a part of chunk {i} of this campaign (its "
-                                   "columns or samples differ); the directory is mixed with "
-                                   "another campaign")
-            frames.append(frame)
-        if not frames:
-            return pd.DataFrame(columns=columns)
-        return pd.concat(frames, ignore_index=True)
 
 
 def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
@@ -178,23 +80,6 @@ def create(config: CampaignConfig, out: str | Path, *, base: Path | None = None,
     return open_campaign(out)
 
 
-def new_manifest(path: Path, config: CampaignConfig, vehicle: dict, n: int, *,
-                 created: str | None = None) -> dict:
-    """The manifest of a campaign directory's inputs (no parts recorded yet)."""
-    files = {name: file_digest(path / name) for name in INPUTS}
-    return {
-        "format": FORMAT,
-        "config_hash": config.digest(vehicle),
-        "samples_hash": files["samples.parquet"],  # each input hashed once
-        "files": files,
-        "seed": config.design.seed, "design": config.design.method,
-        "n_samples": n, "chunk": config.solver.chunk,
-        "n_chunks": -(-n // config.solver.chunk), "parameters": config.names,
-        "created": created or now(), "versions": _versions(),
-        "status": "created",  # part records: results/records.jsonl
-    }
-
-
 def write_part(path: Path, frame: pd.DataFrame) -> None:
     """One result part, atomically: the whole file or none."""
     with atomic_path(path) as tmp:
@@ -205,35 +90,6 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-def read_inputs(path: Path, problem: str) -> tuple[CampaignConfig, dict]:
-    """``config.yaml`` and ``vehicle.yaml`` of a campaign directory, validated; an
-    unreadable one is a :class:`StorageError` starting with ``problem``."""
-    try:
-        config = CampaignConfig.model_validate(stored_form(parse_yaml(
-            (path / "config.yaml").read_text(), "config.yaml")))
-        vehicle = parse_yaml((path / "vehicle.yaml").read_text(), "vehicle.yaml")
-        VehicleSpec.model_validate(vehicle)
-    except (OSError, ValueError) as exc:  # parse_yaml's InputError is a ValueError
-        raise StorageError(f"{path}: {problem} ({type(exc).__name__}: "
-                           f"{str(exc).splitlines()[0]})") from None
-    return config, vehicle
-
-
-def open_campaign(path: str | Path) -> Campaign:
-    """Open and check a campaign directory: complete, and unchanged since creation."""
-    path = Path(path)
-    manifest = read_manifest(path)
-    config, vehicle = read_inputs(path, "damaged campaign directory")
-    if config.digest(vehicle) != manifest["config_hash"]:
-        raise StorageError(f"{path}: config.yaml or vehicle.yaml changed since the campaign "
-                           "was created; start a new campaign in another directory")
-    samples_path = path / "samples.parquet"
-    if not samples_path.is_file() or file_digest(samples_path) != manifest["samples_hash"]:
-        raise StorageError(f"{path}: samples.parquet is missing or changed since the campaign "
-                           "was created")
-    return Campaign(path, config, vehicle, manifest, pd.read_parquet(samples_path))
 
 
 def execute(campaign: Campaign, client, *, progress: bool = True,
@@ -337,7 +193,6 @@ def resume(path: str | Path, *, workers: int = 2, scheduler: str | None = None,
     missing part is computed (:mod:`workflows.recovery`).
     """
     from workflows.cluster import dask_client
-    from workflows.recovery import repair
 
     path = Path(path)
     if not path.is_dir():

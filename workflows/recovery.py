@@ -24,9 +24,9 @@ import pandas as pd
 
 from lvstab.errors import StorageError
 from lvstab.storage import write_json
-from workflows.campaign import Campaign, new_manifest, open_campaign, read_inputs
 from workflows.columns import belongs, result_columns
 from workflows.config import CampaignConfig
+from workflows.directory import Campaign, new_manifest, open_campaign, read_inputs
 from workflows.manifest import (
     RECORDS,
     ManifestDamaged,

@@ -38,7 +38,7 @@ def _source(args: argparse.Namespace):
 
     source = Path(args.source) if args.source else None
     if source is not None and source.is_dir():
-        from workflows.campaign import open_campaign
+        from workflows.directory import open_campaign
 
         campaign = open_campaign(source)
         model = None
@@ -47,7 +47,7 @@ def _source(args: argparse.Namespace):
 
             model = OnsetSurrogate.load(source / "surrogate")
         return campaign.config, source, campaign.vehicle, model
-    from workflows.campaign import resolve_vehicle
+    from workflows.directory import resolve_vehicle
 
     config, base = load_campaign(args.source)
     vehicle = resolve_vehicle(config, base)

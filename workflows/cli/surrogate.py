@@ -183,7 +183,7 @@ def reliability(args: argparse.Namespace) -> None:
 def sobol(args: argparse.Namespace) -> None:
     from surrogates.model import OnsetSurrogate
     from uq.sensitivity import sobol_indices
-    from workflows.campaign import open_campaign
+    from workflows.directory import open_campaign
     from workflows.seeds import stream
 
     campaign = open_campaign(args.dir)
