@@ -27,7 +27,7 @@ import numpy as np
 from scipy import stats
 
 from uq.estimators import clopper_pearson
-from uq.model import Z95
+from uq.model import Z95, Model
 from uq.space import InputSpace
 
 Values = Callable[[np.ndarray], np.ndarray]
@@ -106,8 +106,8 @@ class AssistedLimitState(LimitState):
     Parameters
     ----------
     model : uq.model.Model
-        Predictions (``mean``, ``std``, optionally ``out_of_domain``) for rows of
-        ``space``'s values.
+        Predictions (``mean``, ``std``, ``out_of_domain``) for rows of ``space``'s
+        values.
     space : uq.space.InputSpace
         The inputs, for the transform from standard normal space.
     m_req : float
@@ -119,7 +119,7 @@ class AssistedLimitState(LimitState):
     ``calls`` counts the model's predictions, ``verified`` the expensive ones.
     """
 
-    def __init__(self, model: object, space: InputSpace, m_req: float,
+    def __init__(self, model: Model, space: InputSpace, m_req: float,
                  verify: Callable[[np.ndarray], np.ndarray]) -> None:
         self.model, self.space, self.m_req, self.verify = model, space, float(m_req), verify
         self.verified = 0
@@ -130,9 +130,7 @@ class AssistedLimitState(LimitState):
         pred = self.model.predict(x)
         mean, std = np.asarray(pred.mean, dtype=float), np.asarray(pred.std, dtype=float)
         undecided = np.abs(mean - self.m_req) <= Z95 * std
-        outside = getattr(pred, "out_of_domain", None)
-        if outside is not None:
-            undecided |= np.asarray(outside, dtype=bool)
+        undecided |= np.asarray(pred.out_of_domain, dtype=bool)
         onset = mean.copy()
         if undecided.any():
             onset[undecided] = np.asarray(self.verify(x[undecided]), dtype=float)

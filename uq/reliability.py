@@ -91,10 +91,9 @@ def surrogate_failure_probability(model: Model, space: InputSpace, m_req: float,
     below = mean + Z95 * std < m_req
     band = ~below & (mean - Z95 * std <= m_req)
     p_below, p_band = float(below.mean()), float(band.mean())
-    outside = getattr(pred, "out_of_domain", None)
     common = {"n": n, "m_req": m_req, "p_surrogate": float((mean < m_req).mean()),
               "p_below": p_below, "p_band": p_band, "band_samples": int(band.sum()),
-              "out_of_domain": float(np.mean(outside)) if outside is not None else float("nan")}
+              "out_of_domain": float(np.mean(pred.out_of_domain))}
     mc = Z95 * np.sqrt(max(p_below * (1 - p_below), 1 / n) / n)
     if verify is None or not band.any():
         return VerifiedEstimate(**common, verified=0, band_failed=0,

@@ -8,7 +8,14 @@ RESULT_COLUMNS = ("sample", *NAMES, "onset_mach", "onset_type", "censored", "at_
                   "branch", "frequency", "end_mach", "rigid_mach", "rigid_type", "status",
                   "message")
 
-GRADIENT_COLUMNS = tuple(f"d_onset_d_{name}" for name in NAMES)  # with solver.gradients
+
+
+def gradient_column(name: str) -> str:
+    """The column of ``dM*/dtheta`` for the input ``name`` (with ``solver.gradients``)."""
+    return f"d_onset_d_{name}"
+
+
+GRADIENT_COLUMNS = tuple(gradient_column(name) for name in NAMES)
 
 
 def result_columns(gradients: bool = False, extra: list[str] | tuple = ()) -> tuple[str, ...]:
@@ -16,7 +23,7 @@ def result_columns(gradients: bool = False, extra: list[str] | tuple = ()) -> tu
     (vehicle paths, field coefficients) after the five named parameters, then the
     gradients if computed (of the five, then of the ``extra``)."""
     head = RESULT_COLUMNS[: 1 + len(NAMES)]
-    slopes = GRADIENT_COLUMNS + tuple(f"d_onset_d_{name}" for name in extra)
+    slopes = GRADIENT_COLUMNS + tuple(gradient_column(name) for name in extra)
     return head + tuple(extra) + RESULT_COLUMNS[1 + len(NAMES):] + (slopes if gradients else ())
 
 

@@ -12,7 +12,7 @@ from fem.flight.onset import onset_mach
 from fem.flight.parameters import NAMES, Parameters, nominal_values
 from fem.flight.variants import Variants
 from fem.flight.vehicle import Vehicle, VehicleSpec
-from workflows.columns import result_columns
+from workflows.columns import gradient_column, result_columns
 
 
 def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.DataFrame
@@ -52,7 +52,7 @@ def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.Dat
         frame[name] = samples[name].to_numpy(dtype=float)
     if gradients:  # dM*/dtheta (NaN where undefined: censored, at the start, failed)
         for j, name in enumerate(onset.gradient_names):
-            frame[f"d_onset_d_{name}"] = onset.gradient[:, j]
+            frame[gradient_column(name)] = onset.gradient[:, j]
     return frame[list(result_columns(gradients, extra))]
 
 

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from lvstab.errors import InputError
+from uq.model import Predicted
 from uq.rare_events import (
     AssistedLimitState,
     Estimate,
@@ -31,9 +32,10 @@ from uq.rare_events import (
     sorm,
     subset_simulation,
 )
-from workflows.campaign import resolve_vehicle
+from workflows.columns import gradient_column
 from workflows.columns import onsets as onsets_of
 from workflows.config import CampaignConfig
+from workflows.directory import resolve_vehicle
 from workflows.seeds import generator
 
 METHODS = ("form", "sorm", "is", "subset", "mc")
@@ -44,7 +46,11 @@ SURROGATE_MC = 10**6  # surrogate-assisted Monte Carlo: samples of the surrogate
 
 class FiniteElementOnsets:
     """Onsets of rows of parameter values (`n x d`, the config's names), computed in
-    chunks on a dask client by the campaigns' task; ``calls`` counts the rows."""
+    chunks on a dask client by the campaigns' task; ``calls`` counts the rows.
+
+    A :class:`uq.model.Model` like the surrogate (:meth:`predict`: the onset with a
+    standard deviation of zero), so that ``uq`` treats both alike.
+    """
 
     def __init__(self, config: CampaignConfig, client: object, *,
                  base: Path | None = None, vehicle: dict | None = None) -> None:
@@ -71,9 +77,19 @@ class FiniteElementOnsets:
         self.calls += len(frame)
         return pd.concat(self.client.gather(futures), ignore_index=True).sort_values("sample")
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.config.names)
+
     def onset(self, x: np.ndarray) -> np.ndarray:
         """Onset Mach per row: censored at +inf, failed solves NaN."""
         return onsets_of(self(x))
+
+    def predict(self, x: np.ndarray) -> Predicted:
+        """:meth:`onset` as a :class:`uq.model.Prediction`: exact (``std`` 0) and
+        nowhere out of its domain."""
+        onset = self.onset(x)
+        return Predicted(onset, np.zeros(onset.shape))
 
 
 def _margin(r: pd.DataFrame, m_req: float) -> np.ndarray:
@@ -87,7 +103,7 @@ def fe_limit_state(onsets: FiniteElementOnsets, m_req: float) -> LimitState:
     """``g(u)`` of the FE model, with its gradient (the onset's, in physical units;
     :func:`uq.rare_events.physical_limit_state` takes both to standard normal space)."""
     space = onsets.config.space
-    columns = [f"d_onset_d_{name}" for name in space.names]  # GRADIENT_COLUMNS' names
+    columns = [gradient_column(name) for name in space.names]
 
     def with_gradient(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r = onsets(x, gradients=True)

@@ -1,22 +1,16 @@
 """Active learning picks wide intervals near M_req, spread apart."""
 
-from dataclasses import dataclass
 
 import numpy as np
 
 from surrogates.domain import Domain
 from surrogates.refine import select
 from uq.distributions import Normal
+from uq.model import Predicted
 from uq.space import InputSpace
 
 SPACE = InputSpace(("a", "b"), (Normal(dist="normal", mean=0.0, std=1.0),
                                 Normal(dist="normal", mean=0.0, std=1.0)))
-
-
-@dataclass
-class Guess:
-    mean: np.ndarray
-    std: np.ndarray
 
 
 class Model:
@@ -26,7 +20,7 @@ class Model:
     domain = Domain.of_space(SPACE)
 
     def predict(self, x):
-        return Guess(x[:, 0] + 1.0, 0.05 + 0.1 * np.abs(x[:, 1]))
+        return Predicted(x[:, 0] + 1.0, 0.05 + 0.1 * np.abs(x[:, 1]))
 
 
 def test_chosen_points_sit_at_the_threshold_where_the_model_is_unsure():

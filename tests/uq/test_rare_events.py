@@ -13,6 +13,7 @@ import pytest
 from scipy import integrate, stats
 
 from uq.distributions import LogNormal, Normal
+from uq.model import Predicted
 from uq.rare_events import (
     LimitState,
     NotConverged,
@@ -213,10 +214,8 @@ class _Biased:
         self.space = space
 
     def predict(self, x):
-        from types import SimpleNamespace
         u = self.space.to_standard_normal(x)
-        return SimpleNamespace(mean=1.02 + 0.1 * u.sum(axis=1) / np.sqrt(2),
-                               std=np.full(len(x), 0.02))
+        return Predicted(1.02 + 0.1 * u.sum(axis=1) / np.sqrt(2), np.full(len(x), 0.02))
 
 
 def test_assisted_limit_state_verifies_the_band_and_only_the_band():

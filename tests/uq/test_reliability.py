@@ -1,12 +1,12 @@
 """Verified surrogate reliability and Sobol indices on models with known answers."""
 
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from scipy import stats
 
 from uq.distributions import Normal
+from uq.model import Predicted
 from uq.reliability import surrogate_failure_probability
 from uq.sensitivity import sobol_indices
 from uq.space import InputSpace
@@ -33,12 +33,6 @@ def binomial_se(p: float, n: int) -> float:
     return float(np.sqrt(p * (1 - p) / n))
 
 
-@dataclass
-class Guess:
-    mean: np.ndarray
-    std: np.ndarray
-
-
 class Biased:
     """A surrogate with a systematic error of +bias, claiming a std of ``std``."""
 
@@ -48,7 +42,7 @@ class Biased:
         self.bias, self.std = bias, std
 
     def predict(self, x):
-        return Guess(truth(x) + self.bias, np.full(len(x), self.std))
+        return Predicted(truth(x) + self.bias, np.full(len(x), self.std))
 
 
 def test_verification_removes_the_surrogate_bias():
@@ -80,7 +74,7 @@ class Linear:
     names = NAMES
 
     def predict(self, x):
-        return Guess(truth(x), np.zeros(len(x)))
+        return Predicted(truth(x), np.zeros(len(x)))
 
 
 def test_sobol_indices_of_a_linear_model():

@@ -133,3 +133,14 @@ def test_the_limit_state_counts_failed_solves_as_failures(config, client):
     g = _margin(r, config.m_req)
     assert np.isfinite(g[0]) and g[1] == -np.inf
     assert np.isnan(onsets.onset(np.array([[-1.0, 7.0e6]]))[0])
+
+
+def test_the_fe_onset_is_a_uq_model_like_the_surrogate(config, client):
+    """``FiniteElementOnsets.predict``: its onsets, exact (std 0), in its domain, and the
+    input names of its config, so ``uq``'s methods take it where they take a surrogate."""
+    onsets = FiniteElementOnsets(config, client)
+    x = config.space.from_standard_normal(np.array([[0.0, 0.0], [-1.0, 0.5]]))
+    p = onsets.predict(x)
+    assert onsets.names == ("stiffness_scale", "chamber_pressure")
+    np.testing.assert_array_equal(p.mean, onsets.onset(x))
+    assert (p.std == 0).all() and not p.out_of_domain.any()
