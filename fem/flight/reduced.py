@@ -34,6 +34,7 @@ import torch
 
 from fem.assembly import DTYPE, Loads, Matrices, Properties, assemble, element_system
 from fem.eigen import ReducedBasis
+from fem.flight.coefficients import damping_weight
 from fem.flight.states import follower_split, mass_ahead, normal_force_slopes
 from fem.flight.trajectory import State
 from fem.flight.variants import Fleet
@@ -234,10 +235,10 @@ class ReducedFlight:
         v, fleet = self.vehicle, state.fleet
         if fleet is not None and {"zeta", "omega1"} & fleet.varied:
             per_state = lambda a: np.broadcast_to(a, state.mach.shape).reshape(-1)  # noqa: E731
-            damping = (2 * per_state(state.field("zeta")) * np.sqrt(s)
-                       / per_state(state.field("omega1")))
+            damping = damping_weight(per_state(state.field("zeta")),
+                                     per_state(state.field("omega1")), s)
         else:
-            damping = 2 * v.zeta * np.sqrt(s) / v.omega1
+            damping = damping_weight(v.zeta, v.omega1, s)
         port = v.port_area if fleet is None else state.field("port_area")
         values = {
             "one": np.ones_like(c), "minus_b": -b, "s": s, "damping": damping,

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from fem.assembly import DTYPE, ElementSystem, Loads, Properties, element_system
+from fem.flight.coefficients import damping_frequency, scaled_stiffness
 from fem.flight.parameters import Parameters
 from fem.flight.trajectory import PressureProfile, State, Trajectories, constant_pressure
 from fem.flight.vehicle import Vehicle
@@ -107,9 +108,8 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
                   interior_follower=t(flat(closure)),
                   interior_node=vehicle.motor_front_node if vehicle.model.consistent_thrust
                   else None)
-    # omega_1 of the undamped vehicle at rest scales with sqrt(EI) (K_E linear in EI)
-    omega1 = fleet.full("omega1")[sample] * np.sqrt(stiffness) if "omega1" in fleet.varied \
-        else vehicle.omega1 * np.sqrt(stiffness)
+    omega1 = damping_frequency(fleet.full("omega1")[sample] if "omega1" in fleet.varied
+                               else vehicle.omega1, stiffness)
     zeta = fleet.full("zeta")[sample] if "zeta" in fleet.varied else vehicle.zeta
     model = vehicle.model
     system = element_system(vehicle.mesh, props, loads, terms=model.terms(terms),
@@ -175,7 +175,7 @@ def vehicle_summary(vehicle: Vehicle, params: Parameters | None = None) -> Vehic
     p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
     scale = float(p.stiffness_scale[0])
     props = Properties.of_mesh(vehicle.mesh)
-    props = Properties(props.EI * scale, props.rhoA, props.rhoI)
+    props = Properties(scaled_stiffness(props.EI, scale), props.rhoA, props.rhoI)
     at_rest = element_system(vehicle.mesh, props, terms=("M_T", "M_R", "K_E")).matrices()
     omega2, _ = stationary_modes(at_rest.M, at_rest.K)
     omegas = np.sqrt(np.clip(omega2[0, vehicle.mesh.n_rigid :].numpy(), 0, None))[:4]

@@ -15,6 +15,7 @@ import torch
 
 from fem.assembly import DTYPE, Loads, Properties, element_matrices, element_system
 from fem.eigen import eigenvalues
+from fem.flight.coefficients import damping_frequency, scaled_stiffness
 from fem.flight.model_form import PRESET_NAMES, VELOCITY_TERMS
 from fem.flight.onset import Onset, onset_mach
 from fem.flight.parameters import Parameters
@@ -167,10 +168,10 @@ def thrust_sweep(vehicle: Vehicle, speed: float, q_range: tuple[float, float] = 
         loads = Loads(speed=speed, acceleration=f_t / vehicle.mass, thrust=f_t,
                       axial_force=f_t[:, None, None] * torch.as_tensor(share)[None])
         base = Properties.of_mesh(mesh, f_t.numel())
-        props = Properties(base.EI * stiffness_scale, base.rhoA, base.rhoI)
+        props = Properties(scaled_stiffness(base.EI, stiffness_scale), base.rhoA, base.rhoI)
         system = element_system(mesh, props, loads, terms=terms,
                                 zeta=vehicle.zeta if damping else 0.0,
-                                omega1=vehicle.omega1 * np.sqrt(stiffness_scale),
+                                omega1=damping_frequency(vehicle.omega1, stiffness_scale),
                                 negated=negated)
         return eigenvalues(system.matrices()).numpy() * scale
 

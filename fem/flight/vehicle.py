@@ -16,6 +16,7 @@ import torch
 from fem.assembly import DTYPE, Properties, stationary_frequency
 from fem.flight.aerodynamics import crossflow_slope, normal_force_slope
 from fem.flight.atmosphere import air
+from fem.flight.coefficients import scaled_stiffness
 from fem.flight.model_form import ModelForm, model_form
 from fem.flight.propulsion import Nozzle
 from fem.flight.spec import SegmentSpec, VehicleSpec, default_vehicle_spec, load_vehicle_spec
@@ -127,7 +128,8 @@ class Vehicle:
         rhoA_dot = -np.asarray(mass_flow)[:, None] / self.burn_length * self.burning[None]
         inertia = field("I2_over_A", self.I2_over_A)
         t = lambda a: torch.as_tensor(a, dtype=DTYPE)  # noqa: E731
-        EI = field("EI0", self.mesh.element_values("EI")) * np.asarray(stiffness_scale)[:, None]
+        EI = scaled_stiffness(field("EI0", self.mesh.element_values("EI")),
+                              np.asarray(stiffness_scale)[:, None])
         return Properties(t(EI), t(rhoA), t(rhoA * inertia),
                           t(rhoA_dot), t(rhoA_dot * inertia))
 
