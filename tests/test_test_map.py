@@ -1,0 +1,100 @@
+"""Every module with logic has its tests where a reader finds them: a test module named
+after it (``tests/.../test_<name>.py``), or a line here naming the tests that cover it
+and how. A new module without either fails this test."""
+
+from pathlib import Path
+
+ROOT = Path(__file__).parents[1]
+PACKAGES = ("lvstab", "fem", "uq", "surrogates", "workflows")
+
+COVERED_BY = {  # module path -> (test files, how they cover it)
+    "fem/flight/aerodynamics.py": (("tests/fem/test_physics.py",
+                                    "tests/fem/test_flight_conditions.py"),
+                                   "slender-body slopes, nose drag, friction, cross flow by hand"),
+    "fem/flight/atmosphere.py": (("tests/fem/test_physics.py",), "against ambiance's table"),
+    "fem/flight/checks.py": (("tests/fem/test_model_form.py", "tests/test_docs.py"),
+                             "rigid-body eigenvalues and the validation checks"),
+    "fem/flight/paper.py": (("tests/test_docs.py",), "the paper comparison the docs quote"),
+    "fem/flight/parameters.py": (("tests/fem/test_onset.py", "tests/fem/test_gradient.py"),
+                                 "every kernel call resolves its parameters"),
+    "fem/flight/propulsion.py": (("tests/fem/test_physics.py",), "the ideal nozzle by hand"),
+    "fem/flight/reduced.py": (("tests/fem/test_reduced_flight.py",),
+                              "the reduced route against the full one"),
+    "fem/flight/spec.py": (("tests/test_schema.py", "tests/fem/test_variants.py"),
+                           "the vehicle file's validation and its paths"),
+    "fem/flight/states.py": (("tests/fem/test_flight_conditions.py",
+                              "tests/fem/test_onset.py"),
+                             "flight states against hand values and the loop oracle"),
+    "fem/flight/sweep.py": (("tests/fem/test_terms_table.py",
+                             "tests/workflows/test_cli_vehicle.py"),
+                            "Mach and thrust sweeps, the terms table"),
+    "fem/mesh.py": (("tests/fem/test_assembly.py", "tests/fem/test_eigen.py"),
+                    "h-p meshes under the assembly and the eigen solution"),
+    "fem/modes.py": (("tests/fem/test_eigen.py",), "stationary modes of free-free beams"),
+    "fem/quadrature.py": (("tests/test_doctests.py", "tests/fem/test_assembly.py"),
+                          "its doctest; exact integration of the element polynomials"),
+    "fem/terms.py": (("tests/fem/test_terms_table.py", "tests/fem/test_assembly.py"),
+                     "the term table against the loop oracle"),
+    "lvstab/errors.py": (("tests/workflows/test_cli_options.py",),
+                         "one-line errors with exit code 2"),
+    "lvstab/storage.py": (("tests/workflows/test_integrity.py", "tests/test_schema.py"),
+                          "atomic writes, the one-writer lock, digests"),
+    "surrogates/baselines.py": (("tests/surrogates/test_model.py",),
+                                "the quadratic surface and the GP beside the network"),
+    "surrogates/inference.py": (("tests/surrogates/test_ensemble.py",),
+                                "NumPy inference against the PyTorch forward"),
+    "surrogates/metrics.py": (("tests/surrogates/test_model.py",),
+                              "the training report's metrics"),
+    "surrogates/training.py": (("tests/surrogates/test_model.py",),
+                               "accuracy, calibration, widths, determinism"),
+    "uq/distributions.py": (("tests/uq/test_space.py", "tests/uq/test_sampling.py"),
+                            "marginals through the input space"),
+    "uq/sensitivity.py": (("tests/uq/test_reliability.py",),
+                          "Sobol indices of a linear model, exact"),
+    "workflows/cli/cases.py": (("tests/workflows/test_cli.py",),
+                               "the case commands end to end (subprocess)"),
+    "workflows/cli/options.py": (("tests/workflows/test_cli_options.py",),
+                                 "option parsing and refusals"),
+    "workflows/cli/surrogate.py": (("tests/workflows/test_cli_surrogate.py",),
+                                   "the surrogate commands end to end (subprocess)"),
+    "workflows/columns.py": (("tests/workflows/test_campaign.py",),
+                             "the parts' columns as stored"),
+    "workflows/config.py": (("tests/workflows/test_campaign.py",
+                             "tests/workflows/test_vehicle_inputs.py", "tests/test_docs.py"),
+                            "campaign files, their binding and hashes"),
+    "workflows/directory.py": (("tests/workflows/test_integrity.py",
+                                "tests/workflows/test_campaign.py"),
+                               "opening, checking and refusing campaign directories"),
+    "workflows/evaluate.py": (("tests/workflows/test_campaign.py",),
+                              "a chunk recomputed against its stored part"),
+    "workflows/manifest.py": (("tests/workflows/test_integrity.py",),
+                              "status, records and damage of every kind"),
+    "workflows/plots.py": (("tests/workflows/test_report.py",),
+                           "every figure of the report is a PNG"),
+    "workflows/recovery.py": (("tests/workflows/test_integrity.py",),
+                              "every kind of damage repaired to the undamaged results"),
+    "workflows/seeds.py": (("tests/workflows/test_surrogate_jobs.py",),
+                           "streams by name: another root seed, another split"),
+}
+
+
+def modules_with_logic():
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            if path.name not in ("__init__.py", "__main__.py"):
+                yield path.relative_to(ROOT).as_posix()
+
+
+def test_every_module_has_its_tests_named():
+    named = {p.stem.removeprefix("test_") for p in (ROOT / "tests").rglob("test_*.py")}
+    unmapped = [m for m in modules_with_logic()
+                if Path(m).stem not in named and m not in COVERED_BY]
+    assert not unmapped, f"no test module named after these, and no line in COVERED_BY: {unmapped}"
+
+
+def test_the_map_names_existing_files_and_only_modules_that_need_it():
+    named = {p.stem.removeprefix("test_") for p in (ROOT / "tests").rglob("test_*.py")}
+    for module, (files, how) in COVERED_BY.items():
+        assert (ROOT / module).is_file(), module
+        assert Path(module).stem not in named, f"{module} has its own test module now"
+        assert files and how and all((ROOT / f).is_file() for f in files), module
