@@ -1,4 +1,4 @@
-"""How the stiffness scale enters the model: the two rules, each stated once.
+"""How the named scales enter the model: each rule stated once.
 
 The named uncertain parameter ``stiffness_scale`` ``s`` multiplies the bending
 stiffness, ``EI = s EI_0`` (:func:`scaled_stiffness`); the mass is unchanged, so the
@@ -8,6 +8,10 @@ damping ``C_s = 2 zeta / omega_1 K_E``, is ``omega_1 sqrt(s)``
 ``C_s`` at ``s = 1`` with weights: ``s`` and :func:`damping_weight`, the same two
 rules multiplied out. A vehicle path or a stiffness field changes ``EI_0`` and
 ``omega_1`` themselves (a sample's own vehicle), and the scale still applies on top.
+
+The normal-force scale multiplies the aerodynamic normal force, linear in it
+(:func:`scaled_normal_force`): its slope ``dC_N/dalpha`` in the full route, the
+per-state weights of the slope's parts in the reduced one.
 """
 
 import numpy as np
@@ -29,3 +33,9 @@ def damping_weight(zeta, omega1, scale):
     """The weight of ``K_E0``'s damping part in the reduced route: ``C_s = 2 zeta /
     (omega_1 sqrt(s)) s K_E0 = 2 zeta sqrt(s) / omega_1 K_E0``."""
     return 2 * zeta * np.sqrt(scale) / omega1
+
+
+def scaled_normal_force(value, scale):
+    """The normal force's slope (full route) or its parts' weights (reduced route) times
+    the normal-force scale."""
+    return value * scale

@@ -34,7 +34,7 @@ import torch
 
 from fem.assembly import DTYPE, Loads, Matrices, Properties, assemble, element_system
 from fem.eigen import ReducedBasis
-from fem.flight.coefficients import damping_weight
+from fem.flight.coefficients import damping_weight, scaled_normal_force
 from fem.flight.states import follower_split, mass_ahead, normal_force_slopes
 from fem.flight.trajectory import State
 from fem.flight.variants import Fleet
@@ -245,13 +245,14 @@ class ReducedFlight:
             "f_s": flat(state.nose_drag), "p_x": flat(state.friction_per_length), "a": a,
             "minus_a_b": -a * b,
             "minus_closure": -flat(state.chamber_pressure * port),
-            "q_nfs": q * nfs, "minus_mdot": -flat(state.mass_flow), "tail": tail,
-            "closure": closure,
+            "q_nfs": scaled_normal_force(q, nfs), "minus_mdot": -flat(state.mass_flow),
+            "tail": tail, "closure": closure,
         }
         alpha0 = state.field("alpha0") if fleet is not None else v.alpha0
         cos = np.broadcast_to(np.cos(alpha0), state.mach.shape).reshape(-1)
         cx = c * cos  # the axis components (c itself at alpha0 = 0)
-        values["q_over_c_nfs"] = np.where(cx > 0, q / np.where(cx > 0, cx, 1.0), 0.0) * nfs
+        values["q_over_c_nfs"] = scaled_normal_force(
+            np.where(cx > 0, q / np.where(cx > 0, cx, 1.0), 0.0), nfs)
         for factor, x in (("c2", c * c), ("cx2", cx * cx), ("c", cx), ("cdot", cdot * cos)):
             values[f"one*{factor}"] = x
             values[f"minus_b*{factor}"] = -b * x

@@ -14,7 +14,11 @@ import numpy as np
 import torch
 
 from fem.assembly import DTYPE, ElementSystem, Loads, Properties, element_system
-from fem.flight.coefficients import damping_frequency, scaled_stiffness
+from fem.flight.coefficients import (
+    damping_frequency,
+    scaled_normal_force,
+    scaled_stiffness,
+)
 from fem.flight.parameters import Parameters
 from fem.flight.trajectory import PressureProfile, State, Trajectories, constant_pressure
 from fem.flight.vehicle import Vehicle
@@ -94,7 +98,7 @@ def flight_system(vehicle: Vehicle, params: Parameters, mach: np.ndarray,
     P = axial_force(vehicle, state, x).reshape(n * m, *x.shape)
     dCN = normal_force_slopes(vehicle, fleet)[sample] if {"radii", "alpha0"} & fleet.varied \
         else vehicle.aero_slope()[None]
-    dCN = np.repeat(p.normal_force_scale, m)[:, None, None] * dCN
+    dCN = scaled_normal_force(dCN, np.repeat(p.normal_force_scale, m)[:, None, None])
     t = lambda a: torch.as_tensor(np.asarray(a), dtype=DTYPE)  # noqa: E731
     tail, closure = follower_split(vehicle, state)
     # at a trim angle the velocity terms take c_x = c cos alpha0 (K_A also c_z)
