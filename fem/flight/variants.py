@@ -26,6 +26,7 @@ import torch
 from pydantic import ValidationError
 
 from fem.assembly import DTYPE, Properties, stationary_frequency
+from fem.flight.coefficients import field_stiffness
 from fem.flight.propulsion import Nozzle, NozzleBatch
 from fem.flight.spec import VehicleSpec
 from fem.flight.vehicle import Vehicle
@@ -308,7 +309,7 @@ def build_fleet(vehicle: Vehicle, variants: Variants | None, n: int
                               (n, vehicle.mesh.n_elem))
         bad = ~np.all(np.isfinite(log), axis=1) & (messages == "")
         messages[bad] = "fields.stiffness: non-finite field values"
-        stacked["EI0"] = stacked["EI0"] * np.exp(np.where(np.isfinite(log), log, 0.0))
+        stacked["EI0"] = field_stiffness(stacked["EI0"], log)
     varied = frozenset(k for k, v in stacked.items()
                        if not np.all(v == np.asarray(nominal[k])[None]))
     values = {k: (stacked[k] if k in varied else nominal[k]) for k in stacked}
