@@ -7,7 +7,7 @@ object with these two members (the tests use small analytic ones, returning
 :class:`Predicted`).
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -35,7 +35,7 @@ class Predicted:
 
     mean: np.ndarray
     std: np.ndarray
-    out_of_domain: np.ndarray = field(default=None)
+    out_of_domain: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         mean = np.asarray(self.mean, dtype=float)

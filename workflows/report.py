@@ -120,9 +120,12 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
     sobol = sobol_indices(model, campaign.config.space,
                           seed=stream(campaign.config.design.seed, "sobol"))
     s["sobol"], s["sobol_ranking"] = sobol.as_dict(), sobol.ranking()
-    s["rare_events"] = (rare_events(campaign, model, client, out) if rare else
-                        {"converged": False, "computed": False,
-                         "message": "not computed in this report (--no-rare-events)"})
+    if rare:
+        s["rare_events"] = rare_events(campaign, model, client, out)
+    else:  # and no figure of an earlier report's left beside this one
+        (out / "importance.png").unlink(missing_ok=True)
+        s["rare_events"] = {"converged": False, "computed": False,
+                            "message": "not computed in this report (--no-rare-events)"}
     metrics = model.metadata["metrics"]
     s["surrogate"] = {**metrics["test"], "rmse_quadratic": metrics["rmse_quadratic"],
                       "rmse_gp": metrics["rmse_gp"], "splits": metrics["splits"]}

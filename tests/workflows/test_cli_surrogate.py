@@ -161,6 +161,9 @@ def test_train_with_a_separate_test_campaign(campaign, tmp_path):
 def test_report_command(campaign, model):
     """The command's options reach the report (the rare events left out here: they are
     the library report's and the demo's, tests/workflows/test_report.py)."""
+    stale = campaign / "report" / "importance.png"  # as an earlier report leaves it
+    stale.parent.mkdir(exist_ok=True)
+    stale.write_bytes(b"\x89PNG")
     out = lvstab("report", str(campaign), "--samples", "20000", "--verify", "8",
                  "--no-rare-events")
     assert out.returncode == 0, out.stderr
@@ -169,4 +172,5 @@ def test_report_command(campaign, model):
     summary = json.loads((page.parent / "summary.json").read_text())
     assert summary["campaign"]["n"] == 64 and summary["reliability"]["n"] == 20000
     assert summary["reliability"]["verified"] <= 8 and not summary["rare_events"]["computed"]
+    assert not stale.exists()  # no figure of another report beside this one
     assert "<h2>Model form</h2>" in page.read_text()
