@@ -1,8 +1,10 @@
 """The main job on the built-in default: campaign, surrogate, report, headline numbers.
 
 ``lvstab demo`` is this function with a progress log on standard error. An existing
-directory holding the same campaign is continued (its missing chunks computed), one
-holding another campaign is refused.
+directory holding the same campaign is continued (its missing chunks computed, then
+the surrogate trained and the report written again); one that is complete, with its
+surrogate and report, is only read back (the same campaign and seeds give the same
+model and report: nothing to recompute). One holding another campaign is refused.
 """
 
 import json
@@ -74,11 +76,17 @@ def run_demo(out: str | Path = "runs/default", *, samples: int | None = None,
 
     out = Path(out)
     config = with_overrides(default_campaign(), samples=samples)
+    page = out / "report" / "index.html"
+    if (out / "manifest.json").is_file():
+        campaign = open_campaign(out)
+        if campaign.config.normalised() != config.normalised():
+            raise InputError(f"--out: {out} holds another campaign; choose another --out")
+        if not campaign.missing() and _done(out, page):
+            log(f"lvstab demo: {out} is complete with its surrogate and report; "
+                "nothing to recompute")
+            return DemoResult(page, json.loads((page.parent / "summary.json").read_text()))
     with dask_client(workers=workers) as client:
         if (out / "manifest.json").is_file():
-            campaign = open_campaign(out)
-            if campaign.config.normalised() != config.normalised():
-                raise InputError(f"--out: {out} holds another campaign; choose another --out")
             log(f"lvstab demo: continuing the campaign in {out}")
         else:
             log(f"lvstab demo: default campaign ({config.design.samples} samples, "
@@ -90,3 +98,15 @@ def run_demo(out: str | Path = "runs/default", *, samples: int | None = None,
         log("lvstab demo: reliability report (10^6 surrogate samples, FE-verified band)")
         page = build(out, client)
     return DemoResult(page, json.loads((page.parent / "summary.json").read_text()))
+
+
+def _done(out: Path, page: Path) -> bool:
+    """A report written after the campaign's last part and its surrogate's training."""
+    from workflows.surrogate_jobs import model_path
+
+    summary, model = page.parent / "summary.json", model_path(out) / "metadata.json"
+    parts = list((out / "results").glob("part-*.parquet"))
+    if not (page.is_file() and summary.is_file() and model.is_file() and parts):
+        return False
+    written = min(page.stat().st_mtime, summary.stat().st_mtime)
+    return written >= max(model.stat().st_mtime, *(q.stat().st_mtime for q in parts))
