@@ -161,3 +161,30 @@ def test_bad_vehicle_file_through_the_cli(tmp_path):
     assert out.returncode == 2 and out.stdout == ""
     assert out.stderr.strip().startswith(
         f"lvstab: error: {path}: motor.burning_segments: no segment named 'stage 3'")
+
+
+def test_burnout_agrees_in_the_library_the_sweep_and_the_campaign_task():
+    """One sample's burnout Mach three ways: the trajectory without a Mach limit
+    (library), ``lvstab sweep --json`` (a range past burnout), and the campaign task's
+    ``end_mach`` with a sweep range past burnout (where the sweep ends): the same to the
+    trajectory's tolerance (1e-8; each integrates to its own range)."""
+    import pandas as pd
+
+    from fem.flight.spec import default_vehicle_spec
+    from fem.flight.trajectory import Trajectories
+    from fem.flight.vehicle import default_vehicle
+    from workflows.config import default_campaign
+    from workflows.evaluate import evaluate_chunk
+
+    x = {"nose_drag_scale": 1.1, "friction_scale": 0.9, "chamber_pressure": 7.3e6}
+    library = Trajectories(default_vehicle(), **x).burnout_mach[0]
+    out = lvstab("sweep", "--json", "--points", "11", "--mach", "0.05:3.2",
+                 *[a for k, v in x.items() for a in ("--set", f"{k}={v}")])
+    assert out.returncode == 0, out.stderr
+    solver, mach = default_campaign().task_settings()
+    task = evaluate_chunk(default_vehicle_spec().model_dump(mode="json"), solver,
+                          {**mach, "max": 3.2},
+                          pd.DataFrame({"sample": [0], **{k: [v] for k, v in x.items()}}))
+    assert 2.8 < library < 3.2
+    assert json.loads(out.stdout)["burnout_mach"] == pytest.approx(library, rel=1e-8)
+    assert task["end_mach"][0] == pytest.approx(library, rel=1e-8)
