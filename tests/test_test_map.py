@@ -4,8 +4,7 @@ and how. A new module without either fails this test."""
 
 from pathlib import Path
 
-ROOT = Path(__file__).parents[1]
-PACKAGES = ("lvstab", "fem", "uq", "surrogates", "workflows")
+from tests.test_layers import ROOT, modules
 
 COVERED_BY = {  # module path -> (test files, how they cover it)
     "fem/flight/aerodynamics.py": (("tests/fem/test_physics.py",
@@ -78,23 +77,26 @@ COVERED_BY = {  # module path -> (test files, how they cover it)
 }
 
 
-def modules_with_logic():
-    for package in PACKAGES:
-        for path in sorted((ROOT / package).rglob("*.py")):
-            if path.name not in ("__init__.py", "__main__.py"):
-                yield path.relative_to(ROOT).as_posix()
+def modules_with_logic() -> list[str]:
+    """The packages' modules (the layer test's walk) but ``__init__`` and ``__main__``."""
+    return [path.relative_to(ROOT).as_posix() for _, path in modules()
+            if path.name not in ("__init__.py", "__main__.py")]
+
+
+def named() -> set[str]:
+    """The module names the test modules are named after."""
+    return {p.stem.removeprefix("test_") for p in (ROOT / "tests").rglob("test_*.py")}
 
 
 def test_every_module_has_its_tests_named():
-    named = {p.stem.removeprefix("test_") for p in (ROOT / "tests").rglob("test_*.py")}
-    unmapped = [m for m in modules_with_logic()
-                if Path(m).stem not in named and m not in COVERED_BY]
+    own = named()
+    unmapped = [m for m in modules_with_logic() if Path(m).stem not in own and m not in COVERED_BY]
     assert not unmapped, f"no test module named after these, and no line in COVERED_BY: {unmapped}"
 
 
 def test_the_map_names_existing_files_and_only_modules_that_need_it():
-    named = {p.stem.removeprefix("test_") for p in (ROOT / "tests").rglob("test_*.py")}
+    own = named()
     for module, (files, how) in COVERED_BY.items():
         assert (ROOT / module).is_file(), module
-        assert Path(module).stem not in named, f"{module} has its own test module now"
+        assert Path(module).stem not in own, f"{module} has its own test module now"
         assert files and how and all((ROOT / f).is_file() for f in files), module

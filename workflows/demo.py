@@ -77,16 +77,17 @@ def run_demo(out: str | Path = "runs/default", *, samples: int | None = None,
     out = Path(out)
     config = with_overrides(default_campaign(), samples=samples)
     page = out / "report" / "index.html"
-    if (out / "manifest.json").is_file():
+    existing = (out / "manifest.json").is_file()
+    if existing:
         campaign = open_campaign(out)
         if campaign.config.normalised() != config.normalised():
             raise InputError(f"--out: {out} holds another campaign; choose another --out")
         if not campaign.missing() and _done(out, page):
             log(f"lvstab demo: {out} is complete with its surrogate and report; "
                 "nothing to recompute")
-            return DemoResult(page, json.loads((page.parent / "summary.json").read_text()))
+            return _result(page)
     with dask_client(workers=workers) as client:
-        if (out / "manifest.json").is_file():
+        if existing:
             log(f"lvstab demo: continuing the campaign in {out}")
         else:
             log(f"lvstab demo: default campaign ({config.design.samples} samples, "
@@ -97,6 +98,10 @@ def run_demo(out: str | Path = "runs/default", *, samples: int | None = None,
         train_campaign(out)
         log("lvstab demo: reliability report (10^6 surrogate samples, FE-verified band)")
         page = build(out, client)
+    return _result(page)
+
+
+def _result(page: Path) -> DemoResult:
     return DemoResult(page, json.loads((page.parent / "summary.json").read_text()))
 
 
