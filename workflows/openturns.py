@@ -8,7 +8,11 @@ subset sampling, Sobol' indices, kriging) run on it without glue.
     f = onset_function()                     # the built-in campaign's inputs, in order
     X = ot.RandomVector(joint_distribution())
     event = ot.ThresholdEvent(ot.CompositeRandomVector(f, X), ot.Less(), 0.65)
-    result = ot.FORM(ot.Cobyla(), event, X.getMean()); result.run()
+    solver = ot.AbdoRackwitz()
+    solver.setStartingPoint(X.getMean())
+    form = ot.FORM(solver, event)
+    form.run()
+    print(form.getResult().getHasoferReliabilityIndex())
 
 A whole ``Sample`` is one batch of the FE model (:class:`workflows.api.Evaluator`, on
 a dask client when given); the gradient is the onset's own (``dM*/dtheta`` by the

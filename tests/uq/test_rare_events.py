@@ -63,7 +63,8 @@ def ot_standard_event(formula: str, d: int):
 def ot_form(event, dist, sorm_too: bool = False):
     solver = ot.AbdoRackwitz()
     solver.setMaximumIterationNumber(200)
-    algo = (ot.SORM if sorm_too else ot.FORM)(solver, event, dist.getMean())
+    solver.setStartingPoint(dist.getMean())  # FORM/SORM(solver, event): OpenTURNS >= 1.23
+    algo = (ot.SORM if sorm_too else ot.FORM)(solver, event)
     algo.run()
     return algo.getResult()
 
@@ -314,6 +315,7 @@ def test_form_with_forward_differences_converges_in_150_calls(name):
                               ot.Less(), 0.0)
     solver = ot.Cobyla()
     solver.setMaximumCallsNumber(20000)
-    algo = ot.FORM(solver, event, dist.getMean())
+    solver.setStartingPoint(dist.getMean())
+    algo = ot.FORM(solver, event)
     algo.run()
     assert f.beta == pytest.approx(algo.getResult().getHasoferReliabilityIndex(), abs=1e-3)
