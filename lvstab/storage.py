@@ -1,7 +1,6 @@
 """Atomic file writes: results on disk are complete or absent, never half-written."""
 
 import hashlib
-import json
 import os
 import tempfile
 from collections.abc import Iterator
@@ -62,8 +61,19 @@ def file_digest(path: str | Path) -> str:
 
 
 def write_json(path: str | Path, data: object) -> Path:
+    """``data`` as strict JSON (:func:`lvstab.jsonout.dumps`: an undefined number is
+    ``null``), written atomically; a value with no JSON form is written as ``null`` and
+    named in one line on stderr rather than losing the file."""
+    import sys
+
+    from lvstab.jsonout import dumps
+
+    text, dropped = dumps(data)
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(data, indent=2, default=float) + "\n")
+        tmp.write_text(text + "\n")
+    if dropped:
+        print(f"lvstab: {path}: written as null (no JSON form): {', '.join(dropped)}",
+              file=sys.stderr)
     return Path(path)
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from lvstab.errors import StorageError
+from lvstab.jsonout import plain
 from lvstab.storage import atomic_path, file_digest, write_json
 from surrogates.domain import Domain
 from surrogates.inference import PARAMETERS, forward
@@ -114,7 +115,7 @@ class OnsetSurrogate:
                 "y_mean": self.y_mean, "y_scale": self.y_scale, "calibration": self.calibration,
                 "members": int(w1.shape[0]), "hidden": int(w1.shape[2]),
                 "weights_sha256": digest}
-        meta = json.loads(json.dumps(meta, default=float))  # as the file will hold it
+        meta = plain(meta)  # as the file will hold it (lvstab.storage.write_json)
         meta["model_sha256"] = _model_digest(meta)
         write_json(path / "metadata.json", meta)
         return path

@@ -8,7 +8,6 @@ Every number on the page comes from ``summary.json`` through the report's one ma
 (:func:`workflows.report_page.render`), as on the open-loop report.
 """
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -20,11 +19,12 @@ from fem.flight.margin_studies import (
     vehicle_margins,
 )
 from fem.flight.vehicle import Vehicle, VehicleSpec
+from lvstab.jsonout import plain
 from lvstab.storage import atomic_path, write_json
 from workflows import plots
 from workflows.campaign import summary
 from workflows.columns import MARGIN_COLUMNS
-from workflows.report_page import _plain, inputs, render
+from workflows.report_page import inputs, render
 
 POINTS = 40  # flight states of the nominal margins and the frequency rule
 STATIONS = 21  # gyro stations of the placement sweep, nose to tail
@@ -55,7 +55,7 @@ def build_control(campaign, out: Path) -> Path:
     ok = results[results["status"] == "ok"]
     plots.margin_distributions(ok, list(MARGIN_COLUMNS), nominal["requirements"],
                                out / "margin-distributions.png")
-    s = json.loads(json.dumps(s, default=_plain))
+    s = plain(s)  # as summary.json holds it: undefined numbers null
     write_json(out / "summary.json", s)
     html = render(s, "control.html.j2")
     with atomic_path(out / "index.html") as tmp:

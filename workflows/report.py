@@ -15,6 +15,7 @@ from fem.flight.parameters import Parameters
 from fem.flight.sweep import mach_sweep, mode_shape, model_form_table
 from fem.flight.vehicle import Vehicle, VehicleSpec
 from lvstab.errors import InputError
+from lvstab.jsonout import plain
 from lvstab.storage import atomic_path, write_json
 from surrogates.model import OnsetSurrogate
 from uq.sensitivity import sobol_indices
@@ -23,7 +24,7 @@ from workflows.calibration_report import calibration_section
 from workflows.campaign import open_campaign, summary
 from workflows.columns import controlled
 from workflows.rare_events import Study
-from workflows.report_page import _plain, inputs, render
+from workflows.report_page import inputs, render
 from workflows.seeds import stream
 from workflows.surrogate_jobs import model_path, reliability, train_campaign
 
@@ -172,7 +173,7 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
                                     f"lambda = {value.real:.3f} + {value.imag:.2f} i (1/s)",
                               out / "mode-shape.png")
     s["conclusions"] = conclusions(s)
-    s = json.loads(json.dumps(s, default=_plain))
+    s = plain(s)  # as summary.json holds it: undefined numbers null
     write_json(out / "summary.json", s)
     html = render(s)
     with atomic_path(out / "index.html") as tmp:

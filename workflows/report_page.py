@@ -6,16 +6,6 @@ open-loop report, :mod:`workflows.report`, and the flight-control one,
 import json
 
 import jinja2
-import numpy as np
-import pandas as pd
-
-
-def _plain(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, pd.Timestamp):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 def inputs(campaign) -> dict:
@@ -38,7 +28,9 @@ def lookup(s: dict, key: str):
 def fmt(key: str, value) -> str:
     """How a number with this summary key is shown (the tests use the same rule)."""
     last = key.split(".")[-1]
-    if isinstance(value, bool) or value is None:
+    if value is None:
+        return "undefined"  # a number that does not exist (no run unstable, no crossover)
+    if isinstance(value, bool):
         return str(value)
     if isinstance(value, int):
         return f"{value:d}"

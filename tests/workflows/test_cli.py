@@ -39,6 +39,10 @@ def lvstab(*args: str) -> subprocess.CompletedProcess:
             code = main(list(args))
         except SystemExit as exc:  # argparse's own exits (--help, the parser's errors)
             code = exc.code if isinstance(exc.code, int) else int(exc.code is not None)
+    if "--json" in args and out.getvalue().strip():  # JSON for any parser: no NaN, Infinity
+        from lvstab.jsonout import loads_strict
+
+        loads_strict(out.getvalue())
     return subprocess.CompletedProcess(["lvstab", *args], code, out.getvalue(), err.getvalue())
 
 

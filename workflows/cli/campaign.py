@@ -1,6 +1,7 @@
 """Monte Carlo campaigns: ``campaign run|resume|status|summary`` (docs/campaign-format.md)."""
 
 import argparse
+import math
 
 from workflows.cli.options import (
     MAX_SAMPLES,
@@ -67,31 +68,54 @@ def _report(path, as_json: bool) -> None:
     print_json(result) if as_json else print(format_summary(result, path))
 
 
+def _num(value: object, spec: str = ".4f") -> str:
+    """A number for the text summary, or ``-`` where it is undefined (null, NaN)."""
+    return format(value, spec) if value is not None and math.isfinite(value) else "-"
+
+
+def _interval(ci: list) -> str:
+    return f"[{_num(ci[0])}, {_num(ci[1])}]"
+
+
 def format_summary(s: dict, path=None) -> str:
-    """The summary's text form (docs/campaign-format.md lists the JSON keys)."""
+    """The summary's text form (docs/campaign-format.md lists the JSON keys); where a
+    number does not exist (no run became unstable, no solve succeeded) it says so."""
     low, high = s["p_failure_ci"]
     lines = [f"campaign {path}" if path else "campaign",
              f"  samples            {s['n']} computed of {s['samples']}"
-             + (f", {s['errors']} failed solves" if s["errors"] else ""),
-             f"  P(onset < {s['m_req']:g})     {s['p_failure']:.4f}  "
-             f"(95 % Clopper-Pearson {low:.4f} .. {high:.4f}; {s['n_below']} of {s['n']})",
-             f"  onset Mach         mean {s['onset_mean']:.4f} "
-             f"[{s['onset_mean_ci'][0]:.4f}, {s['onset_mean_ci'][1]:.4f}], std "
-             f"{s['onset_std']:.4f} [{s['onset_std_ci'][0]:.4f}, {s['onset_std_ci'][1]:.4f}]"]
-    for name, q in s["onset_quantiles"].items():
-        lines.append(f"  onset {name:<12} {q['value']:.4f} [{q['ci'][0]:.4f}, {q['ci'][1]:.4f}]")
+             + (f", {s['errors']} failed solves" if s["errors"] else "")]
+    if not s["n"]:
+        lines.append("  no solve succeeded: no probability or onset statistics")
+    else:
+        lines.append(f"  P(onset < {s['m_req']:g})     {_num(s['p_failure'])}  "
+                     f"(95 % Clopper-Pearson {_num(low)} .. {_num(high)}; "
+                     f"{s['n_below']} of {s['n']})")
+        censored = s["shares"]["censored"]
+        unstable = s["n"] - round(censored * s["n"])
+        if not unstable:
+            lines.append(f"  onset Mach         none: no run became unstable before the "
+                         f"sweep's end ({s['n']} of {s['n']} censored, share {censored:.3f})")
+        else:
+            lines.append(f"  onset Mach         mean {_num(s['onset_mean'])} "
+                         f"{_interval(s['onset_mean_ci'])}, std {_num(s['onset_std'])} "
+                         f"{_interval(s['onset_std_ci'])}"
+                         + (f" (of the {unstable} runs that became unstable)"
+                            if censored else ""))
+        for name, q in s["onset_quantiles"].items():
+            lines.append(f"  onset {name:<12} {_num(q['value'])} {_interval(q['ci'])}")
     sh = s["shares"]
-    lines.append(f"  shares             flutter {sh['flutter']:.3f}, divergence "
-                 f"{sh['divergence']:.3f}, censored {sh['censored']:.3f}, unstable at the "
-                 f"sweep start {sh['at_start']:.3f}")
-    lines.append("  convergence        " + "  ".join(
-        f"N={r['n']}: {r['p_failure']:.3f}" for r in s["convergence"]))
+    if s["n"]:
+        lines.append(f"  shares             flutter {sh['flutter']:.3f}, divergence "
+                     f"{sh['divergence']:.3f}, censored {sh['censored']:.3f}, unstable at "
+                     f"the sweep start {sh['at_start']:.3f}")
+        lines.append("  convergence        " + "  ".join(
+            f"N={r['n']}: {_num(r['p_failure'], '.3f')}" for r in s["convergence"]))
     if "control" in s:  # a controlled vehicle: the closed loop's onset and the margins
         lines.append("  flight control     P(event) over the solved samples, 95 % "
                      "Clopper-Pearson (requirements: docs/control.md)")
         for name, e in s["control"]["events"].items():
-            lines.append(f"    {name:<18} {e['p']:.4f}  ({e['ci95'][0]:.4f} .. "
-                         f"{e['ci95'][1]:.4f}; {e['failures']} of {e['n']})")
+            lines.append(f"    {name:<18} {_num(e['p'])}  ({_num(e['ci95'][0])} .. "
+                         f"{_num(e['ci95'][1])}; {e['failures']} of {e['n']})")
     if not s["complete"]:
         lines.append("  (incomplete: lvstab campaign resume DIR computes the rest)")
     return "\n".join(lines)

@@ -5,7 +5,6 @@ instant (each action imports what it computes with).
 """
 
 import argparse
-import json
 import math
 from collections.abc import Sequence
 
@@ -42,7 +41,17 @@ def printable(text: object, *, lines: bool = True) -> str:
 
 
 def print_json(data: object) -> None:
-    print(json.dumps(data, indent=2))
+    """``data`` as strict JSON on stdout (:func:`lvstab.jsonout.dumps`: undefined numbers
+    are ``null``); a value with no JSON form is written as ``null`` and named in one line
+    on stderr, never a traceback after the work is done."""
+    import sys
+
+    from lvstab.jsonout import dumps
+
+    text, dropped = dumps(data)
+    print(text)
+    if dropped:
+        print(f"lvstab: written as null (no JSON form): {', '.join(dropped)}", file=sys.stderr)
 
 
 def parse_range(text: str, option: str = "--range") -> tuple[float, float]:
