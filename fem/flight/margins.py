@@ -311,6 +311,10 @@ class TrajectoryMargins:
             j = int(np.nanargmax(v) if WORST[name] == "max" else
                     np.nanargmin(np.where(np.isfinite(v), v, np.inf)))
             out[name] = {"value": float(v[j]), "mach": float(self.mach[i, j])}
+        delay = self.shaped("delay_margin")[i]  # inf: no gain crossover at that state
+        j = int(np.argmin(delay))
+        out["delay_margin_s"] = ({"value": float(delay[j]), "mach": float(self.mach[i, j])}
+                                 if np.isfinite(delay[j]) else {"value": None, "mach": None})
         margin = self.shaped("bending_margin")[i]
         kind = self.shaped("bending_kind")[i]
         r = self.requirements
@@ -336,6 +340,7 @@ class TrajectoryMargins:
                 **{name: at(name) for name in MARGINS},
                 "rigid_crossover": at("rigid_crossover"),
                 "disk_phase_margin_deg": at("disk_phase_margin_deg"),
+                "delay_margin_s": at("delay_margin"),
                 "bending": bending,
                 "rigid_poles": [[float(p.real), float(p.imag)] for p in self.rigid_poles[i]],
                 "closed_loop_stable": [bool(b) for b in self.closed_loop_stable[i]],

@@ -249,6 +249,9 @@ def test_the_margins_agree_with_python_control(controlled):
     assert np.abs(pm[band]).min() == pytest.approx(sm.bending_margin[0, 0], rel=1e-6)
     dm, _, _ = ct.disk_margins(L, np.geomspace(0.05, 600.0, 20001), skew=0.0)
     assert sm.disk_margin[0] == pytest.approx(float(dm), rel=1e-3)
+    # the delay margin: the least lag to -180 deg over python-control's crossovers
+    lag = np.radians(np.where(pm > 0, pm, pm + 360.0)) / wgc
+    assert sm.delay_margin[0] == pytest.approx(lag.min(), rel=1e-6)
 
 
 def test_the_gain_margins_are_the_nearest_critical_factors():

@@ -81,7 +81,9 @@ def margins(args: argparse.Namespace) -> None:
 
 
 def _fmt(v, unit: str) -> str:
-    return "none" if v is None else f"{v:.2f} {unit}"
+    if v is None:
+        return "none"
+    return f"{1000 * v:.1f} ms" if unit == "s" else f"{v:.2f} {unit}"
 
 
 def print_margins(result: dict) -> None:
@@ -97,9 +99,10 @@ def print_margins(result: dict) -> None:
     reqs = {"rigid_gain_margin_low_db": f"<= -{r['rigid_gain_db']:g} dB",
             "rigid_gain_margin_high_db": f">= {r['rigid_gain_db']:g} dB",
             "rigid_phase_margin_deg": f">= {r['rigid_phase_deg']:g} deg",
-            "disk_gain_margin_db": "(disk margin)"}
+            "disk_gain_margin_db": "(disk margin)", "delay_margin_s": "(reported)"}
     for name, m in result["minimum"].items():
-        unit = "deg" if name.endswith("deg") or m.get("kind") == "phase" else "dB"
+        unit = ("deg" if name.endswith("deg") or m.get("kind") == "phase" else
+                "s" if name.endswith("_s") else "dB")
         req = reqs.get(name) or (f">= {r['bending_gain_db']:g} dB" if m.get("kind") == "gain"
                                  else f">= {r['bending_phase_deg']:g} deg")
         kind = f" ({m['kind']})" if m.get("kind") else ""
