@@ -94,6 +94,9 @@ def sample_posterior(log_likelihood: LogLikelihood, space: InputSpace, *, seed: 
     """
     import emcee
 
+    if max_steps <= burn:
+        raise ValueError(f"max_steps: expected more than the {burn} burn-in steps, got "
+                         f"{max_steps}")
     d = space.dimension
     walkers = max(16, 4 * d) if walkers is None else int(walkers)
     rng = np.random.default_rng(seed)

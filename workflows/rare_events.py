@@ -54,7 +54,8 @@ BUDGET = {"auto": 4000, "form": 50, "sorm": 100, "is": 2000, "subset": 4000,
 ONE_POINT = ("importance sampling at FORM's one design point, with no check for failure "
              "regions elsewhere: --method auto searches for the other design points and "
              "checks")
-LEVEL_SAMPLES = 500  # subset simulation: samples per level
+LEVEL_SAMPLES = 500  # subset simulation: samples per level (fewer when the budget is)
+SUBSET_MIN = 60  # its smallest budget: three levels of 20 (two chains of ten at p0 = 0.1)
 SURROGATE_MC = 10**6  # surrogate-assisted Monte Carlo: samples of the surrogate
 
 
@@ -306,6 +307,9 @@ def check_request(config: CampaignConfig, method: str, m_req: float, budget: int
                          f"({lo}, {hi}), got {m_req}")
     if budget < 1:
         raise InputError(f"--budget: expected an integer >= 1, got {budget}")
+    if method == "subset" and budget < SUBSET_MIN:
+        raise InputError(f"--budget: subset simulation needs three levels of at least 20 "
+                         f"samples; expected an integer >= {SUBSET_MIN}, got {budget}")
 
 
 class Study:
@@ -453,8 +457,10 @@ class Study:
                                            budget=budget if self.assisted else max(left, 1))
             estimate = replace(estimate, details={**estimate.details, "note": ONE_POINT})
         elif method == "subset":
-            levels = 1 + max((budget - LEVEL_SAMPLES) // int(0.9 * LEVEL_SAMPLES), 0)
-            estimate = subset_simulation(sampled, samples=LEVEL_SAMPLES, max_levels=levels,
+            # a small budget: smaller levels, at least three of them (P_f down to 1e-3)
+            samples = min(LEVEL_SAMPLES, budget // 3)
+            levels = 1 + max((budget - samples) // int(0.9 * samples), 0)
+            estimate = subset_simulation(sampled, samples=samples, max_levels=levels,
                                          seed=rng)
         else:
             estimate = (monte_carlo(sampled, SURROGATE_MC, seed=rng) if self.assisted

@@ -143,6 +143,7 @@ def test_reliability_command_refusals(tmp_path):
     config.write_text(TWO)
     for args, message in ((["--method", "form", "--m-req", "2.9"], "--m-req"),
                           (["--method", "is", "--budget", "0"], "--budget"),
+                          (["--method", "subset", "--budget", "59"], "three levels"),
                           (["--method", "sideways"], "--method"),
                           (["--branches", "7"], "--branches"),
                           (["--branches", "2", "--target", "rigid_phase_margin_deg",

@@ -23,7 +23,9 @@ def register(sub) -> None:
                    help="posterior samples written (default: every post-burn-in draw)")
     p.add_argument("--ess", type=bounded(10, 10**5), default=400, metavar="N",
                    help="effective sample size per input the sampler runs to (default 400)")
-    p.add_argument("--max-steps", type=bounded(100, 10**6), default=20000, metavar="N")
+    p.add_argument("--max-steps", type=bounded(400, 10**6), default=20000, metavar="N",
+                   help="steps per walker in all, at least 400: 200 burn-in steps and one "
+                        "block of 200 (default 20000)")
     p.add_argument("--seed", type=int, metavar="S", help="default: the campaign's seed")
     p.add_argument("--library", metavar="DIR",
                    help="a finished campaign of this prior: its samples ranked by misfit "
