@@ -44,10 +44,10 @@ def calibration() -> dict:
     from fem.flight.variants import with_values
     from fem.flight.vehicle import default_vehicle
     from lvstab.schema import validate
-    from workflows.calibration import calibrate
-    from workflows.config import CampaignConfig
-    from workflows.directory import resolve_vehicle
-    from workflows.modal_test import ModalTest, synthetic_test
+    from workflows.campaigns.config import CampaignConfig
+    from workflows.campaigns.directory import resolve_vehicle
+    from workflows.campaigns.modal_test import ModalTest, synthetic_test
+    from workflows.studies.calibration import calibrate
 
     stage = {"dist": "lognormal", "mean": 1.0, "std": 0.08, "scale": True}
     config = validate(CampaignConfig, {

@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from workflows.campaign import create, draw_samples, execute
-from workflows.cluster import local_cluster, warm_up
-from workflows.config import default_campaign, with_overrides
-from workflows.evaluate import evaluate_chunk
+from workflows.campaigns.cluster import local_cluster, warm_up
+from workflows.campaigns.config import default_campaign, with_overrides
+from workflows.campaigns.evaluate import evaluate_chunk
+from workflows.campaigns.lifecycle import create, draw_samples, execute
 
 torch.set_num_threads(1)
 

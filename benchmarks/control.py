@@ -36,8 +36,9 @@ torch.set_num_threads(1)
 def one_sample(states: int, repeats: int) -> dict:
     from fem.flight.margin_studies import mach_grid
     from fem.flight.margins import trajectory_margins
-    from fem.flight.onset import Solver, onset_mach
+    from fem.flight.onset import onset_mach
     from fem.flight.parameters import Parameters
+    from fem.flight.solver import Solver
     from fem.flight.vehicle import load_vehicle
 
     v = load_vehicle("default-controlled")
@@ -66,9 +67,9 @@ def campaign(samples: int) -> dict:
     from distributed import Client
 
     from lvstab.schema import validate
-    from workflows.campaign import create, execute, summary
-    from workflows.cluster import local_cluster
-    from workflows.config import CampaignConfig
+    from workflows.campaigns.cluster import local_cluster
+    from workflows.campaigns.config import CampaignConfig
+    from workflows.campaigns.lifecycle import create, execute, summary
 
     config = validate(CampaignConfig, {
         "vehicle": "default-controlled",

@@ -71,7 +71,7 @@ def test_functions(seed: int = 11) -> tuple[list[dict], dict]:
     """``auto`` on each test function, and FORM's calls with forward differences."""
     from tests.uq.reliability_problems import PROBLEMS, limit_state, references
     from uq.failure_probability import estimate
-    from uq.rare_events import form
+    from uq.form import form
 
     refs, rows = references(), []
     for name in PROBLEMS:
@@ -102,11 +102,11 @@ def main() -> None:
 
     from distributed import Client
 
-    from uq.rare_events import importance_sampling
-    from workflows.cluster import local_cluster
-    from workflows.config import default_campaign
-    from workflows.rare_events import FiniteElementOnsets, fe_limit_state, reliability
-    from workflows.seeds import generator
+    from uq.simulation import importance_sampling
+    from workflows.campaigns.cluster import local_cluster
+    from workflows.campaigns.config import default_campaign
+    from workflows.campaigns.seeds import generator
+    from workflows.studies.rare_events import FiniteElementOnsets, fe_limit_state, reliability
 
     functions, form_calls = test_functions()
     t_plain, t_gradient, ratio = gradient_cost()

@@ -48,9 +48,9 @@ import torch
 from fem.flight.parameters import nominal_values
 from lvstab.schema import validate
 from surrogates.model import OnsetSurrogate
-from workflows.campaign import open_campaign, run
-from workflows.config import DEFAULT, CampaignConfig
-from workflows.surrogate_jobs import evaluate_on, train_campaign
+from workflows.campaigns.config import DEFAULT, CampaignConfig
+from workflows.campaigns.lifecycle import open_campaign, run
+from workflows.studies.surrogate_jobs import evaluate_on, train_campaign
 
 NOMINAL = nominal_values(7.0e6)
 

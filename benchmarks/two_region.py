@@ -43,7 +43,7 @@ NEAR = 0.5  # Mach: the surrogate's "safe" samples this close to the requirement
 
 def config():
     """The two-region campaign (:data:`CAMPAIGN`) and its base folder."""
-    from workflows.config import load_campaign
+    from workflows.campaigns.config import load_campaign
 
     return load_campaign(CAMPAIGN)
 
@@ -51,7 +51,7 @@ def config():
 def widened(config, factor: float = WIDEN):
     """The campaign with every normal input's standard deviation times ``factor``: the
     surrogate's training design, wide enough to hold both failure regions."""
-    from workflows.config import CampaignConfig
+    from workflows.campaigns.config import CampaignConfig
 
     data = config.normalised()
     for entry in data["parameters"].values():
@@ -72,7 +72,7 @@ def reference(config, client, *, train: int = 1500, mc: int = 4 * 10**6,
     from surrogates.training import train as fit
     from uq.model import Z95
     from uq.reliability import surrogate_failure_probability
-    from workflows.rare_events import FiniteElementOnsets
+    from workflows.studies.rare_events import FiniteElementOnsets
 
     wide = widened(config)
     start = time.perf_counter()
@@ -112,7 +112,7 @@ def reference(config, client, *, train: int = 1500, mc: int = 4 * 10**6,
 
 def run(client, *, train: int = 1500, mc: int = 4 * 10**6) -> dict:
     """``auto`` and one-point importance sampling against the reference."""
-    from workflows.rare_events import reliability
+    from workflows.studies.rare_events import reliability
 
     campaign, base = config()
     start = time.perf_counter()
@@ -172,7 +172,7 @@ def main() -> None:
 
     from distributed import Client
 
-    from workflows.cluster import local_cluster
+    from workflows.campaigns.cluster import local_cluster
 
     with local_cluster(args.workers) as cluster, Client(cluster) as client:
         result = run(client, train=args.train, mc=args.mc)

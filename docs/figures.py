@@ -20,7 +20,7 @@ from fem.flight.trajectory import tabulated_profile
 from fem.flight.vehicle import default_vehicle
 from fem.stability import rigid_mask
 from fem.terms import ALL_TERMS
-from workflows.plots import root_locus, thrust_locus
+from workflows.reports.plots import root_locus, thrust_locus
 
 PC_PROFILE = "0:1,0.5:1.2,1.0:1.5,3.0:1.5"
 NARROW_PROFILE = "0:1,0.6:1,0.625:2.0,0.65:1"  # a spike narrower than the old 0.05 grid

@@ -3,7 +3,7 @@
 The package's modules (``lvstab.errors``, ``lvstab.schema``, ``lvstab.storage``) are
 the bottom layer every other package builds on. The package itself is also the
 public front door for scripts: ``lvstab.evaluate(inputs, vehicle=..., outputs=[...])``
-(:func:`workflows.api.evaluate`), loaded on first use, so that importing
+(:func:`workflows.campaigns.api.evaluate`), loaded on first use, so that importing
 ``lvstab.errors`` loads nothing above it.
 """
 
@@ -11,7 +11,7 @@ from importlib import import_module
 
 __all__ = ["evaluate"]
 
-_EXPORTS = {"evaluate": "workflows.api"}  # name -> the module that defines it
+_EXPORTS = {"evaluate": "workflows.campaigns.api"}  # name -> the module that defines it
 
 
 def __getattr__(name: str):

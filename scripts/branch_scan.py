@@ -22,7 +22,7 @@ from fem.flight.parameters import NAMES, Parameters
 from fem.flight.spec import default_controlled_spec, default_vehicle_spec
 from fem.flight.variants import Variants
 from fem.flight.vehicle import Vehicle
-from workflows.config import default_campaign
+from workflows.campaigns.config import default_campaign
 
 
 def rows_of(label: str, vehicle: Vehicle, points: list[dict], branches: int = 3

@@ -4,7 +4,7 @@ Candidates are drawn from the input space; each is scored by
 ``sigma * phi((mu - M_req) / sigma)`` (large where the prediction interval is wide
 and close to the failure threshold), and the best ``budget`` candidates, kept apart
 from one another in standardised space, are returned to be run through the finite
-element model (:mod:`workflows.surrogate_jobs` stores them as a campaign of their
+element model (:mod:`workflows.studies.surrogate_jobs` stores them as a campaign of their
 own, ``DIR/refine/round-K``).
 """
 

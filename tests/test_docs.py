@@ -117,7 +117,7 @@ def test_readme_campaign_example_is_a_valid_campaign():
     """The vehicle-inputs example: its paths exist on the default vehicle, its field
     expands (the campaign it would run, bound before anything is written)."""
     from fem.flight.spec import default_vehicle_spec
-    from workflows.config import CampaignConfig
+    from workflows.campaigns.config import CampaignConfig
 
     text = (ROOT / "README.md").read_text()
     block = re.search(r"<<'CAMPAIGN'\n(.*?)CAMPAIGN\n", text, flags=re.S).group(1)
@@ -131,8 +131,7 @@ def test_readme_calibration_example_is_what_it_says():
     """The modal-test example: its campaign validates, the sed line makes a valid posterior
     campaign of it, and the true article's stage 1 is 8 % softer than the file's."""
     from fem.flight.spec import default_vehicle_spec
-    from workflows.calibration import stiffness_inputs
-    from workflows.config import CampaignConfig
+    from workflows.campaigns.config import CampaignConfig, stiffness_inputs
 
     text = (ROOT / "README.md").read_text()
     blocks = re.findall(r"<<'CAMPAIGN'\n(.*?)CAMPAIGN\n", text, flags=re.S)
@@ -211,7 +210,7 @@ def test_figures_script_runs_and_the_pages_quote_its_numbers(tmp_path):
 @pytest.mark.parametrize("block", yaml_blocks("docs/campaign-format.md"))
 def test_campaign_format_examples_validate(block):
     from fem.flight.spec import default_vehicle_spec
-    from workflows.config import CampaignConfig
+    from workflows.campaigns.config import CampaignConfig
 
     config = CampaignConfig.model_validate(yaml.safe_load(block))
     assert config.bound(default_vehicle_spec().model_dump(mode="json")).names
@@ -265,9 +264,9 @@ def test_architecture_page_lists_every_module_and_the_status_keys(tmp_path):
                  if (p / "__init__.py").is_file() and p.name != "flight"}
         listed = set(re.findall(r"`([a-z_]+/?)`", rows[f"`{layer}`"][1]))
         assert listed == have, layer
-    from workflows.campaign import create
-    from workflows.config import default_campaign
-    from workflows.manifest import status
+    from workflows.campaigns.config import default_campaign
+    from workflows.campaigns.lifecycle import create
+    from workflows.campaigns.manifest import status
     create(default_campaign().model_copy(update={"design": default_campaign().design.model_copy(
         update={"samples": 4})}), tmp_path / "c")
     keys = set(status(tmp_path / "c").as_dict()) - {"failed"}
@@ -278,7 +277,7 @@ def test_architecture_page_lists_every_module_and_the_status_keys(tmp_path):
 @pytest.mark.parametrize("block", yaml_blocks("docs/modal-test-format.md"))
 def test_modal_test_format_examples_load_and_build(block):
     from lvstab.schema import validate
-    from workflows.modal_test import ModalTest, build_article
+    from workflows.campaigns.modal_test import ModalTest, build_article
 
     test = validate(ModalTest, yaml.safe_load(block))
     article = build_article(test, ROOT)

@@ -20,17 +20,28 @@ import pytest
 
 ROOT = Path(__file__).parents[1]
 PACKAGES = ("lvstab", "fem", "uq", "surrogates", "workflows")
+BASE = {"lvstab", "fem", "fem.flight", "uq", "surrogates"}  # below every room of workflows
 ALLOWED = {  # layer -> the layers it may import (itself always)
     "lvstab": set(),
     "fem": {"lvstab"},
     "fem.flight": {"lvstab", "fem"},
     "uq": {"lvstab"},
     "surrogates": {"lvstab", "uq"},
-    "workflows": {"lvstab", "fem", "fem.flight", "uq", "surrogates"},
+    # workflows' rooms, by job (workflows/__init__.py): a study never imports a report,
+    # an interface never a study, a report or the CLI
+    "workflows.campaigns": BASE,
+    "workflows.studies": BASE | {"workflows.campaigns"},
+    "workflows.reports": BASE | {"workflows.campaigns", "workflows.studies"},
+    "workflows.interfaces": BASE | {"workflows.campaigns"},
+    "workflows.cli": BASE | {"workflows.campaigns", "workflows.studies", "workflows.reports",
+                             "workflows.interfaces"},
+    # ``workflows`` itself: the package and the old paths kept for one version
+    "workflows": BASE | {"workflows.campaigns", "workflows.interfaces"},
     # ``lvstab/__init__``: exports the batch API lazily; no module imports it (one that
     # imports ``lvstab.errors`` imports that module, not the front door)
-    "front door": {"workflows"},
+    "front door": {"workflows.campaigns"},
 }
+ROOMS = ("campaigns", "studies", "reports", "interfaces", "cli")
 
 
 def layer(module: str) -> str | None:
@@ -38,8 +49,10 @@ def layer(module: str) -> str | None:
         return "front door"
     if module == "fem.flight" or module.startswith("fem.flight."):
         return "fem.flight"
-    top = module.split(".")[0]
-    return top if top in PACKAGES else None
+    parts = module.split(".")
+    if parts[0] == "workflows" and len(parts) > 1 and parts[1] in ROOMS:
+        return f"workflows.{parts[1]}"
+    return parts[0] if parts[0] in PACKAGES else None
 
 
 OWN_MODULE = re.compile(r"(lvstab|fem|uq|surrogates|workflows)(\.\w+)*")
@@ -72,28 +85,60 @@ def modules():
             yield dotted.removesuffix(".__init__"), path
 
 
+def upward(module: str, path: Path) -> list[str]:
+    """The imports of ``module`` (its source at ``path``) that its layer may not make."""
+    own = layer(module)
+    where = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path.name
+    return [f"{where}:{line} imports {name}" for line, name in imports(path)
+            if (target := layer(name)) is not None and target != own
+            and target not in ALLOWED[own]]
+
+
 @pytest.mark.parametrize(("module", "path"), list(modules()), ids=lambda v: str(v))
 def test_no_upward_import(module, path):
-    own = layer(module)
-    bad = [f"{path.relative_to(ROOT)}:{line} imports {name}" for line, name in imports(path)
-           if (target := layer(name)) is not None and target != own
-           and target not in ALLOWED[own]]
+    bad = upward(module, path)
     assert not bad, "; ".join(bad)
+
+
+def test_the_rooms_order_would_catch_a_violation(tmp_path):
+    """A study that imports a report, an interface that imports the CLI or a study, and
+    campaigns that import a study are each refused; the allowed directions pass."""
+    cases = {("workflows.studies.x", "from workflows.reports.plots import margins"): False,
+             ("workflows.interfaces.x", "import workflows.cli.options"): False,
+             ("workflows.interfaces.x", "from workflows.studies import rare_events"): False,
+             ("workflows.campaigns.x", "def f():\n    from workflows.studies.calibration "
+              "import calibrate"): False,
+             ("workflows.reports.x", "from workflows.studies.rare_events import Study"): True,
+             ("workflows.cli.x", "from workflows.interfaces.umbridge_server import serve"): True,
+             ("workflows.studies.x", "from workflows.campaigns.columns import onsets"): True}
+    for (module, source), allowed in cases.items():
+        path = tmp_path / "x.py"
+        path.write_text(source + "\n")
+        assert (not upward(module, path)) == allowed, (module, source)
+
+
+def test_workflows_top_holds_no_more_than_eight_files():
+    """The rooms are where a newcomer looks: the top of ``workflows/`` keeps its
+    ``__init__`` and the old paths only."""
+    top = sorted(p.name for p in (ROOT / "workflows").glob("*.py"))
+    assert len(top) <= 8, top
+    assert {p.name for p in (ROOT / "workflows").iterdir()
+            if (p / "__init__.py").is_file()} == set(ROOMS)
 
 
 def test_the_walk_sees_every_package_and_would_catch_an_upward_import(tmp_path):
     assert {layer(m) for m, _ in modules()} == set(ALLOWED)
     sneaky = tmp_path / "x.py"
-    sneaky.write_text("def f():\n    from workflows.campaign import run\n")
-    assert imports(sneaky) == [(2, "workflows.campaign")]
+    sneaky.write_text("def f():\n    from workflows.campaigns.lifecycle import run\n")
+    assert imports(sneaky) == [(2, "workflows.campaigns.lifecycle")]
 
 
 def test_a_string_import_is_an_import(tmp_path):
     sneaky = tmp_path / "x.py"
     sneaky.write_text("from importlib import import_module\n"
-                      "TABLE = {'run': 'workflows.campaign'}\n"
+                      "TABLE = {'run': 'workflows.campaigns.lifecycle'}\n"
                       "def f(name):\n    return import_module(TABLE[name])\n")
-    assert (2, "workflows.campaign") in imports(sneaky)
+    assert (2, "workflows.campaigns.lifecycle") in imports(sneaky)
 
 
 def graph() -> dict[str, set[str]]:

@@ -34,3 +34,26 @@ def test_every_snippet_occurs_once_and_every_test_file_exists():
 def test_names_are_unique():
     names = [mu.name for mu in mutations()]
     assert len(names) == len(set(names))
+
+
+def test_every_keyword_selects_a_test_of_its_files():
+    """A ``-k`` word that matches no test function of the mutation's test files selects
+    nothing when the list runs (an error there, hours later): caught here, from the
+    files' own test names (each word of a plain ``-k`` expression)."""
+    import ast
+    import re
+
+    stale = []
+    for mu in mutations():
+        args = list(mu.tests)
+        if "-k" not in args:
+            continue
+        expression = args[args.index("-k") + 1]
+        files = [a.split("::")[0] for a in args if a.startswith("tests/")]
+        names = [n.name for f in files for n in ast.walk(ast.parse((ROOT / f).read_text()))
+                 if isinstance(n, ast.FunctionDef) and n.name.startswith("test_")]
+        alternatives = [[w for w in re.split(r"[\s()]+", part) if w and w not in ("and", "not")]
+                        for part in expression.split(" or ")]
+        if not any(all(w in n for w in words) for words in alternatives for n in names):
+            stale.append(f"{mu.name}: -k {expression!r} selects no test of {files}")
+    assert not stale, "\n".join(stale)

@@ -89,7 +89,7 @@ def test_duplicate_segment_names_are_refused():
 
 def test_a_lognormal_with_an_absurd_spread_is_one_line(tmp_path):
     """Issue 16: `std: 1e300` overflowed into a traceback."""
-    from tests.workflows.test_campaign import SECTION_11
+    from tests.workflows.test_lifecycle import SECTION_11
     config = tmp_path / "c.yaml"
     config.write_text(SECTION_11.replace("std: 2.45e5", "std: 1.0e+300"))
     r = lvstab("campaign", "run", str(config), "--out", str(tmp_path / "c"))

@@ -23,16 +23,10 @@ import numpy as np
 from scipy import stats
 
 from uq.design_points import component_design_points, distinct, search_design_points, system_form
+from uq.form import Form, form
 from uq.mixture import cross_entropy, mixture_importance_sampling
-from uq.rare_events import (
-    Estimate,
-    Form,
-    LimitState,
-    NotConverged,
-    form,
-    lognormal_interval,
-    subset_simulation,
-)
+from uq.rare_events import Estimate, LimitState, NotConverged, lognormal_interval
+from uq.simulation import subset_simulation
 
 COVERED_SHARE = 0.7  # a failure sample reaching this share of a design point's beta along
 # its direction is that point's region

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from uq.rare_events import Form, LimitState, NotConverged, form
+from uq.form import Form, form
+from uq.rare_events import LimitState, NotConverged
 
 MERGE_COSINE = 0.98  # two design points in directions closer than this are one
 

@@ -13,17 +13,10 @@ from scipy import stats
 
 from uq.automatic import auto
 from uq.design_points import MERGE_COSINE, search_design_points
+from uq.form import form, sorm
 from uq.mixture import cross_entropy, mixture_importance_sampling
-from uq.rare_events import (
-    Estimate,
-    LimitState,
-    NotConverged,
-    form,
-    importance_sampling,
-    monte_carlo,
-    sorm,
-    subset_simulation,
-)
+from uq.rare_events import Estimate, LimitState, NotConverged
+from uq.simulation import importance_sampling, monte_carlo, subset_simulation
 
 METHODS = ("form", "sorm", "is", "subset", "mc", "mixture-is", "cross-entropy", "auto")
 

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import special, stats
 
-from uq.rare_events import Estimate, LimitState, Weighted, lognormal_interval, weighted_sampling
+from uq.rare_events import Estimate, LimitState, lognormal_interval
+from uq.simulation import Weighted, weighted_sampling
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,7 @@ def _log_phi(u: np.ndarray) -> np.ndarray:
 
 def _sample_is(g: LimitState, mixture: Mixture, rng: np.random.Generator, *, budget: int,
                cov_target: float, batch: int) -> Weighted:
-    """Importance sampling from ``mixture`` (:func:`uq.rare_events.weighted_sampling`)."""
+    """Importance sampling from ``mixture`` (:func:`uq.simulation.weighted_sampling`)."""
     def draw(m: int) -> tuple[np.ndarray, np.ndarray]:
         u = mixture.sample(m, rng)
         return u, np.exp(_log_phi(u) - mixture.log_density(u))

@@ -35,6 +35,7 @@ from fem.flight.states import trajectories
 from fem.flight.trajectory import PressureProfile, Trajectories
 from fem.flight.variants import Variants, build_fleet
 from fem.stability import Bracket, critical_column, match_batch
+from lvstab.errors import LvstabError
 
 REL_STEP = 1e-4  # of each parameter's value
 DIRECTION_STEP = 1e-3  # of a stiffness field coefficient (standard normal)
@@ -71,7 +72,7 @@ def onset_gradients(solver, p: Parameters, traj: Trajectories, brackets: list[Br
     vehicle path moves by ``REL_STEP`` of its value, a field direction's coefficient
     by ``DIRECTION_STEP``; their moved vehicles are built again, each in its own basis.
     ``rate``: a fixed ``dsigma/dM`` in place of the branch's own (a censored onset's
-    continuation, :func:`fem.flight.onset.beyond_end`).
+    continuation, :func:`fem.flight.beyond_end.beyond_end`).
     """
     names = gradient_names(p)
     out = np.full((p.size, len(names)), np.nan)
@@ -163,3 +164,19 @@ def _moved_variants(variants: Variants, names: tuple[str, ...], steps: list, n: 
                 logs.append(log + shift)
     return Variants({k: np.concatenate(v) for k, v in values.items()}, variants.scaled,
                     None if log is None else np.concatenate(logs), variants.directions)
+
+
+def gradients_or_nan(solver, p: Parameters, traj: Trajectories,
+                     brackets: list[Bracket], onset: np.ndarray, **kwargs) -> np.ndarray:
+    """:func:`fem.flight.gradient.onset_gradients`, sample by sample if the batch fails
+    (a moved sample's trajectory that cannot be integrated): NaN for those that fail."""
+    try:
+        return onset_gradients(solver, p, traj, brackets, onset, **kwargs)
+    except LvstabError:
+        out = np.full((p.size, len(gradient_names(p))), np.nan)
+        for b in brackets:
+            try:
+                out[b.row] = onset_gradients(solver, p, traj, [b], onset, **kwargs)[b.row]
+            except LvstabError:
+                pass  # undefined: NaN, as documented
+        return out

@@ -14,8 +14,9 @@ from fem.flight.margins import (
     bending_ratio,
     trajectory_margins,
 )
-from fem.flight.onset import MODES, Solver, onset_mach
+from fem.flight.onset import onset_mach
 from fem.flight.parameters import Parameters
+from fem.flight.solver import MODES, Solver
 from fem.flight.states import trajectories
 from fem.flight.variants import Variants
 from fem.flight.vehicle import Vehicle

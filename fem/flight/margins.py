@@ -373,7 +373,7 @@ def rigid_pair(values: np.ndarray, parts: LoopParts) -> np.ndarray:
 def trajectory_margins(solver, params, mach: np.ndarray, *,
                        frequency_factors: np.ndarray | None = None) -> TrajectoryMargins:
     """The margins of every sample of ``params`` (resolved; a
-    :class:`fem.flight.onset.Solver` with the loop) at the Mach numbers ``mach``
+    :class:`fem.flight.solver.Solver` with the loop) at the Mach numbers ``mach``
     (`n_samples x n_mach`, each row within the sample's trajectory)."""
     from fem.feedback import closed_loop
     from fem.flight.states import trajectories

@@ -17,8 +17,9 @@ from fem.assembly import DTYPE, Loads, Properties, element_matrices, element_sys
 from fem.eigen import eigenvalues
 from fem.flight.coefficients import TABLE, damping_frequency
 from fem.flight.model_form import PRESET_NAMES, VELOCITY_TERMS
-from fem.flight.onset import Onset, Solver, onset_mach
+from fem.flight.onset import Onset, onset_mach
 from fem.flight.parameters import Parameters
+from fem.flight.solver import Solver
 from fem.flight.states import flight_system, mass_ahead, trajectories
 from fem.flight.trajectory import PressureProfile, constant_pressure
 from fem.flight.vehicle import Vehicle

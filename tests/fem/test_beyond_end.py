@@ -5,8 +5,11 @@ leave without a direction."""
 import numpy as np
 import pytest
 
-from fem.flight.onset import BEYOND_RATE, RIGID_SIGMA_TOL, Solver, onset_mach
+from fem.flight.beyond_end import BEYOND_RATE
+from fem.flight.march import RIGID_SIGMA_TOL
+from fem.flight.onset import onset_mach
 from fem.flight.parameters import Parameters
+from fem.flight.solver import Solver
 from fem.flight.spec import default_controlled_spec
 from fem.flight.states import trajectories
 from fem.flight.variants import Variants, build_fleet

@@ -4,8 +4,9 @@
 import numpy as np
 import pytest
 
-from fem.flight.onset import Solver, onset_mach
+from fem.flight.onset import onset_mach
 from fem.flight.parameters import Parameters
+from fem.flight.solver import Solver
 from fem.flight.states import trajectories
 from fem.flight.vehicle import default_vehicle
 from fem.stability import track
@@ -116,9 +117,10 @@ def test_a_coalescence_flutter_is_the_lower_modes_branch():
     The flutter is branch 1's (the lower of the coalesced modes, as the onset reports
     it), its bracket is the step into the coalescence, and mode 2 gets no onset of its
     own from it."""
-    from fem.flight.onset import _March
+    from fem.flight.branch_onsets import record_branches
+    from fem.flight.march import March
 
-    march = _March.__new__(_March)
+    march = March.__new__(March)
     march.rigid = np.zeros((1, 4), dtype=bool)
     march.mode = np.array([[1, 1, 2, 2]])
     march.omega1 = np.array([10.0])
@@ -127,7 +129,7 @@ def test_a_coalescence_flutter_is_the_lower_modes_branch():
     ordered = np.array([[[-0.1 + 10j, -0.1 - 10j, -0.1 + 20j, -0.1 - 20j],
                          [-0.1 + 14j, -0.1 - 14j, -0.1 + 16j, -0.1 - 16j],
                          [-0.5 + 15j, -0.5 - 15j, 0.5 + 15j, 0.5 - 15j]]])
-    march._record_branches(np.array([0]), 0, ordered, ordered[:, 0])
+    record_branches(march, np.array([0]), 0, ordered, ordered[:, 0])
     found = march.branch_brackets[0]
     assert set(found) == {1}
     b = found[1]

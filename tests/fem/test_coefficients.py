@@ -16,9 +16,9 @@ from fem.flight.coefficients import (
     default_scalars,
     field_stiffness,
 )
-from fem.flight.onset import Solver
 from fem.flight.parameters import Parameters
 from fem.flight.reduced import ReducedFlight
+from fem.flight.solver import Solver
 from fem.flight.states import flight_system, trajectories, vehicle_summary
 from fem.flight.vehicle import default_vehicle
 

@@ -10,8 +10,8 @@ from fem.feedback import closed_loop
 from fem.flight.margin_studies import slope_nodes
 from fem.flight.margins import gain_margins, mode_terms, residues, state_margins
 from fem.flight.model_form import PRESET_NAMES
-from fem.flight.onset import Solver
 from fem.flight.parameters import Parameters
+from fem.flight.solver import Solver
 from fem.flight.states import trajectories
 from fem.flight.variants import with_values
 from fem.flight.vehicle import load_vehicle

@@ -196,7 +196,7 @@ def test_a_trim_angle_on_a_gravity_turn_is_refused_not_combined():
                                          "gravity_turn is not modelled"):
         flying(gravity=True, trajectory="gravity_turn", alpha0_deg=2.0)
     from lvstab.schema import validate
-    from workflows.config import CampaignConfig
+    from workflows.campaigns.config import CampaignConfig
 
     turn = flying(gravity=True, trajectory="gravity_turn").spec.model_dump(mode="json")
     config = validate(CampaignConfig, {"parameters": {"flight/alpha0_deg": {

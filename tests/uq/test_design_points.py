@@ -7,7 +7,8 @@ import pytest
 from scipy import stats
 
 from uq.design_points import component_design_points, distinct, search_design_points, system_form
-from uq.rare_events import LimitState, form
+from uq.form import form
+from uq.rare_events import LimitState
 
 S2 = np.sqrt(2.0)
 

@@ -8,7 +8,8 @@ from scipy import stats
 from tests.uq.test_design_points import four_branch, four_branch_components
 from uq.design_points import component_design_points
 from uq.mixture import Mixture, cross_entropy, kish, mixture_importance_sampling
-from uq.rare_events import LimitState, importance_sampling, lognormal_interval, subset_simulation
+from uq.rare_events import LimitState, lognormal_interval
+from uq.simulation import importance_sampling, subset_simulation
 
 
 def test_lognormal_interval_is_the_normal_one_at_small_cov_and_positive_at_large():

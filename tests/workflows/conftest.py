@@ -2,7 +2,7 @@
 
 import pytest
 
-from workflows.cluster import local_cluster
+from workflows.campaigns.cluster import local_cluster
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The plain batch API, ``lvstab.evaluate`` (workflows.api): the campaigns' task on
+"""The plain batch API, ``lvstab.evaluate`` (workflows.campaigns.api): the campaigns' task on
 rows given by a script, with refusals that name the field."""
 
 import re

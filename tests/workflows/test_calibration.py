@@ -1,4 +1,4 @@
-"""Learning the stiffness from a modal test (workflows.calibration): the conjugate case on
+"""Learning the stiffness from a modal test (workflows.studies.calibration): the conjugate case on
 the finite element article, recovery of a moved segment over 40 synthetic tests,
 identifiability, the sampler against reweighting, the pre-test library and the
 posterior campaign, and the refusals."""
@@ -14,10 +14,16 @@ from fem.flight.vehicle import default_vehicle
 from lvstab.schema import validate
 from tests.workflows.test_cli_control import refused
 from uq.bayes import reweight
-from workflows.calibration import Likelihood, StiffnessMap, calibrate, library, stiffness_inputs
-from workflows.config import CampaignConfig
-from workflows.directory import resolve_vehicle
-from workflows.modal_test import ModalTest, build_article, synthetic_test
+from workflows.campaigns.config import CampaignConfig
+from workflows.campaigns.directory import resolve_vehicle
+from workflows.campaigns.modal_test import ModalTest, build_article, synthetic_test
+from workflows.studies.calibration import (
+    Likelihood,
+    StiffnessMap,
+    calibrate,
+    library,
+    stiffness_inputs,
+)
 
 pytestmark = pytest.mark.xdist_group("calibration")
 
@@ -88,7 +94,7 @@ def test_pairing_by_mac_reports_what_is_ambiguous():
     """Measured shapes of modes 1 and 2 pair with model modes 1 and 2 (MAC near 1); the
     same measurement numbered the other way round is reported ambiguous (low MAC, best
     MAC on the other mode), not hidden."""
-    from workflows.calibration import pairing
+    from workflows.studies.calibration import pairing
 
     config = campaign({"stiffness_scale": {"dist": "normal", "mean": 1.0, "std": 0.05}})
     stations = [0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0]
@@ -200,7 +206,7 @@ def prior_campaign(tmp_path_factory, cluster):
     """A finished 16-sample campaign over both stages' E/rho and the chamber pressure."""
     from distributed import Client
 
-    from workflows.campaign import create, execute
+    from workflows.campaigns.lifecycle import create, execute
 
     params = {**STAGES, "chamber_pressure": {"dist": "normal", "mean": 7e6, "std": 2.45e5}}
     config = campaign(params)
@@ -218,8 +224,8 @@ def test_the_sampler_agrees_with_reweighting_and_its_posterior_campaign_is_repor
     P(onset < M_req) beside the prior campaign's (each the plain count of its runs)."""
     from distributed import Client
 
-    from workflows.calibration_report import calibration_section
-    from workflows.campaign import create, execute
+    from workflows.campaigns.lifecycle import create, execute
+    from workflows.reports.calibration_report import calibration_section
 
     _, stiffness, article, x, f = stages
     config = prior_campaign.config
@@ -285,7 +291,7 @@ def test_the_library_ranks_samples_and_reweights_only_when_the_weights_allow(pri
 def test_a_campaign_samples_a_posterior(tmp_path):
     """``design: {method: posterior}``: the stiffness inputs are rows of the posterior file,
     the others drawn from their prior; the manifest records the file's hash."""
-    from workflows.campaign import create
+    from workflows.campaigns.lifecycle import create
 
     frame = pd.DataFrame({"segments/stage 1/E_over_rho": np.linspace(1.05, 1.1, 50),
                           "segments/stage 2/E_over_rho": np.linspace(0.95, 1.0, 50)})
@@ -364,9 +370,9 @@ def test_the_report_of_a_posterior_campaign_shows_prior_and_posterior(tmp_path):
     """Prior campaign, calibration with it as the library, posterior campaign, report: the
     page's modal-test section, every number on it the summary's."""
     from tests.workflows.test_report import parse, shown, value_at
-    from workflows.campaign import create, execute
-    from workflows.cluster import dask_client
-    from workflows.report import build
+    from workflows.campaigns.cluster import dask_client
+    from workflows.campaigns.lifecycle import create, execute
+    from workflows.reports.campaign_report import build
 
     params = {**STAGES, "chamber_pressure": {"dist": "normal", "mean": 7e6, "std": 2.45e5}}
     prior = campaign(params, design={"method": "lhs", "samples": 64, "seed": 5})
@@ -399,7 +405,7 @@ def test_a_sample_without_a_vehicle_records_no_test_frequencies():
     test-article frequencies are NaN, the other samples' their own article's."""
     from fem.flight.modal_survey import Article
     from fem.flight.parameters import Parameters
-    from workflows.evaluate import test_frequencies
+    from workflows.campaigns.evaluate import test_frequencies
 
     v = default_vehicle()
     f = test_frequencies(v, Parameters(stiffness_scale=np.array([1.0, -1.0, 1.1])),

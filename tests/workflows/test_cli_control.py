@@ -141,9 +141,9 @@ def test_a_chunk_of_a_controlled_campaign_records_its_margins():
     from fem.flight.spec import default_controlled_spec
     from fem.flight.variants import with_values
     from fem.flight.vehicle import Vehicle
-    from workflows.campaign import margin_probabilities
-    from workflows.columns import CONTROL_COLUMNS
-    from workflows.evaluate import evaluate_chunk
+    from workflows.campaigns.columns import CONTROL_COLUMNS
+    from workflows.campaigns.evaluate import evaluate_chunk
+    from workflows.campaigns.lifecycle import margin_probabilities
 
     spec = default_controlled_spec()
     samples = pd.DataFrame({"sample": np.arange(3), "stiffness_scale": [1.0, 0.95, 1.05],
@@ -184,7 +184,7 @@ def test_form_on_a_margin_finds_the_vehicle_on_its_requirement(tmp_path):
     within 0.01 deg, the margins' own bisection being far finer), reached by a slower
     actuator."""
     from fem.flight.spec import default_controlled_spec
-    from workflows.evaluate import evaluate_chunk
+    from workflows.campaigns.evaluate import evaluate_chunk
 
     config = tmp_path / "controlled.yaml"
     config.write_text(CONTROLLED_CAMPAIGN)
@@ -250,7 +250,7 @@ def test_the_report_of_a_controlled_campaign(tmp_path):
 def test_the_flight_control_page_renders_every_key_it_names():
     """The template against a summary of the shape ``build_control`` writes (every key
     it names must exist: the renderer is strict), each number shown by the shared rule."""
-    from workflows.report_page import render
+    from workflows.reports.page import render
 
     event = {"failures": 3, "n": 40, "p": 0.075, "ci95": [0.0157, 0.2039]}
     s = {"inputs": {"vehicle": "v", "design": "lhs", "samples": 40, "seed": 1,
@@ -274,9 +274,9 @@ def test_the_union_of_events_fails_where_any_of_them_does():
     """``--event``: the union's ``g`` is the least of the events' from one FE call per
     row, so it fails exactly where the onset is below ``m_req`` or a margin below its
     requirement (the lower gain margin: above), as the result columns say directly."""
-    from workflows.api import evaluate
-    from workflows.config import load_campaign
-    from workflows.rare_events import (
+    from workflows.campaigns.api import evaluate
+    from workflows.campaigns.config import load_campaign
+    from workflows.studies.rare_events import (
         FiniteElementOnsets,
         event_values,
         parse_events,
@@ -335,7 +335,7 @@ def test_form_on_each_event_and_the_system(tmp_path):
     s = r["system"]
     assert max(p) * (1 - 1e-9) <= s["p_failure"] <= sum(p) * (1 + 1e-9)
     assert s["bounds"][0] * (1 - 1e-9) <= s["p_failure"] <= s["bounds"][1] * (1 + 1e-9)
-    from workflows.api import evaluate
+    from workflows.campaigns.api import evaluate
 
     x = margin["design_point"]
     row = evaluate(pd.DataFrame({k: [v] for k, v in x.items()}), campaign=str(config),

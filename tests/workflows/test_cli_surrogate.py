@@ -164,7 +164,7 @@ def test_train_with_a_separate_test_campaign(campaign, tmp_path):
 @pytest.mark.slow  # the report itself is built in test_report and by the demo
 def test_report_command(campaign, model):
     """The command's options reach the report (the rare events left out here: they are
-    the library report's and the demo's, tests/workflows/test_report.py)."""
+    the library report's and the demo's, tests/workflows/test_campaign_report.py)."""
     stale = campaign / "report" / "importance.png"  # as an earlier report leaves it
     stale.parent.mkdir(exist_ok=True)
     stale.write_bytes(b"\x89PNG")

@@ -173,8 +173,8 @@ def test_burnout_agrees_in_the_library_the_sweep_and_the_campaign_task():
     from fem.flight.spec import default_vehicle_spec
     from fem.flight.trajectory import Trajectories
     from fem.flight.vehicle import default_vehicle
-    from workflows.config import default_campaign
-    from workflows.evaluate import evaluate_chunk
+    from workflows.campaigns.config import default_campaign
+    from workflows.campaigns.evaluate import evaluate_chunk
 
     x = {"nose_drag_scale": 1.1, "friction_scale": 0.9, "chamber_pressure": 7.3e6}
     library = Trajectories(default_vehicle(), **x).burnout_mach[0]

@@ -8,7 +8,7 @@ import urllib.request
 import pytest
 
 from tests.workflows.test_cli import lvstab
-from workflows.cluster import local_cluster, max_workers
+from workflows.campaigns.cluster import local_cluster, max_workers
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +80,7 @@ def test_cluster_options_bad_input(args, message, tmp_path):
 
 def test_security_file_is_checked(tmp_path):
     from lvstab.errors import InputError
-    from workflows.cluster import load_security
+    from workflows.campaigns.cluster import load_security
 
     bad = tmp_path / "sec.yaml"
     bad.write_text("tls_ca_file: ca.pem\nverify: false\n")

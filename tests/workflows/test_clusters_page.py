@@ -12,9 +12,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from tests.workflows.test_campaign import SECTION_11, sorted_results
 from tests.workflows.test_cli import lvstab
-from workflows.campaign import create, execute
+from tests.workflows.test_lifecycle import SECTION_11, sorted_results
+from workflows.campaigns.lifecycle import create, execute
 
 ROOT = Path(__file__).parents[2]
 
@@ -57,7 +57,7 @@ def test_the_scheduler_file_recipe_runs_a_campaign(tmp_path, cluster):
             p.wait(timeout=60)
     from distributed import Client
 
-    from workflows.config import CampaignConfig
+    from workflows.campaigns.config import CampaignConfig
     with Client(cluster) as c:
         execute(create(CampaignConfig.model_validate(data), tmp_path / "local"), c,
                         progress=False)

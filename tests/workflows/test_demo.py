@@ -30,7 +30,7 @@ def test_demo_runs_the_main_job_end_to_end(tmp_path):
                              f"[{r['p_failure_surrogate_ci'][0]:.4f}, "
                              f"{r['p_failure_surrogate_ci'][1]:.4f}]")
     # a part newer than the report (a resumed or repaired campaign): written again
-    from workflows.demo import _done
+    from workflows.reports.demo import _done
 
     page = out_dir / "report" / "index.html"
     assert _done(out_dir, page)

@@ -12,9 +12,9 @@ import pytest
 
 from lvstab.errors import StorageError
 from lvstab.storage import directory_lock
-from tests.workflows.test_campaign import ROOT, security_file, small, sorted_results
 from tests.workflows.test_cli import lvstab
-from workflows.campaign import create, execute, open_campaign, resume
+from tests.workflows.test_lifecycle import ROOT, security_file, small, sorted_results
+from workflows.campaigns.lifecycle import create, execute, open_campaign, resume
 
 # Its module-scoped fixtures are built once: every test of the module on one xdist worker.
 pytestmark = pytest.mark.xdist_group("integrity")
@@ -195,7 +195,7 @@ def add_a_comment(path):
 def test_a_changed_input_file_is_reported_by_status(name, damage, undamaged, tmp_path):
     """Every input beside the parts is checked by its digest: one changed byte, even one
     that changes no value, makes the campaign unhealthy and is named (exit code 1)."""
-    from workflows.manifest import status
+    from workflows.campaigns.manifest import status
 
     out = copy(undamaged, tmp_path)
     assert status(out).healthy
@@ -256,7 +256,7 @@ def test_a_torn_record_counts_as_unverified_and_noting_a_part_leaves_the_manifes
     """A writer killed while appending leaves a torn last line: that part is not
     verified and resume recomputes it. Noting a part appends one line and does not
     rewrite the manifest (its cost does not grow with the campaign)."""
-    from workflows.manifest import record_part
+    from workflows.campaigns.manifest import record_part
 
     out = copy(undamaged, tmp_path)
     log = out / "results" / "records.jsonl"

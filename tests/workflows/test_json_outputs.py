@@ -80,21 +80,30 @@ def files(tmp_path_factory) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="module")
-def censored(files) -> Path:
+def remote(cluster, tmp_path_factory) -> list[str]:
+    """``--scheduler`` and ``--security`` of the module's cluster: the commands run on it
+    (a local cluster's own start, seconds each, is tested in test_lifecycle)."""
+    from tests.workflows.test_lifecycle import security_file
+
+    return ["--scheduler", cluster.scheduler_address,
+            "--security", str(security_file(cluster, tmp_path_factory.mktemp("tls")))]
+
+
+@pytest.fixture(scope="module")
+def censored(files, remote) -> Path:
     """A finished campaign whose every run is censored (its sweep ends at Mach 0.9)."""
     out = files["root"] / "censored"
-    r = lvstab("campaign", "run", str(files["censored"]), "--out", str(out), "--workers",
-               "1", "--no-progress", "--json")
+    r = lvstab("campaign", "run", str(files["censored"]), "--out", str(out), *remote,
+               "--no-progress", "--json")
     assert r.returncode == 0, r.stderr
     return out
 
 
-def test_a_campaign_whose_every_run_is_censored(censored):
+def test_a_campaign_whose_every_run_is_censored(censored, remote):
     """``campaign run``, ``resume`` and ``summary`` with ``--json``: the onset mean and its
     interval do not exist and are null; the text says why, with the share."""
     summary = lvstab("campaign", "summary", str(censored), "--json")
-    resumed = lvstab("campaign", "resume", str(censored), "--workers", "1", "--no-progress",
-                     "--json")
+    resumed = lvstab("campaign", "resume", str(censored), *remote, "--no-progress", "--json")
     for r in (summary, resumed):
         assert r.returncode == 0, r.stderr
         s = loads_strict(r.stdout)
@@ -107,19 +116,21 @@ def test_a_campaign_whose_every_run_is_censored(censored):
             "(16 of 16 censored, share 1.000)") in text
 
 
-@pytest.mark.parametrize("method, budget", [("form", 50), ("sorm", 100), ("is", 60),
-                                            ("subset", 150), ("mc", 40), ("auto", 400)])
-def test_every_reliability_method_prints_strict_json(files, method, budget):
+@pytest.mark.parametrize("method, budget", [("form", 50), ("sorm", 100), ("is", 40),
+                                            ("subset", 60), ("mc", 24), ("auto", 300)])
+def test_every_reliability_method_prints_strict_json(files, remote, method, budget):
     """Each ``--method`` with ``--json`` on a two-input FE case (eight reduced modes, a
     small budget): a document the strict parser reads, with the documented keys."""
     r = lvstab("reliability", str(files["two"]), "--method", method, "--budget", str(budget),
-               "--workers", "1", "--json")
+               *remote, "--json")
     assert r.returncode == 0, r.stderr
     data = loads_strict(r.stdout)
     documented = ("method", "p_failure", "ci", "cov", "beta", "design_point", "importance",
                   "n_fe", "n_surrogate", "m_req", "details")  # docs/architecture.md
     assert set(documented) <= set(data), set(documented) - set(data)
-    assert data["method"] == method and 0 < data["n_fe"] <= budget
+    assert data["method"] == method and data["n_fe"] > 0
+    if method != "auto":  # auto keeps "about" its budget (docs/reliability.md): its
+        assert data["n_fe"] <= budget  # check's least level is 200 samples (issue 40)
     assert 0.0 <= data["p_failure"] <= 1.0
 
 

@@ -1,4 +1,4 @@
-"""Rare-event methods wired to the FE model (workflows.rare_events) and the
+"""Rare-event methods wired to the FE model (workflows.studies.rare_events) and the
 ``lvstab reliability`` command. The methods themselves are checked against exact
 answers and OpenTURNS in tests/uq/test_rare_events.py; here: the limit state is the
 FE onset, its gradient reaches standard normal space correctly through a
@@ -15,10 +15,10 @@ from fem.flight.parameters import Parameters
 from fem.flight.vehicle import default_vehicle
 from lvstab.schema import validate
 from tests.workflows.test_cli import lvstab
-from uq.rare_events import form
-from workflows.cluster import local_cluster
-from workflows.config import CampaignConfig
-from workflows.rare_events import FiniteElementOnsets, _margin, fe_limit_state, reliability
+from uq.form import form
+from workflows.campaigns.cluster import local_cluster
+from workflows.campaigns.config import CampaignConfig
+from workflows.studies.rare_events import FiniteElementOnsets, _margin, fe_limit_state, reliability
 
 TWO = """\
 vehicle: default
@@ -195,7 +195,7 @@ def test_each_branch_limit_state_is_its_own_onset(config, client):
     gradients' batch round-off), here at a point where branch 1 is the onset and branch
     2 never goes unstable (censored: its continuation past the sweep's end, above it,
     with that continuation's gradient)."""
-    from workflows.rare_events import branch_limit_states
+    from workflows.studies.rare_events import branch_limit_states
 
     onsets = FiniteElementOnsets(config, client, branches=2)
     g1, g2 = branch_limit_states(onsets, config.m_req)
@@ -237,7 +237,7 @@ def test_a_second_branch_has_its_own_design_point(client):
     the origin already."""
     soft = validate(CampaignConfig, yaml.safe_load(SOFT))
     onsets = FiniteElementOnsets(soft, client, branches=2)
-    from workflows.rare_events import branch_limit_states
+    from workflows.studies.rare_events import branch_limit_states
 
     g1, g2 = branch_limit_states(onsets, soft.m_req)
     f = form(g2, tol=1e-5)
@@ -280,7 +280,7 @@ def test_a_censored_branch_is_continued_too():
     censored onset past the sweep's end with that continuation's gradient, so FORM on
     the gyro's branch (4) has a direction at the origin, toward the gyro moving aft."""
     from benchmarks.two_region import config as two_region
-    from workflows.rare_events import branch_limit_states
+    from workflows.studies.rare_events import branch_limit_states
 
     config, base = two_region()
     onsets = FiniteElementOnsets(config, None, base=base, branches=4)

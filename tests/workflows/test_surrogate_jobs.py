@@ -1,4 +1,4 @@
-"""The surrogate's jobs on campaign directories (workflows.surrogate_jobs), at the
+"""The surrogate's jobs on campaign directories (workflows.studies.surrogate_jobs), at the
 library level: reproducible training, FE verification runs stored as campaigns,
 the plain estimate, refusals. The commands over them: test_cli_surrogate.py."""
 
@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from lvstab.errors import InputError
-from tests.workflows.test_campaign import small
-from workflows.campaign import create, execute, open_campaign, summary
-from workflows.cluster import local_cluster
-from workflows.surrogate_jobs import (
+from tests.workflows.test_lifecycle import small
+from workflows.campaigns.cluster import local_cluster
+from workflows.campaigns.lifecycle import create, execute, open_campaign, summary
+from workflows.studies.surrogate_jobs import (
     all_results,
     fe_onsets,
     plain_estimate,

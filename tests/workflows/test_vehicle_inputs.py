@@ -19,7 +19,12 @@ from fem.flight.vehicle import default_vehicle
 from lvstab.errors import InputError
 from lvstab.schema import validate
 from tests.workflows.refusals import assert_refused
-from workflows.config import CampaignConfig, StiffnessField, default_campaign, stiffness_expansion
+from workflows.campaigns.config import (
+    CampaignConfig,
+    StiffnessField,
+    default_campaign,
+    stiffness_expansion,
+)
 
 ROOT = Path(__file__).parents[2]
 STAGE = "segments/stage 1/E_over_rho"
@@ -62,7 +67,7 @@ def test_paths_scale_and_fields_round_trip_and_old_configs_keep_their_form():
     assert eight.field.terms == kl.terms == 8 and kl.retained_share < 0.95
     # a field stored before the quadrature key: read as the centres it was expanded on,
     # hashed as it was; a new file gets the element integrals
-    from workflows.config import stored_form
+    from workflows.campaigns.config import stored_form
 
     legacy = yaml.safe_load(CAMPAIGN)
     old_field = validate(CampaignConfig, stored_form(legacy))
@@ -149,7 +154,7 @@ def test_a_short_correlation_shrinks_the_onset_variance_as_the_theory_says():
 def campaign(cluster, tmp_path_factory):
     from distributed import Client
 
-    from workflows.campaign import create, execute
+    from workflows.campaigns.lifecycle import create, execute
 
     out = tmp_path_factory.mktemp("vi") / "campaign"
     with Client(cluster) as c:
@@ -189,7 +194,7 @@ def test_a_campaign_of_a_field_alone_runs(cluster, tmp_path):
     sample's onset is its own field's, analysed alone."""
     from distributed import Client
 
-    from workflows.campaign import create, execute
+    from workflows.campaigns.lifecycle import create, execute
 
     data = {"fields": {"stiffness": {"std": 0.05, "correlation_length": 20.0}},
             "design": {"method": "lhs", "samples": 6, "seed": 5}}
@@ -208,7 +213,7 @@ def test_a_campaign_of_a_field_alone_runs(cluster, tmp_path):
 def test_the_campaign_resumes_to_the_same_results(campaign, tmp_path):
     import shutil
 
-    from workflows.campaign import open_campaign, resume
+    from workflows.campaigns.lifecycle import open_campaign, resume
 
     before = campaign.results().sort_values("sample").reset_index(drop=True)
     copy = tmp_path / "copy"
@@ -223,8 +228,8 @@ def test_the_campaign_resumes_to_the_same_results(campaign, tmp_path):
 def test_the_report_shows_the_field_and_its_sensitivity(campaign, tmp_path):
     import shutil
 
-    from workflows.cluster import dask_client
-    from workflows.report import build
+    from workflows.campaigns.cluster import dask_client
+    from workflows.reports.campaign_report import build
 
     copy = tmp_path / "report"
     shutil.copytree(campaign.path, copy)

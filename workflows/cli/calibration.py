@@ -57,9 +57,9 @@ def register(sub) -> None:
 
 
 def calibrate(args: argparse.Namespace) -> int:
-    from workflows.calibration import calibrate as run
-    from workflows.calibration import library
-    from workflows.modal_test import load_modal_test
+    from workflows.campaigns.modal_test import load_modal_test
+    from workflows.studies.calibration import calibrate as run
+    from workflows.studies.calibration import library
 
     test, test_base = load_modal_test(args.test)
     if args.campaign is None and args.library is not None:
@@ -81,8 +81,8 @@ def calibrate(args: argparse.Namespace) -> int:
 
         raise InputError("--out: expected a new directory for posterior.parquet and "
                          "calibration.json")
-    from workflows.config import load_campaign
-    from workflows.directory import resolve_vehicle
+    from workflows.campaigns.config import load_campaign
+    from workflows.campaigns.directory import resolve_vehicle
 
     config, base = load_campaign(args.campaign)
     vehicle = resolve_vehicle(config, base)
@@ -113,7 +113,7 @@ def modal_test(args: argparse.Namespace) -> None:
     from lvstab.errors import InputError
     from lvstab.schema import dump_yaml
     from lvstab.storage import atomic_path
-    from workflows.modal_test import propellant_load, synthetic_test
+    from workflows.campaigns.modal_test import propellant_load, synthetic_test
 
     vehicle, params = vehicle_and_params(args)
     scale = float(params.stiffness_scale) if np.ndim(params.stiffness_scale) == 0 else 1.0

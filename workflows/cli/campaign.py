@@ -43,8 +43,8 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> None:
-    from workflows.campaign import run as run_campaign
-    from workflows.config import load_campaign, with_overrides
+    from workflows.campaigns.config import load_campaign, with_overrides
+    from workflows.campaigns.lifecycle import run as run_campaign
 
     config, base = load_campaign(args.config)
     config = with_overrides(config, samples=args.samples, seed=args.seed, chunk=args.chunk,
@@ -55,14 +55,14 @@ def run(args: argparse.Namespace) -> None:
 
 
 def resume(args: argparse.Namespace) -> None:
-    from workflows.campaign import resume as resume_campaign
+    from workflows.campaigns.lifecycle import resume as resume_campaign
 
     campaign = resume_campaign(args.dir, progress=not args.no_progress, **cluster_kwargs(args))
     _report(campaign.path, args.json)
 
 
 def _report(path, as_json: bool) -> None:
-    from workflows.campaign import summary as campaign_summary
+    from workflows.campaigns.lifecycle import summary as campaign_summary
 
     result = campaign_summary(path).as_dict()
     print_json(result) if as_json else print(format_summary(result, path))
@@ -123,7 +123,7 @@ def format_summary(s: dict, path=None) -> str:
 
 def status(args: argparse.Namespace) -> int:
     """Exit code 1 when a part is damaged or an input changed."""
-    from workflows.manifest import status as campaign_status
+    from workflows.campaigns.manifest import status as campaign_status
 
     s = campaign_status(args.dir)
     if args.json:

@@ -62,7 +62,7 @@ def margins(args: argparse.Namespace) -> None:
         from pathlib import Path
 
         from fem.flight.margin_studies import loop_response
-        from workflows.plots import margins_plot, nichols_bode, placement_plot
+        from workflows.reports.plots import margins_plot, nichols_bode, placement_plot
 
         path = Path(args.plot)
         margins_plot(result, path, title=vehicle.spec.name)

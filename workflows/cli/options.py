@@ -137,7 +137,8 @@ def cluster_options(p: argparse.ArgumentParser, *, dashboard: bool = False,
 
 
 def cluster_kwargs(args: argparse.Namespace) -> dict:
-    """The cluster options as keyword arguments of :func:`workflows.cluster.dask_client`."""
+    """The cluster options as keyword arguments of
+    :func:`workflows.campaigns.cluster.dask_client`."""
     out = {"workers": getattr(args, "workers", 2), "scheduler": args.scheduler,
            "security": args.security, "scheduler_file": args.scheduler_file}
     if hasattr(args, "dashboard"):

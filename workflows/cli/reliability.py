@@ -8,7 +8,7 @@ from pathlib import Path
 from workflows.cli.options import bounded, cluster_kwargs, cluster_options, json_option, print_json
 
 EXIT_NOT_CONVERGED = 1
-METHODS = ("auto", "form", "sorm", "is", "subset", "mc")  # workflows.rare_events.METHODS
+METHODS = ("auto", "form", "sorm", "is", "subset", "mc")  # workflows.studies.rare_events.METHODS
 
 
 def register(sub) -> None:
@@ -50,11 +50,11 @@ def register(sub) -> None:
 
 def _source(args: argparse.Namespace):
     """The config, its base directory, the vehicle spec and the surrogate (or None)."""
-    from workflows.config import load_campaign
+    from workflows.campaigns.config import load_campaign
 
     source = Path(args.source) if args.source else None
     if source is not None and source.is_dir():
-        from workflows.directory import open_campaign
+        from workflows.campaigns.directory import open_campaign
 
         campaign = open_campaign(source)
         model = None
@@ -63,7 +63,7 @@ def _source(args: argparse.Namespace):
 
             model = OnsetSurrogate.load(source / "surrogate")
         return campaign.config, source, campaign.vehicle, model
-    from workflows.directory import resolve_vehicle
+    from workflows.campaigns.directory import resolve_vehicle
 
     config, base = load_campaign(args.source)
     vehicle = resolve_vehicle(config, base)
@@ -72,9 +72,9 @@ def _source(args: argparse.Namespace):
 
 def reliability(args: argparse.Namespace) -> int:
     from uq.rare_events import NotConverged
-    from workflows.cluster import dask_client
-    from workflows.rare_events import BUDGET, check_options, check_request, parse_events
-    from workflows.rare_events import reliability as estimate
+    from workflows.campaigns.cluster import dask_client
+    from workflows.studies.rare_events import BUDGET, check_options, check_request, parse_events
+    from workflows.studies.rare_events import reliability as estimate
 
     config, base, vehicle, model = _source(args)
     m_req = config.m_req if args.m_req is None else args.m_req

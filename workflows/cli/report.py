@@ -34,8 +34,8 @@ def register(sub) -> None:
 
 
 def report(args: argparse.Namespace) -> None:
-    from workflows.cluster import dask_client
-    from workflows.report import build
+    from workflows.campaigns.cluster import dask_client
+    from workflows.reports.campaign_report import build
 
     with dask_client(**cluster_kwargs(args)) as client:
         page = build(args.dir, client, n_surrogate=args.samples, max_verify=args.verify,
@@ -45,7 +45,7 @@ def report(args: argparse.Namespace) -> None:
 
 def demo(args: argparse.Namespace) -> None:
     """Progress on standard error, the headline (or the JSON) on standard output."""
-    from workflows.demo import run_demo
+    from workflows.reports.demo import run_demo
 
     result = run_demo(args.out, samples=args.samples, workers=args.workers,
                       log=lambda line: print(line, file=sys.stderr, flush=True))

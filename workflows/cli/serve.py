@@ -26,10 +26,10 @@ def register(sub) -> None:
 def serve(args: argparse.Namespace) -> int:
     from contextlib import nullcontext
 
-    from workflows.cluster import check_cluster, dask_client
-    from workflows.config import load_campaign
-    from workflows.directory import resolve_vehicle
-    from workflows.serve import serve as run
+    from workflows.campaigns.cluster import check_cluster, dask_client
+    from workflows.campaigns.config import load_campaign
+    from workflows.campaigns.directory import resolve_vehicle
+    from workflows.interfaces.umbridge_server import serve as run
 
     config, base = load_campaign(args.config)
     config = config.bound(resolve_vehicle(config, base))  # bad input: exit 2 here

@@ -62,7 +62,7 @@ def register(sub) -> None:
 
 
 def train(args: argparse.Namespace) -> None:
-    from workflows.surrogate_jobs import train_campaign
+    from workflows.studies.surrogate_jobs import train_campaign
 
     report, path = train_campaign(args.dir, args.out, test=args.test, target=args.target)
     result = {**report.test.as_dict(), "rmse_quadratic": report.rmse_quadratic,
@@ -148,8 +148,8 @@ def _write_table(frame, path: str) -> None:
 
 
 def refine(args: argparse.Namespace) -> None:
-    from workflows.cluster import dask_client
-    from workflows.surrogate_jobs import refine as refine_round
+    from workflows.campaigns.cluster import dask_client
+    from workflows.studies.surrogate_jobs import refine as refine_round
 
     with dask_client(**cluster_kwargs(args)) as client:
         result = refine_round(args.dir, args.budget, client, model=args.model).as_dict()
@@ -167,8 +167,8 @@ def refine(args: argparse.Namespace) -> None:
 
 
 def reliability(args: argparse.Namespace) -> None:
-    from workflows.cluster import dask_client
-    from workflows.surrogate_jobs import reliability as verified
+    from workflows.campaigns.cluster import dask_client
+    from workflows.studies.surrogate_jobs import reliability as verified
 
     with dask_client(**cluster_kwargs(args)) as client:
         r = verified(args.dir, client, model=args.model, n=args.samples,
@@ -187,8 +187,8 @@ def reliability(args: argparse.Namespace) -> None:
 def sobol(args: argparse.Namespace) -> None:
     from surrogates.model import OnsetSurrogate
     from uq.sensitivity import sobol_indices
-    from workflows.directory import open_campaign
-    from workflows.seeds import stream
+    from workflows.campaigns.directory import open_campaign
+    from workflows.campaigns.seeds import stream
 
     campaign = open_campaign(args.dir)
     model = OnsetSurrogate.load(args.model or f"{args.dir}/surrogate")

@@ -104,7 +104,7 @@ def sweep(args: argparse.Namespace) -> None:
                               gradient=args.gradient)
     result = result_sweep.as_dict()
     if args.plot:
-        from workflows.plots import root_locus
+        from workflows.reports.plots import root_locus
 
         root_locus(result_sweep, args.plot, title=vehicle.spec.name)
         result["plot"] = str(args.plot)
@@ -162,7 +162,7 @@ def thrust_sweep(args: argparse.Namespace) -> None:
                                    stiffness_scale=float(params.stiffness_scale))
     result = comparison.as_dict()
     if args.plot:
-        from workflows.plots import thrust_locus
+        from workflows.reports.plots import thrust_locus
 
         thrust_locus([comparison.with_terms, comparison.without_terms], args.plot,
                      speed=args.speed)

@@ -16,9 +16,9 @@ import yaml
 from lvstab.errors import StorageError
 from lvstab.schema import validate
 from tests.workflows.refusals import assert_refused
-from workflows.campaign import create, execute, open_campaign, run, status, summary
-from workflows.cluster import local_cluster
-from workflows.config import CampaignConfig, default_campaign
+from workflows.campaigns.cluster import local_cluster
+from workflows.campaigns.config import CampaignConfig, default_campaign
+from workflows.campaigns.lifecycle import create, execute, open_campaign, run, status, summary
 
 ROOT = Path(__file__).parents[2]
 
@@ -215,8 +215,8 @@ def test_a_chunk_runs_under_the_campaign_model_form_and_flags_at_start():
     (body frame: no elastic onset), and a sample unstable at the sweep start carries
     at_start with its onset at mach.min."""
     from fem.flight.vehicle import default_vehicle
-    from workflows.columns import RESULT_COLUMNS
-    from workflows.evaluate import evaluate_chunk
+    from workflows.campaigns.columns import RESULT_COLUMNS
+    from workflows.campaigns.evaluate import evaluate_chunk
 
     spec = default_vehicle().spec.model_dump(mode="json")
     samples = pd.DataFrame({"sample": [0, 1], "stiffness_scale": [1.0, 0.1]})
@@ -237,7 +237,7 @@ def test_a_campaign_with_gradients_stores_them_and_keeps_old_hashes(client, tmp_
     from fem.flight.onset import onset_mach
     from fem.flight.parameters import Parameters
     from fem.flight.vehicle import default_vehicle
-    from workflows.columns import GRADIENT_COLUMNS, result_columns
+    from workflows.campaigns.columns import GRADIENT_COLUMNS, result_columns
 
     config = small(samples=8, chunk=4, solver={"chunk": 4, "gradients": True})
     campaign = execute(create(config, tmp_path / "g"), client, progress=False)
@@ -254,7 +254,7 @@ def test_a_campaign_with_gradients_stores_them_and_keeps_old_hashes(client, tmp_
     assert (r[list(GRADIENT_COLUMNS)].notna().all(axis=1) == defined).all()
     assert "gradients" not in small().normalised()["solver"]
     # a stored config from before test_article records none and hashes as it did
-    from workflows.config import stored_form
+    from workflows.campaigns.config import stored_form
 
     before = {k: v for k, v in small().normalised().items() if k != "test_article"}
     old = validate(CampaignConfig, stored_form(before))
@@ -274,7 +274,7 @@ def test_campaigns_of_awkward_sizes_hold_every_sample_once(tmp_path, client, sam
     """Sample counts that do not divide by the chunk (a last short chunk), one sample,
     chunk + 1: every sample once, and each chunk's rows what the task computes for its
     samples, row for row."""
-    from workflows.evaluate import evaluate_chunk
+    from workflows.campaigns.evaluate import evaluate_chunk
 
     campaign = execute(create(small(samples, chunk), tmp_path / "c"), client, progress=False)
     assert campaign.manifest["n_chunks"] == -(-samples // chunk)
@@ -322,7 +322,7 @@ def test_tasks_are_submitted_in_a_bounded_window(tmp_path, cluster, reference):
     are submitted and not yet written, and the results are the same."""
     from distributed import Client
 
-    from workflows.campaign import WINDOW_PER_WORKER
+    from workflows.campaigns.lifecycle import WINDOW_PER_WORKER
 
     with Client(cluster) as c:
         workers = len(c.scheduler_info()["workers"])

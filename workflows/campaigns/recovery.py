@@ -24,10 +24,10 @@ import pandas as pd
 
 from lvstab.errors import StorageError
 from lvstab.storage import write_json
-from workflows.columns import belongs, campaign_columns
-from workflows.config import CampaignConfig
-from workflows.directory import Campaign, new_manifest, open_campaign, read_inputs
-from workflows.manifest import (
+from workflows.campaigns.columns import belongs, campaign_columns
+from workflows.campaigns.config import CampaignConfig
+from workflows.campaigns.directory import Campaign, new_manifest, open_campaign, read_inputs
+from workflows.campaigns.manifest import (
     RECORDS,
     ManifestDamaged,
     forget_parts,
@@ -35,7 +35,7 @@ from workflows.manifest import (
     part_problems,
     record_part,
 )
-from workflows.manifest import read as read_manifest
+from workflows.campaigns.manifest import read as read_manifest
 
 DAMAGED = "damaged"
 

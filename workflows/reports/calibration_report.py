@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from uq.estimators import clopper_pearson, failures
-from workflows import plots
-from workflows.columns import onsets
+from workflows.campaigns.columns import onsets
+from workflows.reports import plots
 
 
 def probability(results, m_req: float) -> dict:
@@ -30,7 +30,7 @@ def probability(results, m_req: float) -> dict:
 def calibration_section(campaign, out: Path) -> dict | None:
     """The section's numbers (and ``out/calibration-onsets.png``) for a campaign with
     ``design.method: posterior``; ``None`` for any other."""
-    from workflows.directory import open_campaign
+    from workflows.campaigns.directory import open_campaign
 
     config = campaign.config
     if config.design.method != "posterior":

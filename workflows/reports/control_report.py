@@ -5,7 +5,7 @@ the trajectory, its Nichols chart at maximum dynamic pressure, the gyro placemen
 plot and the frequency-uncertainty rule beside the campaign's answer.
 
 Every number on the page comes from ``summary.json`` through the report's one macro
-(:func:`workflows.report_page.render`), as on the open-loop report.
+(:func:`workflows.reports.page.render`), as on the open-loop report.
 """
 
 from pathlib import Path
@@ -21,10 +21,10 @@ from fem.flight.margin_studies import (
 from fem.flight.vehicle import Vehicle, VehicleSpec
 from lvstab.jsonout import plain
 from lvstab.storage import atomic_path, write_json
-from workflows import plots
-from workflows.campaign import summary
-from workflows.columns import MARGIN_COLUMNS
-from workflows.report_page import inputs, render
+from workflows.campaigns.columns import MARGIN_COLUMNS
+from workflows.campaigns.lifecycle import summary
+from workflows.reports import plots
+from workflows.reports.page import inputs, render
 
 POINTS = 40  # flight states of the nominal margins and the frequency rule
 STATIONS = 21  # gyro stations of the placement sweep, nose to tail

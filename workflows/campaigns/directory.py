@@ -10,8 +10,8 @@ Layout::
     samples.parquet    every sample's parameter values, drawn before any dispatch
     results/part-NNNNN.parquet   one file per chunk of samples, written atomically
 
-Below both :mod:`workflows.campaign` (create, execute, resume) and
-:mod:`workflows.recovery` (repair): each reads directories through this module, and
+Below both :mod:`workflows.campaigns.lifecycle` (create, execute, resume) and
+:mod:`workflows.campaigns.recovery` (repair): each reads directories through this module, and
 neither imports the other's way back.
 """
 
@@ -26,10 +26,10 @@ from fem.flight.spec import BUILT_IN, VehicleSpec, load_vehicle_spec
 from lvstab.errors import StorageError
 from lvstab.schema import parse_yaml
 from lvstab.storage import file_digest
-from workflows.columns import belongs, campaign_columns
-from workflows.config import CampaignConfig, stored_form
-from workflows.manifest import FORMAT, INPUTS, damage_message, now, part_problems
-from workflows.manifest import read as read_manifest
+from workflows.campaigns.columns import belongs, campaign_columns
+from workflows.campaigns.config import CampaignConfig, stored_form
+from workflows.campaigns.manifest import FORMAT, INPUTS, damage_message, now, part_problems
+from workflows.campaigns.manifest import read as read_manifest
 
 PACKAGES = ("lvstab", "torch", "numpy", "scipy", "pandas", "pyarrow", "dask", "distributed")
 

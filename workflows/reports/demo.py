@@ -68,11 +68,11 @@ def run_demo(out: str | Path = "runs/default", *, samples: int | None = None,
              workers: int = 2, log: Callable[[str], None] = lambda line: None) -> DemoResult:
     """Run (or continue) the default campaign in ``out``, train the surrogate, write the
     report; ``log`` receives one line per stage."""
-    from workflows.campaign import create, execute, open_campaign
-    from workflows.cluster import dask_client
-    from workflows.config import default_campaign, with_overrides
-    from workflows.report import build
-    from workflows.surrogate_jobs import train_campaign
+    from workflows.campaigns.cluster import dask_client
+    from workflows.campaigns.config import default_campaign, with_overrides
+    from workflows.campaigns.lifecycle import create, execute, open_campaign
+    from workflows.reports.campaign_report import build
+    from workflows.studies.surrogate_jobs import train_campaign
 
     out = Path(out)
     config = with_overrides(default_campaign(), samples=samples)
@@ -107,7 +107,7 @@ def _result(page: Path) -> DemoResult:
 
 def _done(out: Path, page: Path) -> bool:
     """A report written after the campaign's last part and its surrogate's training."""
-    from workflows.surrogate_jobs import model_path
+    from workflows.studies.surrogate_jobs import model_path
 
     summary, model = page.parent / "summary.json", model_path(out) / "metadata.json"
     parts = list((out / "results").glob("part-*.parquet"))

@@ -15,7 +15,7 @@ from fem.flight.onset import onset_mach
 from fem.flight.parameters import NAMES, Parameters, nominal_values
 from fem.flight.variants import Variants
 from fem.flight.vehicle import Vehicle, VehicleSpec
-from workflows.columns import (
+from workflows.campaigns.columns import (
     MARGIN_COLUMNS,
     beyond_column,
     branch_column,
@@ -26,8 +26,9 @@ from workflows.columns import (
 
 def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.DataFrame
                    ) -> pd.DataFrame:
-    """One row per sample with the columns :data:`workflows.columns.RESULT_COLUMNS` (and, with
-    ``solver["gradients"]``, the onset's derivatives :data:`GRADIENT_COLUMNS`).
+    """One row per sample with the columns
+    :data:`workflows.campaigns.columns.RESULT_COLUMNS` (and, with ``solver["gradients"]``,
+    the onset's derivatives :data:`GRADIENT_COLUMNS`).
 
     ``samples`` has the column ``sample`` and one column per uncertain parameter (the
     others stay nominal); ``solver`` may name a model form (``model``) that replaces
@@ -104,8 +105,8 @@ def test_frequencies(vehicle: Vehicle, params: Parameters, article: dict) -> np.
     make no vehicle): the article of ``article`` (a campaign's ``test_article``)."""
     from fem.flight.modal_survey import Article, fleet_frequencies
     from fem.flight.variants import build_fleet
-    from workflows.config import TestArticleRecord
-    from workflows.modal_test import propellant_load, suspension_of
+    from workflows.campaigns.config import TestArticleRecord
+    from workflows.campaigns.modal_test import propellant_load, suspension_of
 
     record = TestArticleRecord.model_validate(article)
     load = propellant_load(record.propellant)
@@ -127,11 +128,11 @@ _ARTICLES: dict = {}  # the last test article a worker built, by its vehicle and
 def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: dict,
                   solver: dict) -> dict[str, np.ndarray]:
     """Each sample's worst margins along its trajectory (``solver["margin_points"]``
-    flight states, default 30): :data:`workflows.columns.MARGIN_COLUMNS`, NaN for a
+    flight states, default 30): :data:`workflows.campaigns.columns.MARGIN_COLUMNS`, NaN for a
     failed sample or a margin with no crossover anywhere."""
     from fem.flight.margin_studies import mach_grid
     from fem.flight.margins import MARGINS, WORST, bending_ratio, trajectory_margins
-    from fem.flight.onset import Solver
+    from fem.flight.solver import Solver
     from fem.flight.variants import build_fleet
 
     n = params.size
@@ -163,7 +164,7 @@ def _variants(vehicle: Vehicle, settings: dict | None, samples: pd.DataFrame
     """The chunk's vehicle changes and the names of their input columns."""
     if not settings:
         return None, []
-    from workflows.config import StiffnessField, coefficient_names, stiffness_expansion
+    from workflows.campaigns.config import StiffnessField, coefficient_names, stiffness_expansion
 
     paths = list(settings["paths"])
     values = {path: samples[path].to_numpy(dtype=float) for path in paths}

@@ -49,10 +49,10 @@ def shown(key: str, value) -> str:
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
-    from workflows.campaign import create, execute
-    from workflows.cluster import dask_client
-    from workflows.config import default_campaign, with_overrides
-    from workflows.report import build
+    from workflows.campaigns.cluster import dask_client
+    from workflows.campaigns.config import default_campaign, with_overrides
+    from workflows.campaigns.lifecycle import create, execute
+    from workflows.reports.campaign_report import build
 
     out = tmp_path_factory.mktemp("r") / "c"
     with dask_client(workers=2) as client:
@@ -219,7 +219,7 @@ def test_hostile_names_and_manifest_fields_are_shown_not_run(report, tmp_path):
     """Issue 16: a vehicle name, an edited manifest field, a model name and a parameter
     name that carry markup are escaped, in text and in the attributes of the number
     spans; Chromium's DOM after loading holds none of the elements they would add."""
-    from workflows.report import render
+    from workflows.reports.campaign_report import render
 
     _, s = report
     hostile = json.loads(json.dumps(s))

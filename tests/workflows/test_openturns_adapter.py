@@ -1,4 +1,4 @@
-"""The FE model as an OpenTURNS function (workflows.openturns): OpenTURNS' own
+"""The FE model as an OpenTURNS function (workflows.interfaces.openturns_adapter): OpenTURNS' own
 algorithms run on it and agree with ``lvstab reliability``."""
 
 import numpy as np
@@ -7,10 +7,10 @@ import pytest
 from scipy import stats
 
 from lvstab.errors import InputError
-from workflows.api import evaluate
-from workflows.config import CampaignConfig, default_campaign
-from workflows.openturns import joint_distribution, onset_function
-from workflows.rare_events import reliability
+from workflows.campaigns.api import evaluate
+from workflows.campaigns.config import CampaignConfig, default_campaign
+from workflows.interfaces.openturns_adapter import joint_distribution, onset_function
+from workflows.studies.rare_events import reliability
 
 M_REQ = 0.65  # the issue's threshold on the default campaign (P about 1.6e-6)
 
@@ -92,7 +92,7 @@ def test_openturns_importance_sampling_agrees_with_lvstab_reliability():
     P within three of their combined standard errors, and FORM's beta within 0.02."""
     from distributed import Client
 
-    from workflows.cluster import local_cluster
+    from workflows.campaigns.cluster import local_cluster
 
     with local_cluster(2) as cluster, Client(cluster) as client:
         f = onset_function(client=client)

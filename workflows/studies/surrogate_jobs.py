@@ -4,7 +4,7 @@ Each is one function the command line calls. Finite element runs made here
 (refinement rounds, verification of the surrogate's uncertain band) are campaigns
 of their own inside the campaign directory, so they are stored, resumable and
 hashed like any other. Their random choices come from the campaign's named streams
-(:mod:`workflows.seeds`).
+(:mod:`workflows.campaigns.seeds`).
 """
 
 import json
@@ -22,9 +22,9 @@ from surrogates.refine import select
 from surrogates.training import Settings, train
 from uq.estimators import clopper_pearson, failures
 from uq.reliability import VerifiedEstimate, surrogate_failure_probability
-from workflows.campaign import Campaign, create, execute, open_campaign
-from workflows.columns import onsets
-from workflows.seeds import stream
+from workflows.campaigns.columns import onsets
+from workflows.campaigns.lifecycle import Campaign, create, execute, open_campaign
+from workflows.campaigns.seeds import stream
 
 
 def model_path(campaign_dir: str | Path, out: str | Path | None = None,

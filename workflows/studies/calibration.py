@@ -31,20 +31,18 @@ from lvstab.errors import InputError, StorageError
 from lvstab.storage import atomic_directory, write_json
 from uq.bayes import Posterior, reweight, sample_posterior, summary
 from uq.estimators import clopper_pearson
-from workflows.config import FIELD_PREFIX, CampaignConfig, stiffness_expansion
-from workflows.modal_test import ModalTest, article_vehicle, build_article
+from workflows.campaigns.config import (
+    FIELD_PREFIX,
+    CampaignConfig,
+    stiffness_expansion,
+    stiffness_inputs,
+)
+from workflows.campaigns.modal_test import ModalTest, article_vehicle, build_article
 
 MAC_FLOOR = 0.8  # below it a pairing is ambiguous
 ESS_FLOOR = 50  # effective samples a reweighted library needs
 QUANTILES = (0.05, 0.5, 0.95)
 PREDICTIVE = 2000  # samples each predictive distribution is estimated from
-
-
-def stiffness_inputs(config: CampaignConfig) -> list[str]:
-    """The campaign's inputs a modal test informs: ``stiffness_scale``, the segment
-    ``E_over_rho`` paths, the stiffness field's coefficients (in column order)."""
-    return [n for n in config.names if n == "stiffness_scale" or n.startswith(FIELD_PREFIX)
-            or (n.startswith("segments/") and n.endswith("/E_over_rho"))]
 
 
 @dataclass(frozen=True)
@@ -343,7 +341,7 @@ def calibrate(config: CampaignConfig, vehicle_spec: dict, test: ModalTest, out: 
 
 
 def _versions() -> dict:
-    from workflows.directory import _versions as versions
+    from workflows.campaigns.directory import _versions as versions
 
     return versions()
 
@@ -362,8 +360,8 @@ def library(path: str | Path, test: ModalTest, test_base: Path | None = None, *,
     reweighted to the posterior: the stiffness inputs' posterior mean, std and
     quantiles and ``P(onset < M_req)`` with an interval at the effective sample size."""
     from uq.estimators import failures
-    from workflows.columns import onsets, test_frequency_columns
-    from workflows.directory import open_campaign
+    from workflows.campaigns.columns import onsets, test_frequency_columns
+    from workflows.campaigns.directory import open_campaign
 
     campaign = open_campaign(path)
     config = campaign.config

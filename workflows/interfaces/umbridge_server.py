@@ -14,7 +14,7 @@ The UM-Bridge protocol (HTTP + JSON, protocol version 1.0: ``GET /Info``, ``POST
 
 Concurrent requests are collected for up to :data:`WINDOW` seconds (or
 :data:`BATCH` of them) and computed as one call of the kernel
-(:class:`workflows.api.Evaluator`, in this process or on a dask cluster). Every request
+(:class:`workflows.campaigns.api.Evaluator`, in this process or on a dask cluster). Every request
 is validated before it is queued (a JSON body of at most :data:`MAX_BODY` bytes, the
 model's name, the vector's size, finite numbers inside each marginal's support and
 positive where the kernel needs it); a bad one gets a UM-Bridge error (HTTP 400) and
@@ -37,9 +37,9 @@ import numpy as np
 from fem.flight.parameters import NAMES
 from lvstab.errors import InputError
 from uq.distributions import LogNormal, TruncNormal, Uniform
-from workflows.api import Evaluator
-from workflows.columns import gradient_column
-from workflows.config import CampaignConfig
+from workflows.campaigns.api import Evaluator
+from workflows.campaigns.columns import gradient_column
+from workflows.campaigns.config import CampaignConfig
 
 PROTOCOL = 1.0
 MODEL = "onset"

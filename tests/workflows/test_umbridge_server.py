@@ -1,4 +1,5 @@
-"""``lvstab serve``: the onset model to UM-Bridge clients (workflows.serve), driven by
+"""``lvstab serve``: the onset model to UM-Bridge clients
+(workflows.interfaces.umbridge_server), driven by
 the ``umbridge`` package's own client from the test process while the server runs as
 its own process."""
 

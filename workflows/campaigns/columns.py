@@ -55,7 +55,7 @@ def branch_columns(branches: int, gradients: bool = False, names: tuple = ()
 
 def beyond_column(name: str | None = None, branch: int | None = None) -> str:
     """The column of a censored sample's continuation past the sweep's end
-    (:func:`fem.flight.onset.beyond_end`), or with ``name`` of its derivative; with
+    (:func:`fem.flight.beyond_end.beyond_end`), or with ``name`` of its derivative; with
     ``branch`` those of bending branch ``branch``'s own censored onset."""
     head = "" if branch is None else f"branch_{branch}_"
     return f"{head}beyond_mach" if name is None else f"d_{head}beyond_d_{name}"

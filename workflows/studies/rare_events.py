@@ -5,7 +5,7 @@ surrogate whose undecided rows the FE model verifies.
 The limit state is ``g(u) = M*(x(u)) - m_req`` with ``x(u)`` the campaign's Nataf
 transform (:class:`uq.space.InputSpace`): failure where the elastic onset is below
 ``m_req``. A censored run counts past its sweep end (above ``m_req``: safe), at its
-growth rates' continuation where one rises (:func:`fem.flight.onset.beyond_end`), a run
+growth rates' continuation where one rises (:func:`fem.flight.beyond_end.beyond_end`), a run
 unstable at the sweep start at the start (a failure below ``m_req``), and a failed
 solve as a failure (``g = -inf``), so an unknown never passes for safe. FORM's
 gradients are the onset's own (:mod:`fem.flight.gradient`) taken to ``u`` by the
@@ -22,31 +22,27 @@ from scipy import stats
 from fem.flight.margins import WORST
 from lvstab.errors import InputError
 from uq.design_points import component_design_points, distinct, system_form
+from uq.form import Form, form, sorm
 from uq.model import Predicted
 from uq.rare_events import (
     AssistedLimitState,
     Estimate,
-    Form,
     LimitState,
     NotConverged,
-    form,
-    importance_sampling,
-    monte_carlo,
     physical_limit_state,
-    sorm,
-    subset_simulation,
 )
-from workflows.api import Evaluator
-from workflows.columns import (
+from uq.simulation import importance_sampling, monte_carlo, subset_simulation
+from workflows.campaigns.api import Evaluator
+from workflows.campaigns.columns import (
     MARGIN_COLUMNS,
     beyond_column,
     branch_column,
     gradient_column,
     swept_onsets,
 )
-from workflows.columns import onsets as onsets_of
-from workflows.config import CampaignConfig
-from workflows.seeds import generator
+from workflows.campaigns.columns import onsets as onsets_of
+from workflows.campaigns.config import CampaignConfig
+from workflows.campaigns.seeds import generator
 
 METHODS = ("auto", "form", "sorm", "is", "subset", "mc")
 BUDGET = {"auto": 4000, "form": 50, "sorm": 100, "is": 2000, "subset": 4000,
@@ -61,7 +57,7 @@ SURROGATE_MC = 10**6  # surrogate-assisted Monte Carlo: samples of the surrogate
 
 class FiniteElementOnsets(Evaluator):
     """Onsets of rows of parameter values (`n x d`, the config's names), computed in
-    chunks on a dask client by the campaigns' task (:class:`workflows.api.Evaluator`;
+    chunks on a dask client by the campaigns' task (:class:`workflows.campaigns.api.Evaluator`;
     gradients only when a call asks); ``calls`` counts the rows. With ``branches``, each
     bending branch's own onset too.
 
@@ -91,7 +87,7 @@ class FiniteElementOnsets(Evaluator):
 
 def _continued(r: pd.DataFrame, branch: int | None = None) -> np.ndarray:
     """Rows whose censored onset (or bending branch ``branch``'s) is continued past the
-    sweep's end (:func:`workflows.columns.beyond_column`)."""
+    sweep's end (:func:`workflows.campaigns.columns.beyond_column`)."""
     column = beyond_column(branch=branch)
     if column not in r:
         return np.zeros(len(r), dtype=bool)

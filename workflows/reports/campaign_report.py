@@ -19,14 +19,14 @@ from lvstab.jsonout import plain
 from lvstab.storage import atomic_path, write_json
 from surrogates.model import OnsetSurrogate
 from uq.sensitivity import sobol_indices
-from workflows import plots
-from workflows.calibration_report import calibration_section
-from workflows.campaign import open_campaign, summary
-from workflows.columns import controlled
-from workflows.rare_events import Study
-from workflows.report_page import inputs, render
-from workflows.seeds import stream
-from workflows.surrogate_jobs import model_path, reliability, train_campaign
+from workflows.campaigns.columns import controlled
+from workflows.campaigns.lifecycle import open_campaign, summary
+from workflows.campaigns.seeds import stream
+from workflows.reports import plots
+from workflows.reports.calibration_report import calibration_section
+from workflows.reports.page import inputs, render
+from workflows.studies.rare_events import Study
+from workflows.studies.surrogate_jobs import model_path, reliability, train_campaign
 
 
 def conclusions(s: dict) -> list[dict]:
@@ -112,7 +112,7 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
     out = campaign.path / "report"
     out.mkdir(exist_ok=True)
     if controlled(campaign.vehicle):  # the vehicle with its autopilot: its own page
-        from workflows.control_report import build_control
+        from workflows.reports.control_report import build_control
 
         return build_control(campaign, out)
     mpath = model_path(campaign.path)
@@ -184,7 +184,7 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
 def stiffness_field(campaign, sobol: dict, path: Path) -> dict:
     """The stiffness field's expansion, five of the campaign's realisations (plotted)
     and the onset's Sobol indices of its coefficients, each and summed."""
-    from workflows.config import stiffness_expansion
+    from workflows.campaigns.config import stiffness_expansion
 
     config = campaign.config
     f = config.field

@@ -1,7 +1,7 @@
 """The report's page machinery: the summary's values, how each number is shown, and the
 template rendering whose one macro writes every number with its key (shared by the
-open-loop report, :mod:`workflows.report`, and the flight-control one,
-:mod:`workflows.control_report`)."""
+open-loop report, :mod:`workflows.reports.campaign_report`, and the flight-control one,
+:mod:`workflows.reports.control_report`)."""
 
 import json
 
@@ -52,7 +52,7 @@ def render(s: dict, template: str = "report.html.j2") -> str:
     from markupsafe import Markup, escape
 
     # every template is HTML, whatever its file name says (``.html.j2``): escape all
-    env = jinja2.Environment(loader=jinja2.PackageLoader("workflows", "templates"),
+    env = jinja2.Environment(loader=jinja2.PackageLoader("workflows.reports", "templates"),
                              autoescape=True, undefined=jinja2.StrictUndefined)
 
     def num(key: str) -> str:

@@ -165,7 +165,7 @@ def dask_client(*, workers: int = 2, scheduler: str | None = None, dashboard: bo
 def _import_task_module() -> bool:
     import torch
 
-    import workflows.evaluate  # noqa: F401  (torch, fem and the kernel with it)
+    import workflows.campaigns.evaluate  # noqa: F401  (torch, fem and the kernel with it)
 
     torch.set_num_threads(1)
     return True

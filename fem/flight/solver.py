@@ -1,0 +1,152 @@
+"""The kernel's eigen-solver: eigenvalues of many flight states of one vehicle at once,
+on the reduced route (a stationary modal basis with the truncation correction near the
+imaginary axis) or the full model, open or closed loop (:class:`Solver`)."""
+
+import numpy as np
+import torch
+
+from fem.assembly import Properties
+from fem.eigen import ReducedBasis, eigenvalues, near_axis_correction, sort_by_modulus, state_matrix
+from fem.feedback import closed_loop
+from fem.flight.coefficients import TABLE, Table
+from fem.flight.control import Loop, centre_of_mass
+from fem.flight.parameters import Parameters
+from fem.flight.reduced import ReducedFlight
+from fem.flight.states import flight_system
+from fem.flight.trajectory import Trajectories
+from fem.flight.variants import STRUCTURE, Fleet
+from fem.flight.vehicle import Vehicle
+from fem.terms import ALL_TERMS
+from lvstab.errors import InputError
+
+BAND = 1e-2  # near-axis band of the truncation correction, relative to |lambda|
+MODES = 16  # stationary modes of the reduced basis (onsets within 3e-5 Mach of the full model)
+
+
+class Solver:
+    """Eigenvalues of flight states of one vehicle.
+
+    ``method="reduced"``: the first ``k`` stationary modes of the vehicle at lift-off
+    (shared by every sample: scaling ``EI`` leaves the modes unchanged; samples of a
+    ``fleet`` whose structure differs get their own, :meth:`ReducedFlight.of_fleet`), the
+    states' matrices summed from fixed parts (:class:`fem.flight.reduced.ReducedFlight`), and
+    the truncation correction of every eigenvalue within ``band |lambda|`` of the
+    imaginary axis (:func:`fem.eigen.near_axis_correction`). Only those can change
+    their stability by the correction: with ``k = 16`` its estimate of the plain
+    Galerkin error stays below 2.2e-3 |lambda| for the eight lowest elastic modes
+    along the default vehicle's whole trajectory (7.7e-4 with ``k = 24``), so the band
+    ``1e-2`` has a margin of more than four. ``method="full"``: the full model.
+    """
+
+    def __init__(self, vehicle: Vehicle, method: str = "reduced", k: int = MODES,
+                 terms=ALL_TERMS, band: float = BAND, fleet: Fleet | None = None,
+                 table: Table = TABLE, loop: bool | None = None):
+        if method not in ("reduced", "full"):
+            raise InputError(f"method: expected reduced | full, got {method!r}")
+        self.vehicle, self.method, self.terms, self.band = vehicle, method, terms, band
+        self.k, self.table = k, table
+        closed = vehicle.spec.control is not None if loop is None else loop
+        self.loop = Loop(vehicle) if closed else None
+        if method == "reduced" and fleet is not None and fleet.varied & STRUCTURE:
+            self.flight = ReducedFlight.of_fleet(vehicle, fleet, k, terms, table=table)
+        elif method == "reduced":
+            basis = ReducedBasis.of_beam(vehicle.mesh, Properties.of_mesh(vehicle.mesh), k)
+            self.flight = ReducedFlight(vehicle, basis, terms, table)
+
+    def __call__(self, params: Parameters, trajectory: Trajectories, rows: np.ndarray,
+                 mach: np.ndarray, chunk: int = 2048) -> np.ndarray:
+        """Eigenvalues of sample ``rows[i]`` at ``mach[i]`` (both `n`): `n x n_eig`,
+        sorted by modulus; ``params`` resolved, ``trajectory`` of the same samples.
+        """
+        out = [self._solve(params, trajectory, rows[a : a + chunk], mach[a : a + chunk])
+               for a in range(0, rows.size, chunk)]
+        return np.concatenate(out) if out else np.zeros((0, 0), dtype=complex)
+
+    @property
+    def n_rigid(self) -> int:
+        """The rigid-body branches exempt from the onset: none in the closed loop (it
+        holds the attitude; the translation's zero eigenvalue stays at round-off,
+        below ``sigma_tol``)."""
+        return 0 if self.loop is not None else self.vehicle.mesh.n_rigid
+
+    def _solve(self, p: Parameters, trajectory: Trajectories, rows: np.ndarray,
+               mach: np.ndarray) -> np.ndarray:
+        if self.loop is not None:
+            return sort_by_modulus(torch.linalg.eigvals(
+                self.closed_loop(p, trajectory, rows, mach)[0])).numpy()
+        if self.method == "full":
+            return eigenvalues(self.open_loop(p, trajectory, rows, mach)[0]).numpy()
+        _, w, sets = self._weights(p, trajectory, rows, mach)
+        reduced = self.flight.matrices(w, sets)
+        values = sort_by_modulus(torch.linalg.eigvals(state_matrix(reduced)))
+        solution = near_axis_correction(reduced, self.flight.coupling(w, sets), values,
+                                        n_rigid=self.vehicle.mesh.n_rigid, band=self.band)
+        return sort_by_modulus(solution.corrected).numpy()
+
+    def _weights(self, p: Parameters, trajectory: Trajectories, rows: np.ndarray,
+                 mach: np.ndarray) -> tuple:
+        """The reduced route's states, part weights and sets of sample ``rows[i]`` at
+        ``mach[i]``."""
+        state = trajectory.at_mach(mach[:, None], rows)
+        w = self.flight.weights(state, p.stiffness_scale[rows], p.normal_force_scale[rows])
+        return state, w, self.flight.sets(state)
+
+    def open_loop(self, p: Parameters, trajectory: Trajectories, rows: np.ndarray,
+                  mach: np.ndarray) -> tuple:
+        """The structure's matrices of sample ``rows[i]`` at ``mach[i]`` (each `n x n x n`:
+        full dofs, or the reduced basis' modes), that basis (``None``, `ndof x k` or
+        `n x ndof x k`) and the states."""
+        if self.method == "full":
+            batch = flight_system(self.vehicle, p, mach[:, None], trajectory, rows=rows,
+                                  terms=self.terms, table=self.table)
+            return batch.system.matrices(), None, batch.state
+        state, w, sets = self._weights(p, trajectory, rows, mach)
+        return self.flight.matrices(w, sets), self.flight.basis(sets), state
+
+    def loop_parts(self, p: Parameters, trajectory: Trajectories, rows: np.ndarray,
+                   mach: np.ndarray) -> tuple:
+        """The open loop's matrices, the loop (:class:`fem.flight.control.LoopParts`) at
+        sample ``rows[i]``, ``mach[i]``, and the states."""
+        m, basis, state = self.open_loop(p, trajectory, rows, mach)
+        law = self.loop.law(state.fleet, np.arange(rows.size), np.asarray(mach, dtype=float))
+        parts = self.loop.parts(law, m, np.asarray(state.thrust, dtype=float).reshape(-1),
+                                centre_of_mass(self.vehicle, state), basis)
+        return m, parts, state
+
+    def closed_loop(self, p: Parameters, trajectory: Trajectories, rows: np.ndarray,
+                    mach: np.ndarray) -> tuple:
+        """The closed loop's state matrices (`n x N x N`) and its loop parts."""
+        m, parts, _ = self.loop_parts(p, trajectory, rows, mach)
+        return closed_loop(m, parts.feedback()), parts
+
+    def branch_label(self, p: Parameters, trajectory: Trajectories, row: int, mach: float,
+                     value: complex) -> str:
+        """What the closed-loop pole nearest ``value`` at ``mach`` is: ``actuator`` (the
+        block's own poles: actuator, filters, delay) or ``bending k`` when it lies
+        within 30 % (relative) of such an open-loop pole, the nearer one; otherwise by
+        the largest share of its eigenvector's structural part in the stationary
+        modes (the reduced route's own coordinates, the full route's projected):
+        ``rigid`` for the two rigid modes, else ``bending k``."""
+        rows, at = np.array([row]), np.array([mach])
+        m, parts, _ = self.loop_parts(p, trajectory, rows, at)
+        values, vectors = torch.linalg.eig(closed_loop(m, parts.feedback())[0])
+        lam = complex(value)
+        own = sort_by_modulus(torch.linalg.eigvals(state_matrix(m)))[0].numpy()
+        elastic = own[4:]  # past the rigid body, by modulus: pairs of bending modes 1, 2, ...
+        block = parts.block_poles()[0].numpy()
+        relative = lambda poles: np.abs(poles - lam) / np.abs(poles)  # noqa: E731
+        d_block = relative(block).min() if block.size else np.inf
+        d_elastic = relative(elastic)
+        if min(d_block, d_elastic.min()) < 0.3:
+            if d_block < d_elastic.min():
+                return "actuator"
+            return f"bending {int(np.argmin(d_elastic)) // 2 + 1}"
+        j = int(torch.argmin((values - lam).abs()))
+        n = parts.G.shape[1]
+        q = vectors[:n, j]
+        if self.method == "full":
+            basis = ReducedBasis.of_beam(self.vehicle.mesh, Properties.of_mesh(self.vehicle.mesh),
+                                         self.k)
+            q = (basis.Phi.T @ m.M[0]).to(q.dtype) @ q  # M-orthonormal modal amplitudes
+        mode = int(torch.argmax(q.abs()))
+        return "rigid" if mode < 2 else f"bending {mode - 1}"

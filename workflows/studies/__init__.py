@@ -1,0 +1,8 @@
+"""The questions answered on top of campaigns: rare events by FORM, SORM, importance and
+subset sampling and ``auto`` on the FE model (``rare_events``), the stiffness learned
+from a modal test (``calibration``), and the surrogate's jobs (``surrogate_jobs``:
+training from a campaign directory, refinement, its reliability estimate).
+
+A study imports campaigns (and ``fem``, ``uq``, ``surrogates``), never a report, an
+interface or the CLI: a page is drawn from a study's result, not inside it.
+"""
