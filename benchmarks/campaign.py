@@ -53,7 +53,7 @@ def main() -> None:
             campaign = create(config, Path(tmp) / f"bare{r}")
             start = time.perf_counter()
             for i in range(campaign.manifest["n_chunks"]):
-                evaluate_chunk(campaign.vehicle, config.solver.model_dump(),
+                evaluate_chunk(campaign.vehicle, config.task_settings()[0],
                                config.mach.model_dump(),
                                samples.iloc[i * chunk : (i + 1) * chunk].reset_index(drop=True))
             times["bare"] = min(times["bare"], time.perf_counter() - start)

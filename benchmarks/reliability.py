@@ -106,7 +106,8 @@ def main() -> None:
     from workflows.campaigns.cluster import local_cluster
     from workflows.campaigns.config import default_campaign
     from workflows.campaigns.seeds import generator
-    from workflows.studies.rare_events import FiniteElementOnsets, fe_limit_state, reliability
+    from workflows.studies.limit_states import FiniteElementOnsets, fe_limit_state
+    from workflows.studies.rare_events import reliability
 
     functions, form_calls = test_functions()
     t_plain, t_gradient, ratio = gradient_cost()

@@ -72,7 +72,7 @@ def reference(config, client, *, train: int = 1500, mc: int = 4 * 10**6,
     from surrogates.training import train as fit
     from uq.model import Z95
     from uq.reliability import surrogate_failure_probability
-    from workflows.studies.rare_events import FiniteElementOnsets
+    from workflows.studies.limit_states import FiniteElementOnsets
 
     wide = widened(config)
     start = time.perf_counter()

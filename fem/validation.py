@@ -14,7 +14,8 @@ import numpy as np
 import yaml
 
 from fem.case import Case
-from fem.stability import critical_parameter, rigid_mask
+from fem.critical import critical_parameter
+from fem.stability import rigid_mask
 
 
 @lru_cache(maxsize=1)

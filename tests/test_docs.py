@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from fem.case import Case
-from fem.stability import critical_parameter
+from fem.critical import critical_parameter
 
 ROOT = Path(__file__).parents[1]
 
@@ -257,13 +257,20 @@ def test_architecture_page_lists_every_module_and_the_status_keys(tmp_path):
     keys of ``campaign status --json`` are the ones it prints."""
     page = (ROOT / "docs/architecture.md").read_text()
     rows = table_rows(page, 3)
-    for layer in ("lvstab", "fem", "fem.flight", "uq", "surrogates", "workflows"):
+    rooms = ("workflows.campaigns", "workflows.studies", "workflows.reports",
+             "workflows.interfaces")
+    for layer in ("lvstab", "fem", "fem.flight", "uq", "surrogates", "workflows", *rooms):
         folder = ROOT.joinpath(*layer.split("."))
         have = {p.stem for p in folder.glob("*.py") if p.stem != "__init__"}
-        have |= {p.name + "/" for p in folder.iterdir()
-                 if (p / "__init__.py").is_file() and p.name != "flight"}
+        have |= {p.name + "/" for p in folder.iterdir()  # subpackages, the page templates
+                 if ((p / "__init__.py").is_file() or p.name == "templates")
+                 and p.name != "flight" and layer != "workflows"}
         listed = set(re.findall(r"`([a-z_]+/?)`", rows[f"`{layer}`"][1]))
         assert listed == have, layer
+    # every room of workflows has its row, and its __init__ says what it holds
+    assert {f"workflows.{p.name}" for p in (ROOT / "workflows").iterdir()
+            if (p / "__init__.py").is_file()} == {*rooms, "workflows.cli"}
+    assert all(f"`{room}`" in rows for room in (*rooms, "workflows.cli"))
     from workflows.campaigns.config import default_campaign
     from workflows.campaigns.lifecycle import create
     from workflows.campaigns.manifest import status

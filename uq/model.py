@@ -2,7 +2,7 @@
 
 :class:`fem`-free and surrogate-free: :class:`surrogates.model.OnsetSurrogate`
 satisfies it, so does the finite element model's onset
-(:class:`workflows.studies.rare_events.FiniteElementOnsets`, ``std`` zero), and so does any
+(:class:`workflows.studies.limit_states.FiniteElementOnsets`, ``std`` zero), and so does any
 object with these two members (the tests use small analytic ones, returning
 :class:`Predicted`).
 """

@@ -6,9 +6,10 @@ when the vehicle is stable over the whole sweep.
 
 import numpy as np
 
+from fem.critical import Bracket
 from fem.flight.gradient import gradients_or_nan
 from fem.flight.march import RIGID_SIGMA_TOL, March
-from fem.stability import SIGMA_TOL, Bracket
+from fem.stability import SIGMA_TOL
 
 BEYOND_RATE = 0.02  # of the vehicle's omega_1, per Mach: a censored onset's continuation
 # counts a growth-rate deficit of 2 % of omega_1 (a damping ratio's worth) as one Mach
@@ -18,7 +19,7 @@ def beyond_end(march: "March", censored: np.ndarray, rate: float, mode: int | No
                ) -> tuple[np.ndarray, list[Bracket]]:
     """The censored samples' onset continued past the sweep's end: `n` (NaN for the
     others), and per sample continued its least stable elastic branch at the end as a
-    :class:`fem.stability.Bracket` at the end (its ``elastic`` mask that branch alone,
+    :class:`fem.critical.Bracket` at the end (its ``elastic`` mask that branch alone,
     for :func:`fem.flight.gradient.onset_gradients` there with ``rate``).
 
     ``M_e + (sigma_tol - max_c sigma_c(M_e)) / rate``: the growth rate the least stable

@@ -7,7 +7,7 @@ march's solver to ``tol`` Mach, then a secant step locates the crossing inside
 
 from typing import TYPE_CHECKING
 
-from fem.stability import Bracket, bisect, critical_column, locate
+from fem.critical import Bracket, bisect, critical_column, locate
 
 if TYPE_CHECKING:
     from fem.flight.march import March
@@ -17,8 +17,8 @@ def locate_onsets(march: "March", brackets: list[Bracket], branch_brackets: list
                   tol: float) -> None:
     """Stage 3: every bracket of the march (each sample's onset, and with per-branch
     onsets each branch's) bisected together to ``tol`` Mach with the march's own solver
-    (:func:`fem.stability.bisect`), then each sample's onset located by a secant step
-    in its narrowed bracket (:func:`fem.stability.locate`) and written into
+    (:func:`fem.critical.bisect`), then each sample's onset located by a secant step
+    in its narrowed bracket (:func:`fem.critical.locate`) and written into
     ``march.result``: Mach, type, branch, frequency, ``at_start``, the final width, and
     for a closed loop the branch by what it is at the sweep's start."""
     bisect(march.evaluate, brackets + branch_brackets, tol)

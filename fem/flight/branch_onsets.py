@@ -7,8 +7,9 @@ others and located like the onset (:func:`branch_onsets`).
 
 import numpy as np
 
+from fem.critical import Bracket, locate
 from fem.flight.gradient import gradient_names, gradients_or_nan
-from fem.stability import SIGMA_TOL, Bracket, coalesced, locate
+from fem.stability import SIGMA_TOL, coalesced
 
 
 def record_branches(march, rows: np.ndarray, start: int, ordered: np.ndarray,

@@ -33,66 +33,10 @@ import torch
 
 from fem.assembly import DTYPE, Matrices
 from fem.feedback import Feedback
-from fem.flight.spec import VehicleSpec
+from fem.flight.control_paths import control_numbers
 from lvstab.errors import InputError
 
-SENSOR_DEFAULT = 0.25  # share of the length: the spec's forward instrument bay
 REQUIREMENTS = ("rigid_gain_db", "rigid_phase_deg", "bending_gain_db", "bending_phase_deg")
-
-
-def control_numbers(spec: VehicleSpec) -> dict[str, float]:
-    """Every number of the vehicle's control block by its path (``control/...``), the
-    defaults the file leaves out resolved (the gimbal at the tail, the sensors at a
-    quarter of the length; ``design/omega_c`` NaN: the default rule). Empty without a
-    control block."""
-    c = spec.control
-    if c is None:
-        return {}
-    length = sum(s.length for s in spec.segments)
-    out = {
-        "gimbal_station": length if c.gimbal_station is None else c.gimbal_station,
-        "attitude_sensor": (SENSOR_DEFAULT * length if c.attitude_sensor is None
-                            else c.attitude_sensor),
-        "rate_gyro": SENSOR_DEFAULT * length if c.rate_gyro is None else c.rate_gyro,
-        "delay": c.delay, "gain_scale": c.gain_scale,
-        "actuator/omega": c.actuator.omega, "actuator/zeta": c.actuator.zeta,
-        "design/omega_c": np.nan if c.design.omega_c is None else c.design.omega_c,
-        "design/zeta_c": c.design.zeta_c, "design/factor": c.design.factor,
-        "design/minimum": c.design.minimum,
-        "engine/mass": c.engine.mass, "engine/arm": c.engine.arm,
-        "engine/inertia": c.engine.inertia,
-    }
-    if c.gains != "scheduled" and c.gains.mach is None:
-        out["gains/K_p"], out["gains/K_d"] = float(c.gains.K_p), float(c.gains.K_d)
-    for i, f in enumerate(c.filters):
-        for name in ("omega", "zeta", "zeta_zero", "zeta_pole"):
-            if getattr(f, name) is not None:
-                out[f"filters/{i}/{name}"] = getattr(f, name)
-    return {f"control/{k}": float(v) for k, v in out.items()}
-
-
-def control_paths(spec: VehicleSpec) -> list[str]:
-    """The control numbers a parameter may name (:func:`control_numbers`' paths)."""
-    return list(control_numbers(spec))
-
-
-def spec_value(spec: VehicleSpec, path: str) -> float | None:
-    """The file's own value at a control path (``None``: left out, a default)."""
-    node: object = spec.control
-    for key in path.split("/")[1:]:
-        node = node[int(key)] if isinstance(node, list) else getattr(node, key, None)
-        if node is None:
-            return None
-    return float(node)
-
-
-def write_value(data: dict, path: str, value: float) -> None:
-    """Write ``value`` at a control path into a vehicle file's dumped data."""
-    node = data["control"]
-    keys = path.split("/")[1:]
-    for key in keys[:-1]:
-        node = node[int(key)] if isinstance(node, list) else node[key]
-    node[keys[-1]] = value
 
 
 # -- the block at flight states ------------------------------------------------------------

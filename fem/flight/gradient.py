@@ -10,7 +10,7 @@ flight state alone (no new onset search): the onset kernel's solver at ``M*`` fo
 the parameters moved by ``+-h`` (their trajectories integrated again, all together
 in one batch) and at ``M* +- h_M``; the eigenvalues of each moved state are matched
 to those at the onset (the minimum-distance assignment of
-:func:`fem.stability.match_batch`), so the derivative follows the critical branch
+:func:`fem.tracking.match_batch`), so the derivative follows the critical branch
 itself. ``sigma_tol = 1e-6 omega_1`` moves with the stiffness too, by a part in
 ``1e6`` of ``omega_1`` (about ``1e-5`` of the growth rate's own derivative): it is
 left out.
@@ -30,11 +30,12 @@ difference would report a slope of 0 that is not there.
 
 import numpy as np
 
+from fem.critical import Bracket, critical_column
 from fem.flight.parameters import NAMES, Parameters
 from fem.flight.states import trajectories
 from fem.flight.trajectory import PressureProfile, Trajectories
 from fem.flight.variants import Variants, build_fleet
-from fem.stability import Bracket, critical_column, match_batch
+from fem.tracking import match_batch
 from lvstab.errors import LvstabError
 
 REL_STEP = 1e-4  # of each parameter's value

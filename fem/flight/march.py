@@ -3,7 +3,7 @@
 Each sample's grid (:func:`sweep_grid`) has spacing at most ``w_min`` plus the knots of
 a tabulated chamber pressure profile; the march evaluates it in blocks of
 :data:`BLOCK` Mach numbers, all samples still searching together, follows the branches
-(:class:`fem.stability.Tracker`), and notes per sample the bracket of its first elastic
+(:class:`fem.tracking.Tracker`), and notes per sample the bracket of its first elastic
 instability and its rigid-body onset (with per-branch onsets also each branch's
 bracket, :func:`fem.flight.branch_onsets.record_branches`). A sample stops when what it
 looks for is found; a solve that fails marks it failed (or, past its onsets, loses only
@@ -12,19 +12,19 @@ the branches not found yet).
 
 import numpy as np
 
+from fem.critical import Bracket
 from fem.flight.branch_onsets import record_branches
 from fem.flight.parameters import Parameters
 from fem.flight.solver import Solver
 from fem.flight.trajectory import Trajectories
 from fem.stability import (
     SIGMA_TOL,
-    Bracket,
-    Tracker,
     first_unstable,
     instability_type,
     label_branches,
     lowest_elastic,
 )
+from fem.tracking import Tracker
 from lvstab.errors import LvstabError
 
 RIGID_SIGMA_TOL = 1e-3  # relative to omega_1: rigid-body scatter stays far below it

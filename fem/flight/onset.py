@@ -19,10 +19,10 @@ Stages, each batched over samples:
 2. a march through the grid in blocks of Mach numbers, all samples still searching
    together; eigenvalues from :class:`Solver` (the stationary modal basis with the
    truncation correction of the eigenvalues near the imaginary axis, or the full
-   model), branches followed by :class:`fem.stability.Tracker`; a sample stops
+   model), branches followed by :class:`fem.tracking.Tracker`; a sample stops
    when its elastic and rigid-body onsets are both found;
-3. batched bisection of each sample's bracket (:func:`fem.stability.bisect`) with the
-   same solver, then a secant step (:func:`fem.stability.locate`).
+3. batched bisection of each sample's bracket (:func:`fem.critical.bisect`) with the
+   same solver, then a secant step (:func:`fem.critical.locate`).
 
 The stages live in their own modules: the solver (:mod:`fem.flight.solver`), the march
 (:mod:`fem.flight.march`), the bisection (:mod:`fem.flight.bisection`), each branch's

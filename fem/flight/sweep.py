@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from fem.assembly import DTYPE, Loads, Properties, element_matrices, element_system
+from fem.critical import critical_parameter
 from fem.eigen import eigenvalues
 from fem.flight.coefficients import TABLE, damping_frequency
 from fem.flight.model_form import PRESET_NAMES, VELOCITY_TERMS
@@ -23,8 +24,8 @@ from fem.flight.solver import Solver
 from fem.flight.states import flight_system, mass_ahead, trajectories
 from fem.flight.trajectory import PressureProfile, constant_pressure
 from fem.flight.vehicle import Vehicle
-from fem.stability import Sweep, critical_parameter, track
 from fem.terms import ALL_TERMS, TERMS
+from fem.tracking import Sweep, track
 from lvstab.errors import InputError
 
 

@@ -28,7 +28,7 @@ from pydantic import ValidationError
 
 from fem.assembly import DTYPE, Properties, stationary_frequency
 from fem.flight.coefficients import field_stiffness
-from fem.flight.control import control_numbers, control_paths, spec_value, write_value
+from fem.flight.control_paths import control_numbers, control_paths, spec_value, write_value
 from fem.flight.propulsion import Nozzle, NozzleBatch
 from fem.flight.spec import VehicleSpec
 from fem.flight.vehicle import Vehicle

@@ -9,7 +9,7 @@ from fem.flight.parameters import Parameters
 from fem.flight.solver import Solver
 from fem.flight.states import trajectories
 from fem.flight.vehicle import default_vehicle
-from fem.stability import track
+from fem.tracking import track
 from lvstab.errors import InputError
 
 # a soft, hard-pushed vehicle: bending mode 1 flutters near the start, mode 2 near Mach 2.1
@@ -45,7 +45,7 @@ def test_the_lowest_onset_is_unchanged_and_the_least_of_the_branches(both):
 
 def test_each_branch_onset_agrees_with_one_dense_sweep(vehicle, both):
     """The reference: one dense sweep (step 0.0025) of the same solver, every branch
-    followed by :func:`fem.stability.track` and labelled at the start; branch k's onset
+    followed by :func:`fem.tracking.track` and labelled at the start; branch k's onset
     is the first grid point at which one of its eigenvalues is unstable. The kernel
     locates to 1e-3 within a bracket that contains the crossing, the reference's grid
     to 0.0025: they agree within the sum."""

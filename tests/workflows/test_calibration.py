@@ -14,16 +14,11 @@ from fem.flight.vehicle import default_vehicle
 from lvstab.schema import validate
 from tests.workflows.test_cli_control import refused
 from uq.bayes import reweight
-from workflows.campaigns.config import CampaignConfig
+from workflows.campaigns.config import CampaignConfig, stiffness_inputs
 from workflows.campaigns.directory import resolve_vehicle
 from workflows.campaigns.modal_test import ModalTest, build_article, synthetic_test
-from workflows.studies.calibration import (
-    Likelihood,
-    StiffnessMap,
-    calibrate,
-    library,
-    stiffness_inputs,
-)
+from workflows.studies.calibration import calibrate, library
+from workflows.studies.likelihood import Likelihood, StiffnessMap
 
 pytestmark = pytest.mark.xdist_group("calibration")
 
@@ -94,7 +89,7 @@ def test_pairing_by_mac_reports_what_is_ambiguous():
     """Measured shapes of modes 1 and 2 pair with model modes 1 and 2 (MAC near 1); the
     same measurement numbered the other way round is reported ambiguous (low MAC, best
     MAC on the other mode), not hidden."""
-    from workflows.studies.calibration import pairing
+    from workflows.studies.likelihood import pairing
 
     config = campaign({"stiffness_scale": {"dist": "normal", "mean": 1.0, "std": 0.05}})
     stations = [0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0]

@@ -144,13 +144,14 @@ def test_a_chunk_of_a_controlled_campaign_records_its_margins():
     from workflows.campaigns.columns import CONTROL_COLUMNS
     from workflows.campaigns.evaluate import evaluate_chunk
     from workflows.campaigns.lifecycle import margin_probabilities
+    from workflows.campaigns.task import TaskSettings
 
     spec = default_controlled_spec()
     samples = pd.DataFrame({"sample": np.arange(3), "stiffness_scale": [1.0, 0.95, 1.05],
                             "control/rate_gyro": [10.0, 14.0, 19.0]})
-    solver = {"method": "reduced", "modes": 16, "margin_points": 12,
-              "variants": {"paths": ["control/rate_gyro"], "scaled": [], "field": None}}
-    frame = evaluate_chunk(spec.model_dump(mode="json"), solver, {"min": 0.05, "max": 2.8},
+    settings = TaskSettings(margin_points=12, variants={"paths": ["control/rate_gyro"],
+                                                        "scaled": [], "field": None})
+    frame = evaluate_chunk(spec.model_dump(mode="json"), settings, {"min": 0.05, "max": 2.8},
                            samples)
     assert set(CONTROL_COLUMNS) <= set(frame.columns)
     from fem.flight.parameters import Parameters
@@ -185,6 +186,7 @@ def test_form_on_a_margin_finds_the_vehicle_on_its_requirement(tmp_path):
     actuator."""
     from fem.flight.spec import default_controlled_spec
     from workflows.campaigns.evaluate import evaluate_chunk
+    from workflows.campaigns.task import TaskSettings
 
     config = tmp_path / "controlled.yaml"
     config.write_text(CONTROLLED_CAMPAIGN)
@@ -197,9 +199,9 @@ def test_form_on_a_margin_finds_the_vehicle_on_its_requirement(tmp_path):
     assert x["control/actuator/omega"] < 50 and abs(r["importance"]["control/actuator/omega"]) > 0.5
     samples = pd.DataFrame({"sample": [0], **{k: [v] for k, v in x.items()}})
     frame = evaluate_chunk(default_controlled_spec().model_dump(mode="json"),
-                           {"method": "reduced", "modes": 16, "margin_points": 30,
-                            "variants": {"paths": ["control/rate_gyro", "control/actuator/omega"],
-                                         "scaled": [], "field": None}},
+                           TaskSettings(variants={"paths": ["control/rate_gyro",
+                                                            "control/actuator/omega"],
+                                                  "scaled": [], "field": None}),
                            {"min": 0.05, "max": 2.8}, samples)
     assert frame["rigid_phase_margin_deg"].iloc[0] == pytest.approx(30.0, abs=0.01)
 
@@ -276,7 +278,7 @@ def test_the_union_of_events_fails_where_any_of_them_does():
     requirement (the lower gain margin: above), as the result columns say directly."""
     from workflows.campaigns.api import evaluate
     from workflows.campaigns.config import load_campaign
-    from workflows.studies.rare_events import (
+    from workflows.studies.limit_states import (
         FiniteElementOnsets,
         event_values,
         parse_events,

@@ -181,8 +181,8 @@ def test_burnout_agrees_in_the_library_the_sweep_and_the_campaign_task():
     out = lvstab("sweep", "--json", "--points", "11", "--mach", "0.05:3.2",
                  *[a for k, v in x.items() for a in ("--set", f"{k}={v}")])
     assert out.returncode == 0, out.stderr
-    solver, mach = default_campaign().task_settings()
-    task = evaluate_chunk(default_vehicle_spec().model_dump(mode="json"), solver,
+    settings, mach = default_campaign().task_settings()
+    task = evaluate_chunk(default_vehicle_spec().model_dump(mode="json"), settings,
                           {**mach, "max": 3.2},
                           pd.DataFrame({"sample": [0], **{k: [v] for k, v in x.items()}}))
     assert 2.8 < library < 3.2

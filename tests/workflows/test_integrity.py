@@ -207,7 +207,7 @@ def test_a_changed_input_file_is_reported_by_status(name, damage, undamaged, tmp
 
 def test_a_failing_write_stops_the_run_leaves_nothing_partial_and_resume_completes(
         undamaged, tmp_path, client, monkeypatch, remote):
-    from workflows import campaign as campaign_module
+    from workflows.campaigns import lifecycle as campaign_module
 
     real = campaign_module.write_part
     calls = []

@@ -116,8 +116,14 @@ def test_a_campaign_whose_every_run_is_censored(censored, remote):
             "(16 of 16 censored, share 1.000)") in text
 
 
-@pytest.mark.parametrize("method, budget", [("form", 50), ("sorm", 100), ("is", 40),
-                                            ("subset", 60), ("mc", 24), ("auto", 300)])
+# sorm, is and auto start with the same FORM search as form (half a minute each on the FE
+# model): their JSON in make test-slow, the default suite's the cheaper three
+SLOW = pytest.mark.slow
+
+
+@pytest.mark.parametrize("method, budget", [
+    ("form", 50), ("subset", 60), ("mc", 24), pytest.param("sorm", 100, marks=SLOW),
+    pytest.param("is", 40, marks=SLOW), pytest.param("auto", 300, marks=SLOW)])
 def test_every_reliability_method_prints_strict_json(files, remote, method, budget):
     """Each ``--method`` with ``--json`` on a two-input FE case (eight reduced modes, a
     small budget): a document the strict parser reads, with the documented keys."""

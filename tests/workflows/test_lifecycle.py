@@ -217,16 +217,16 @@ def test_a_chunk_runs_under_the_campaign_model_form_and_flags_at_start():
     from fem.flight.vehicle import default_vehicle
     from workflows.campaigns.columns import RESULT_COLUMNS
     from workflows.campaigns.evaluate import evaluate_chunk
+    from workflows.campaigns.task import TaskSettings
 
     spec = default_vehicle().spec.model_dump(mode="json")
     samples = pd.DataFrame({"sample": [0, 1], "stiffness_scale": [1.0, 0.1]})
     mach = {"min": 0.05, "max": 2.8}
-    paper = evaluate_chunk(spec, {"method": "reduced", "modes": 16}, mach, samples)
+    paper = evaluate_chunk(spec, TaskSettings(), mach, samples)
     assert list(paper.columns) == list(RESULT_COLUMNS)
     assert paper["at_start"].tolist() == [False, True]
     assert paper["onset_mach"][1] == 0.05 and not paper["censored"][1]
-    body = evaluate_chunk(spec, {"method": "reduced", "modes": 16, "model": "body-frame"}, mach,
-                          samples.iloc[:1])
+    body = evaluate_chunk(spec, TaskSettings(model="body-frame"), mach, samples.iloc[:1])
     assert bool(body["censored"][0]) and body["onset_mach"][0] == 2.8
 
 
@@ -283,10 +283,10 @@ def test_campaigns_of_awkward_sizes_hold_every_sample_once(tmp_path, client, sam
     assert st.errors == 0 and st.healthy
     results = campaign.results()
     assert results["sample"].tolist() == list(range(samples))
-    solver, mach = campaign.config.task_settings()
+    settings, mach = campaign.config.task_settings()
     for i in range(campaign.manifest["n_chunks"]):
         rows = campaign.samples.iloc[campaign.chunk_rows(i)].reset_index(drop=True)
-        expected = evaluate_chunk(campaign.vehicle, solver, mach, rows)
+        expected = evaluate_chunk(campaign.vehicle, settings, mach, rows)
         stored = pd.read_parquet(campaign.part_path(i))
         pd.testing.assert_frame_equal(stored, expected)
 

@@ -78,7 +78,7 @@ def test_paths_scale_and_fields_round_trip_and_old_configs_keep_their_form():
     # a campaign without paths or fields stores exactly what it stored before
     old = default_campaign().normalised()
     assert "fields" not in old and "scaled" not in old
-    assert "variants" not in default_campaign().task_settings()[0]
+    assert default_campaign().task_settings()[0].variants is None
 
 
 @pytest.mark.parametrize(("edit", "message"), [

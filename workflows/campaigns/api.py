@@ -59,11 +59,8 @@ class Evaluator:
         elif config.test_article is None:
             data.pop("test_article", None)  # the default article
         self.config = CampaignConfig.model_validate(data).bound(self.vehicle)
-        self.solver, self.mach = self.config.task_settings()
-        if beyond:
-            self.solver["beyond"] = True
-        if not margins:
-            self.solver["margins"] = False
+        settings, self.mach = self.config.task_settings()
+        self.settings = settings.but(beyond=beyond, margins=margins)
         self.branches = branches
         self.calls = 0
 
@@ -82,17 +79,17 @@ class Evaluator:
                              f"({', '.join(self.names)}), got {x.shape[1]}")
         frame = pd.DataFrame(x, columns=list(self.names))
         frame.insert(0, "sample", np.arange(len(frame)))
-        solver = self.solver if gradients is None else {**self.solver, "gradients": gradients}
-        size = self.solver["chunk"]
+        settings = self.settings if gradients is None else self.settings.but(gradients=gradients)
+        size = self.settings.chunk
         chunks = [frame.iloc[a : a + size].reset_index(drop=True)
                   for a in range(0, len(frame), size)]
         self.calls += len(frame)
         if self.client is None:
-            parts = [evaluate_chunk(self.vehicle, solver, self.mach, c) for c in chunks]
+            parts = [evaluate_chunk(self.vehicle, settings, self.mach, c) for c in chunks]
         else:  # the vehicle spec (a few kB) goes with each task: nothing scattered whose
             # lifetime another study on the same client could end
             parts = self.client.gather([self.client.submit(
-                evaluate_chunk, self.vehicle, solver, self.mach, c, pure=False)
+                evaluate_chunk, self.vehicle, settings, self.mach, c, pure=False)
                 for c in chunks])
         if not parts:
             return pd.DataFrame(columns=list(self.names))

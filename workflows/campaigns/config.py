@@ -29,6 +29,7 @@ from uq.distributions import Distribution, Normal, check_correlation
 from uq.fields import KERNELS, KarhunenLoeve
 from uq.space import InputSpace
 from workflows.campaigns.modal_test import SuspendedBoundary, article_key, propellant_load
+from workflows.campaigns.task import TaskSettings
 
 
 class Design(Strict):
@@ -77,7 +78,9 @@ class MachRange(Strict):
         return self
 
 
-class Solver(Strict):
+class SolverOptions(Strict):
+    """The campaign file's ``solver`` block (the onset kernel's options, not a solver)."""
+
     method: Literal["reduced", "full"] = "reduced"
     modes: int = Field(16, ge=4, le=100)
     chunk: int = Field(16, ge=1, le=4096)  # samples per task
@@ -139,7 +142,7 @@ class CampaignConfig(Strict):
     design: Design = Design()
     mach: MachRange = MachRange()
     m_req: float = Field(0.9, gt=0)
-    solver: Solver = Solver()
+    solver: SolverOptions = SolverOptions()
     model: ModelForm | None = None  # the model form; None: the vehicle file's own
     # every sample's test-article frequencies (docs/calibration.md); null: none
     test_article: TestArticleRecord | None = TestArticleRecord()
@@ -251,20 +254,19 @@ class CampaignConfig(Strict):
         data["fields"]["stiffness"]["terms"] = expansion.terms
         return validate(CampaignConfig, data)
 
-    def task_settings(self) -> tuple[dict, dict]:
-        """The solver and Mach range as the worker task takes them (the model form
-        under ``solver["model"]``: ``None`` for the vehicle file's own)."""
-        solver = self.solver.model_dump()
-        if not solver["branches"]:  # the tasks of other campaigns stay as they were
-            del solver["branches"]
-        solver["model"] = None if self.model is None else self.model.model_dump()
-        if self.test_article is not None:
-            solver["test_article"] = self.test_article.model_dump()
-        if self.extra_inputs:  # only then: the tasks of other campaigns stay as they were
-            solver["variants"] = {"paths": self.paths, "scaled": list(self.scaled),
-                                  "field": None if self.field is None
-                                  else self.field.model_dump()}
-        return solver, self.mach.model_dump()
+    def task_settings(self) -> tuple[TaskSettings, dict]:
+        """The settings and Mach range as the worker task takes them (the model form
+        ``None`` for the vehicle file's own)."""
+        variants = None
+        if self.extra_inputs:
+            variants = {"paths": self.paths, "scaled": list(self.scaled),
+                        "field": None if self.field is None else self.field.model_dump()}
+        settings = TaskSettings(
+            **self.solver.model_dump(),
+            model=None if self.model is None else self.model.model_dump(),
+            test_article=None if self.test_article is None else self.test_article.model_dump(),
+            variants=variants)
+        return settings, self.mach.model_dump()
 
     def correlation_matrix(self) -> np.ndarray | None:
         return None if self.correlation is None else np.asarray(self.correlation, dtype=float)

@@ -22,34 +22,33 @@ from workflows.campaigns.columns import (
     gradient_column,
     result_columns,
 )
+from workflows.campaigns.task import TaskSettings
 
 
-def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.DataFrame
-                   ) -> pd.DataFrame:
+def evaluate_chunk(vehicle_spec: dict, settings: TaskSettings, mach: dict,
+                   samples: pd.DataFrame) -> pd.DataFrame:
     """One row per sample with the columns
-    :data:`workflows.campaigns.columns.RESULT_COLUMNS` (and, with ``solver["gradients"]``,
+    :data:`workflows.campaigns.columns.RESULT_COLUMNS` (and, with ``settings.gradients``,
     the onset's derivatives :data:`GRADIENT_COLUMNS`).
 
     ``samples`` has the column ``sample`` and one column per uncertain parameter (the
-    others stay nominal); ``solver`` may name a model form (``model``) that replaces
-    the vehicle's own, and the campaign's vehicle paths and stiffness field
-    (``variants``: ``paths``, ``scaled``, ``field``; their columns follow the five
-    named parameters in the result). A sample the kernel cannot compute is stored with
+    others stay nominal); ``settings`` (:class:`workflows.campaigns.task.TaskSettings`)
+    may name a model form (``model``) that replaces the vehicle's own, and the
+    campaign's vehicle paths and stiffness field (``variants``; their columns follow the
+    five named parameters in the result). A sample the kernel cannot compute is stored with
     ``status = "failed"`` and its reason (:func:`fem.flight.onset.onset_mach` isolates
     it), while the others are computed.
     """
     import torch
 
     torch.set_num_threads(1)
-    vehicle = Vehicle(VehicleSpec.model_validate(vehicle_spec)).with_model(solver.get("model"))
-    variants, extra = _variants(vehicle, solver.get("variants"), samples)
+    vehicle = Vehicle(VehicleSpec.model_validate(vehicle_spec)).with_model(settings.model)
+    variants, extra = _variants(vehicle, settings.variants, samples)
     params = Parameters(**{n: samples[n].to_numpy() for n in NAMES if n in samples},
                         variants=variants)
-    gradients = bool(solver.get("gradients", False))
-    branches = int(solver.get("branches", 0))
-    beyond = bool(solver.get("beyond", False))  # the rare-event studies' continuation
+    gradients, branches, beyond = settings.gradients, settings.branches, settings.beyond
     onset = onset_mach(vehicle, params, mach_min=mach["min"], mach_max=mach["max"],
-                       method=solver["method"], k=solver["modes"], gradient=gradients,
+                       method=settings.method, k=settings.modes, gradient=gradients,
                        branches=branches, beyond=beyond)
     frame = pd.DataFrame({
         "sample": samples["sample"].to_numpy(), "onset_mach": onset.mach,
@@ -70,13 +69,13 @@ def evaluate_chunk(vehicle_spec: dict, solver: dict, mach: dict, samples: pd.Dat
     control = vehicle.spec.control is not None
     if control:
         columns["loop_branch"] = onset.loop_branch.astype(object)
-        if solver.get("margins", True):
-            worst = margin_minima(vehicle, params, onset.status == "ok", mach, solver)
+        if settings.margins:
+            worst = margin_minima(vehicle, params, onset.status == "ok", mach, settings)
         else:  # not asked for (a study of the onset alone): not computed
             worst = dict.fromkeys(MARGIN_COLUMNS, np.full(len(frame), np.nan))
         for name in MARGIN_COLUMNS:
             columns[name] = worst[name]
-    article = solver.get("test_article")
+    article = settings.test_article
     if article is not None:
         frequencies = test_frequencies(vehicle, params, article)
         for k in range(article["modes"]):
@@ -126,8 +125,8 @@ _ARTICLES: dict = {}  # the last test article a worker built, by its vehicle and
 
 
 def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: dict,
-                  solver: dict) -> dict[str, np.ndarray]:
-    """Each sample's worst margins along its trajectory (``solver["margin_points"]``
+                  settings: TaskSettings) -> dict[str, np.ndarray]:
+    """Each sample's worst margins along its trajectory (``settings.margin_points``
     flight states, default 30): :data:`workflows.campaigns.columns.MARGIN_COLUMNS`, NaN for a
     failed sample or a margin with no crossover anywhere."""
     from fem.flight.margin_studies import mach_grid
@@ -143,8 +142,8 @@ def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: di
     p = params.resolved(vehicle.chamber_pressure)
     fleet, _ = build_fleet(vehicle, p.variants, n)
     p = p.with_fleet(fleet).take(rows)
-    kernel = Solver(vehicle, solver["method"], solver["modes"], fleet=p.fleet, loop=True)
-    grid = mach_grid(vehicle, p, mach["min"], mach["max"], int(solver.get("margin_points", 30)))
+    kernel = Solver(vehicle, settings.method, settings.modes, fleet=p.fleet, loop=True)
+    grid = mach_grid(vehicle, p, mach["min"], mach["max"], settings.margin_points)
     result = trajectory_margins(kernel, p, grid)
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN: no crossover anywhere

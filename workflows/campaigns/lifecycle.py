@@ -145,7 +145,7 @@ def _execute(campaign: Campaign, client, *, progress: bool,
     )
 
     todo = campaign.missing()
-    solver, mach = campaign.config.task_settings()
+    settings, mach = campaign.config.task_settings()
     done_samples = len(campaign.samples) - sum(
         campaign.chunk_rows(i).stop - campaign.chunk_rows(i).start for i in todo)
     update_manifest(campaign.path, status="running")
@@ -163,7 +163,7 @@ def _execute(campaign: Campaign, client, *, progress: bool,
         if i is None:
             return None
         chunk = campaign.samples.iloc[campaign.chunk_rows(i)].reset_index(drop=True)
-        future = client.submit(evaluate_chunk, vehicle, solver, mach, chunk, pure=False,
+        future = client.submit(evaluate_chunk, vehicle, settings, mach, chunk, pure=False,
                                key=f"chunk-{campaign.manifest['config_hash'][:12]}-{i}")
         futures[future] = i
         return future

@@ -79,7 +79,7 @@ def _more(size: int, count: int) -> None:
 
 def critical(args: argparse.Namespace) -> None:
     from fem.case import Case
-    from fem.stability import critical_parameter
+    from fem.critical import critical_parameter
 
     lo, hi = parse_range(args.range)
     case = Case.load(args.case)

@@ -73,7 +73,8 @@ def _source(args: argparse.Namespace):
 def reliability(args: argparse.Namespace) -> int:
     from uq.rare_events import NotConverged
     from workflows.campaigns.cluster import dask_client
-    from workflows.studies.rare_events import BUDGET, check_options, check_request, parse_events
+    from workflows.studies.limit_states import check_options, parse_events
+    from workflows.studies.rare_events import BUDGET, check_request
     from workflows.studies.rare_events import reliability as estimate
 
     config, base, vehicle, model = _source(args)
