@@ -247,8 +247,12 @@ def test_the_margins_agree_with_python_control(controlled):
     assert sm.bending_kind[0, 0] == "phase"
     band = (wgc > split) & (wgc < np.sqrt(sm.bending_frequency[0, 0] * sm.bending_frequency[0, 1]))
     assert np.abs(pm[band]).min() == pytest.approx(sm.bending_margin[0, 0], rel=1e-6)
-    dm, _, _ = ct.disk_margins(L, np.geomspace(0.05, 600.0, 20001), skew=0.0)
+    dm, _, dpm = ct.disk_margins(L, np.geomspace(0.05, 600.0, 20001), skew=0.0)
     assert sm.disk_margin[0] == pytest.approx(float(dm), rel=1e-3)
+    # its phase: python-control's own, and the bound 2 atan(alpha / 2) it must equal
+    assert sm.disk_phase_margin_deg[0] == pytest.approx(float(dpm), rel=1e-3)
+    assert sm.disk_phase_margin_deg[0] == pytest.approx(
+        np.degrees(2 * np.arctan(float(dm) / 2)), rel=1e-3)
     # the delay margin: the least lag to -180 deg over python-control's crossovers
     lag = np.radians(np.where(pm > 0, pm, pm + 360.0)) / wgc
     assert sm.delay_margin[0] == pytest.approx(lag.min(), rel=1e-6)
@@ -321,3 +325,77 @@ def test_the_scheduled_gains_do_not_follow_the_process(controlled):
     assert other.returncode == 0, other.stderr
     mine = _state(controlled, 0.8)[4].Ky.numpy().tobytes().hex()
     assert other.stdout.strip().strip("'") == mine
+
+
+def test_the_filters_gains_at_their_own_frequencies(controlled):
+    """A notch's gain at its own frequency is ``zeta_zero / zeta_pole`` and its phase
+    zero; a second-order low-pass's is ``1 / (2 zeta)`` at -90 deg; the chain of both at
+    each frequency is their product (the sections' response from ``LoopParts.chain``,
+    against the formulas written out here)."""
+    from fem.flight.spec import FilterSpec
+
+    notch = FilterSpec(type="notch", omega=270.0, zeta_zero=0.05, zeta_pole=0.5)
+    lowpass = FilterSpec(type="lowpass", omega=160.0, zeta=0.6)
+    for filters in ([notch], [lowpass], [lowpass, notch]):
+        v = type(controlled)(controlled.spec.model_copy(update={
+            "control": controlled.spec.control.model_copy(update={"filters": filters})}))
+        _, _, _, _, parts, _ = _state(v, 1.5)
+        w = torch.tensor([[270.0, 160.0, 37.0]], dtype=torch.float64)
+        got = parts.chain(1j * w)[0].numpy()
+        s = 1j * w[0].numpy()
+        want = np.ones(3, dtype=complex)
+        for f in filters:
+            if f.type == "notch":
+                want *= ((s**2 + 2 * f.zeta_zero * f.omega * s + f.omega**2)
+                         / (s**2 + 2 * f.zeta_pole * f.omega * s + f.omega**2))
+            else:
+                want *= f.omega**2 / (s**2 + 2 * f.zeta * f.omega * s + f.omega**2)
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+        if filters == [notch]:
+            assert got[0] == pytest.approx(0.05 / 0.5, rel=1e-12)  # real: phase zero
+        if filters == [lowpass]:
+            assert got[1] == pytest.approx(-1j / (2 * 0.6), rel=1e-12)
+
+
+def test_a_heavy_nozzle_closed_loop_against_python_control(controlled):
+    """A nozzle of 2 t at 1.2 m behind the gimbal (the tail-wags-dog terms: the loop's
+    feedthrough of ``delta''`` acts through the nozzle's inertia, a stiffness and a
+    damping term of the closed loop): lvstab's closed-loop poles against those of
+    python-control's ``feedback`` of the loop the test builds from the numbers
+    (``_python_control_loop``: ``b - w^2 h`` and ``-2 zeta w h``), at two flight states.
+    Two state matrices of the same system: their eigenvalues agree to round-off times
+    the eigenvalues' condition, 1e-7 of the largest modulus allowed."""
+    v = with_values(controlled, {"control/engine/mass": 2000.0, "control/engine/arm": 1.2,
+                                 "control/engine/inertia": 800.0})
+    for mach in (0.6, 1.5):
+        _, _, _, m, parts, _ = _state(v, mach, "full")
+        assert float(parts.G[0, :, 1].abs().max()) > 0  # the nozzle's inertia is in the loop
+        got = torch.linalg.eigvals(closed_loop(m, parts.feedback()))[0].numpy()
+        want = ct.feedback(_python_control_loop(m, parts), 1).poles()
+        assert got.size == want.size
+        scale = np.abs(want).max()
+        for root in want:
+            assert np.abs(got - root).min() < 1e-7 * scale, (mach, root)
+
+
+def test_the_slope_nodes_are_where_the_slope_changes_sign(controlled):
+    """Each reported node of the first two bending modes' slope is where a direct
+    evaluation of the mode's slope on a grid twenty times finer than the study's changes
+    sign, to 0.005 m (the fine grid's step is 2.3 mm), and the slope there is nearly zero
+    against its largest value (1e-3; a node misplaced by one step of the study's own
+    grid, 5 cm, leaves several 1e-3)."""
+    from fem.assembly import Properties
+    from fem.eigen import ReducedBasis
+
+    mesh = controlled.mesh
+    phi = ReducedBasis.of_beam(mesh, Properties.of_mesh(mesh), 4).Phi.numpy()[:, 2:4]
+    x = np.linspace(0.0, mesh.length, 16001)
+    slope = np.stack([mesh.reader(float(s), 1) for s in x]) @ phi
+    for node, k in zip(slope_nodes(controlled, 2), (0, 1), strict=True):
+        f = slope[:, k]
+        fine = x[np.flatnonzero(np.sign(f[1:]) != np.sign(f[:-1]))]
+        assert len(fine) == len(node["stations"]) >= 1
+        for station, near in zip(node["stations"], fine, strict=True):
+            assert abs(station - near) < 0.005
+            at = mesh.reader(float(station), 1) @ phi[:, k]
+            assert abs(at) < 1e-3 * np.abs(f).max()

@@ -68,3 +68,27 @@ def test_undefined_gradients_are_nan_and_flagged(vehicle):
     plain = onset_mach(vehicle, Parameters(), mach_max=0.9)
     assert plain.gradient is None and not plain.has_gradient.any()
     assert "gradient" in censored.as_dict() and "gradient" not in plain.as_dict()
+
+
+def test_a_vehicle_paths_gradient_steps_by_its_own_magnitude(vehicle):
+    """An absolute vehicle path of order 1e7 (stage 1's ``E/rho``, not a multiplier), the
+    default vehicle and a 4 % stiffer stage: its ``dM*/dtheta`` against the central
+    difference of the onset itself, ``h = 1e-3`` of the value, onsets located to 1e-11.
+    The gradient's own step is relative (1e-4 of the value); one that ignored the
+    magnitude would move ``E/rho`` by 1e-4 absolute, 4e-12 of itself, where the growth
+    rate's difference is round-off. As for the stiffness scale, the threshold ``sigma_tol
+    = 1e-6 omega_1`` moves with the stiffness and the gradient leaves that out (module
+    docstring): a few 1e-5 relative, so 2e-4."""
+    from fem.flight.variants import Variants
+
+    path = "segments/stage 1/E_over_rho"
+    stage = next(s for s in vehicle.spec.segments if s.name == "stage 1")
+    e = stage.E_over_rho * np.array([1.0, 1.04])
+    got = onset_mach(vehicle, Parameters(variants=Variants({path: e})), gradient=True)
+    j = got.gradient_names.index(path)
+    h = 1e-3
+    moved = Parameters(variants=Variants({path: np.concatenate([e * (1 + h), e * (1 - h)])}))
+    o = onset_mach(vehicle, moved, tol=1e-11)
+    reference = (o.mach[:2] - o.mach[2:]) / (2 * h * e)
+    assert np.all(np.abs(reference) * e > 1e-3)  # the onset moves: a real test of the step
+    np.testing.assert_allclose(got.gradient[:, j], reference, rtol=2e-4)

@@ -102,3 +102,17 @@ def test_auto_and_openturns_nais_agree_on_every_problem(results):
     for name, est in results.items():
         _, (low, high) = nais(name)
         assert low <= est.ci[1] and est.ci[0] <= high, (name, est.ci, (low, high))
+
+
+def test_a_sample_is_covered_by_its_projection_on_the_design_points_direction():
+    """``uncovered``'s rule, on points where other measures disagree: with ``u* = (3, 0)``
+    a failure sample is covered when ``alpha . u >= 0.7 beta = 2.1``. ``(2.2, 3)`` is
+    covered though far from ``u*`` (a distance rule would not cover it); ``(2.0, 0)`` is
+    not, though near (a distance rule would); ``(-2.5, 0)`` is not, though ``|u| > 2.1``
+    (a norm rule would cover it); ``(2.2, 0)`` is. A second design point in the other
+    direction covers the third."""
+    samples = np.array([[2.2, 3.0], [2.0, 0.0], [-2.5, 0.0], [2.2, 0.0]])
+    left = uncovered(samples, [np.array([3.0, 0.0])])
+    assert left.tolist() == [[2.0, 0.0], [-2.5, 0.0]]
+    left = uncovered(samples, [np.array([3.0, 0.0]), np.array([-3.5, 0.0])])
+    assert left.tolist() == [[2.0, 0.0]]
