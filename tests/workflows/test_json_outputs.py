@@ -116,14 +116,16 @@ def test_a_campaign_whose_every_run_is_censored(censored, remote):
             "(16 of 16 censored, share 1.000)") in text
 
 
-# sorm, is and auto start with the same FORM search as form (half a minute each on the FE
-# model): their JSON in make test-slow, the default suite's the cheaper three
+# form, sorm, is and auto each run a FORM search on the FE model (a quarter to half a
+# minute each): their JSON in make test-slow, the default suite's the two sampling ones
+# (the surrogate-assisted route's FORM JSON is in the default suite, test_cli_surrogate)
 SLOW = pytest.mark.slow
 
 
 @pytest.mark.parametrize("method, budget", [
-    ("form", 50), ("subset", 60), ("mc", 24), pytest.param("sorm", 100, marks=SLOW),
-    pytest.param("is", 40, marks=SLOW), pytest.param("auto", 300, marks=SLOW)])
+    ("subset", 60), ("mc", 24), pytest.param("form", 50, marks=SLOW),
+    pytest.param("sorm", 100, marks=SLOW), pytest.param("is", 40, marks=SLOW),
+    pytest.param("auto", 300, marks=SLOW)])
 def test_every_reliability_method_prints_strict_json(files, remote, method, budget):
     """Each ``--method`` with ``--json`` on a two-input FE case (eight reduced modes, a
     small budget): a document the strict parser reads, with the documented keys."""
@@ -156,22 +158,33 @@ def test_margins_json_carries_the_delay_margin():
                                       "--points", "6").stdout
 
 
-def test_calibrate_json(files, tmp_path):
-    """``lvstab calibrate --json`` on a short run (the sampler stopped early: a result
-    with its diagnostics, strict)."""
+def modal_test(tmp_path: Path) -> Path:
     test = tmp_path / "test.yaml"
     assert lvstab("modal-test", "--set", "stiffness_scale=0.95", "--out", str(test)
                   ).returncode == 0
+    return test
+
+
+def test_calibrate_refuses_a_run_too_short_to_sample(files, tmp_path):
+    """``--max-steps`` below the burn-in and one block (at 200 the sampler never sampled
+    and emcee raised after the burn-in): refused before any work, nothing written."""
+    short = lvstab("calibrate", str(files["two"]), "--test", str(modal_test(tmp_path)),
+                   "--out", str(tmp_path / "short"), "--max-steps", "200")
+    assert short.returncode == 2 and "--max-steps" in short.stderr
+    assert not (tmp_path / "short").exists()
+
+
+@pytest.mark.slow  # a quarter of a minute of eigen-solutions
+def test_calibrate_json(files, tmp_path):
+    """``lvstab calibrate --json`` on a short run (the sampler may stop early: a result
+    with its diagnostics, strict, and exit code 1 saying so)."""
+    test = modal_test(tmp_path)
     r = lvstab("calibrate", str(files["two"]), "--test", str(test), "--out",
                str(tmp_path / "cal"), "--ess", "10", "--max-steps", "400", "--json")
     assert r.returncode in (0, 1), r.stderr  # 1: stopped at --max-steps, said so
     data = loads_strict(r.stdout)
     assert {"inputs", "posterior", "ess", "converged"} <= set(data)
     assert r.returncode == (0 if data["converged"] else 1)
-    short = lvstab("calibrate", str(files["two"]), "--test", str(test), "--out",
-                   str(tmp_path / "short"), "--max-steps", "200")
-    assert short.returncode == 2 and "--max-steps" in short.stderr
-    assert not (tmp_path / "short").exists()
 
 
 def test_every_key_the_docs_name_in_json_is_there(files, censored):
