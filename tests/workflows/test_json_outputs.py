@@ -15,20 +15,14 @@ import pytest
 
 from lvstab.jsonout import loads_strict
 from tests.workflows.test_cli import lvstab
+from tests.workflows.test_rare_events import TWO as RARE_EVENTS_CASE
 
 pytestmark = pytest.mark.xdist_group("json-outputs")
 
 ROOT = Path(__file__).parents[2]
 
-TWO = """\
-vehicle: default
-parameters:
-  stiffness_scale: {dist: normal, mean: 1.0, std: 0.05}
-  chamber_pressure: {dist: lognormal, mean: 7.0e6, std: 2.45e5}
-design: {method: lhs, samples: 16, seed: 2026}
-m_req: 0.95
-solver: {modes: 8}
-"""
+# The rare-event tests' two-input case, a quarter of its samples, m_req 0.95
+TWO = RARE_EVENTS_CASE.replace("samples: 64", "samples: 16").replace("m_req: 0.85", "m_req: 0.95")
 # A sweep that ends below every onset (the nominal one is Mach 1.05): every run censored.
 CENSORED = TWO.replace("m_req: 0.95", "m_req: 0.8\nmach: {min: 0.3, max: 0.9}")
 

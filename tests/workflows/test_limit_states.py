@@ -5,33 +5,19 @@ sees the way to failure from a loop stable over the whole sweep."""
 
 import numpy as np
 import pytest
-import yaml
 
+import tests.workflows.test_rare_events as rare_events
 from fem.flight.onset import onset_mach
 from fem.flight.parameters import Parameters
 from fem.flight.vehicle import default_vehicle
-from lvstab.schema import validate
-from tests.workflows.test_rare_events import TWO
 from uq.form import form
-from workflows.campaigns.cluster import local_cluster
-from workflows.campaigns.config import CampaignConfig
 from workflows.studies.limit_states import FiniteElementOnsets, _margin, fe_limit_state
 from workflows.studies.rare_events import reliability
 
-# Its module-scoped fixtures are built once: every test of the module on one xdist worker.
+# Its module-scoped fixtures (the rare-event tests', imported) are built once: every test
+# of the module on one xdist worker.
 pytestmark = pytest.mark.xdist_group("limit-states")
-
-
-@pytest.fixture(scope="module")
-def config() -> CampaignConfig:
-    return validate(CampaignConfig, yaml.safe_load(TWO))
-
-
-@pytest.fixture(scope="module")
-def client():
-    from distributed import Client
-    with local_cluster(2) as cluster, Client(cluster) as c:
-        yield c
+config, client = rare_events.config, rare_events.client  # the fixtures, by name
 
 
 def test_the_limit_state_counts_failed_solves_as_failures(config, client):
