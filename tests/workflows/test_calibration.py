@@ -364,7 +364,7 @@ def test_a_moved_segment_is_recovered_by_the_sampler_over_40_synthetic_tests(tmp
 def test_the_report_of_a_posterior_campaign_shows_prior_and_posterior(tmp_path):
     """Prior campaign, calibration with it as the library, posterior campaign, report: the
     page's modal-test section, every number on it the summary's."""
-    from tests.workflows.test_report import parse, shown, value_at
+    from tests.workflows.test_campaign_report import parse, shown, value_at
     from workflows.campaigns.cluster import dask_client
     from workflows.campaigns.lifecycle import create, execute
     from workflows.reports.campaign_report import build

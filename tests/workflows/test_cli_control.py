@@ -224,7 +224,7 @@ def test_the_report_of_a_controlled_campaign(tmp_path):
     every event, the figures are PNGs, and the headline is the union's probability."""
     import re
 
-    from tests.workflows.test_report import parse, shown, value_at
+    from tests.workflows.test_campaign_report import parse, shown, value_at
 
     config = tmp_path / "controlled.yaml"
     config.write_text(CONTROLLED_CAMPAIGN.replace("samples: 64", "samples: 24"))
