@@ -115,7 +115,10 @@ class OnsetSurrogate:
                 "y_mean": self.y_mean, "y_scale": self.y_scale, "calibration": self.calibration,
                 "members": int(w1.shape[0]), "hidden": int(w1.shape[2]),
                 "weights_sha256": digest}
-        meta = plain(meta)  # as the file will hold it (lvstab.storage.write_json)
+        dropped: list[str] = []
+        meta = plain(meta, dropped)  # as the file will hold it (lvstab.storage.write_json)
+        if dropped:  # the hash below must cover every number the model is read back with
+            raise TypeError(f"metadata: no JSON form for {', '.join(dropped)}")
         meta["model_sha256"] = _model_digest(meta)
         write_json(path / "metadata.json", meta)
         return path

@@ -38,6 +38,7 @@ from fem.assembly import Matrices
 from fem.eigen import state_matrix
 from fem.flight.control import LoopParts
 from fem.modes import cholesky
+from lvstab.jsonout import plain
 
 N_BENDING = 4  # bending modes whose margins are reported
 GRID = np.geomspace(0.05, 600.0, 700)  # rad/s, the base frequency grid
@@ -322,19 +323,19 @@ class TrajectoryMargins:
         ratio = np.where(np.isfinite(ratio), ratio, np.inf)  # no crossover: never the worst
         for k in range(margin.shape[1]):
             j = int(np.argmin(ratio[:, k]))
-            out[f"bending_{k + 1}"] = {"value": _plain(margin[j, k]), "kind": kind[j, k],
+            out[f"bending_{k + 1}"] = {"value": plain(margin[j, k]), "kind": kind[j, k],
                                        "mach": float(self.mach[i, j])}
         return out
 
     def as_dict(self, i: int = 0) -> dict:
         """Sample ``i`` as the JSON of ``lvstab margins``."""
         m = self.margins
-        at = lambda name: [_plain(v) for v in self.shaped(name)[i]]  # noqa: E731
+        at = lambda name: [plain(v) for v in self.shaped(name)[i]]  # noqa: E731
         bending = [{"mode": k + 1,
-                    "frequency": [_plain(v) for v in self.shaped("bending_frequency")[i][:, k]],
-                    "peak_db": [_plain(v) for v in self.shaped("bending_peak_db")[i][:, k]],
+                    "frequency": [plain(v) for v in self.shaped("bending_frequency")[i][:, k]],
+                    "peak_db": [plain(v) for v in self.shaped("bending_peak_db")[i][:, k]],
                     "kind": list(self.shaped("bending_kind")[i][:, k]),
-                    "margin": [_plain(v) for v in self.shaped("bending_margin")[i][:, k]]}
+                    "margin": [plain(v) for v in self.shaped("bending_margin")[i][:, k]]}
                    for k in range(m.bending_margin.shape[1])]
         return {"mach": [float(x) for x in self.mach[i]],
                 **{name: at(name) for name in MARGINS},
@@ -346,11 +347,6 @@ class TrajectoryMargins:
                 "closed_loop_stable": [bool(b) for b in self.closed_loop_stable[i]],
                 "requirements": self.requirements,
                 "minimum": self.minimum(i)}
-
-
-def _plain(value) -> float | None:
-    value = float(value)
-    return value if np.isfinite(value) else None
 
 
 def rigid_pair(values: np.ndarray, parts: LoopParts) -> np.ndarray:

@@ -141,8 +141,9 @@ def exit_pressure_ratio(eps: float, gamma: float) -> float:
     """``p_e / p_c`` for area ratio ``eps > 1`` on the supersonic branch.
 
     Solved once per nozzle (``eps``, ``gamma``) and remembered: the trajectory asks for it
-    at every step of its integration (a root search each time was a sixth of an onset's
-    cost), and the same search gives the same number, so nothing else changes."""
+    at every step of its integration (a root search each time was a quarter of a
+    single-row onset's time), and the same search gives the same number, so nothing else
+    changes."""
     mach = brentq(lambda m: area_ratio(m, gamma) - eps, 1.0 + 1e-12, 100.0, xtol=1e-14)
     return (1 + (gamma - 1) / 2 * mach**2) ** (-gamma / (gamma - 1))
 

@@ -1,7 +1,6 @@
 """Monte Carlo campaigns: ``campaign run|resume|status|summary`` (docs/campaign-format.md)."""
 
 import argparse
-import math
 
 from workflows.cli.options import (
     MAX_SAMPLES,
@@ -9,6 +8,7 @@ from workflows.cli.options import (
     cluster_kwargs,
     cluster_options,
     json_option,
+    number,
     print_json,
 )
 
@@ -68,13 +68,13 @@ def _report(path, as_json: bool) -> None:
     print_json(result) if as_json else print(format_summary(result, path))
 
 
-def _num(value: object, spec: str = ".4f") -> str:
-    """A number for the text summary, or ``-`` where it is undefined (null, NaN)."""
-    return format(value, spec) if value is not None and math.isfinite(value) else "-"
+def _four(value: object) -> str:
+    """The summary's four decimals, or ``-`` where the number does not exist."""
+    return number(value, ".4f")
 
 
 def _interval(ci: list) -> str:
-    return f"[{_num(ci[0])}, {_num(ci[1])}]"
+    return f"[{_four(ci[0])}, {_four(ci[1])}]"
 
 
 def format_summary(s: dict, path=None) -> str:
@@ -87,8 +87,8 @@ def format_summary(s: dict, path=None) -> str:
     if not s["n"]:
         lines.append("  no solve succeeded: no probability or onset statistics")
     else:
-        lines.append(f"  P(onset < {s['m_req']:g})     {_num(s['p_failure'])}  "
-                     f"(95 % Clopper-Pearson {_num(low)} .. {_num(high)}; "
+        lines.append(f"  P(onset < {s['m_req']:g})     {_four(s['p_failure'])}  "
+                     f"(95 % Clopper-Pearson {_four(low)} .. {_four(high)}; "
                      f"{s['n_below']} of {s['n']})")
         censored = s["shares"]["censored"]
         unstable = s["n"] - round(censored * s["n"])
@@ -96,26 +96,26 @@ def format_summary(s: dict, path=None) -> str:
             lines.append(f"  onset Mach         none: no run became unstable before the "
                          f"sweep's end ({s['n']} of {s['n']} censored, share {censored:.3f})")
         else:
-            lines.append(f"  onset Mach         mean {_num(s['onset_mean'])} "
-                         f"{_interval(s['onset_mean_ci'])}, std {_num(s['onset_std'])} "
+            lines.append(f"  onset Mach         mean {_four(s['onset_mean'])} "
+                         f"{_interval(s['onset_mean_ci'])}, std {_four(s['onset_std'])} "
                          f"{_interval(s['onset_std_ci'])}"
                          + (f" (of the {unstable} runs that became unstable)"
                             if censored else ""))
         for name, q in s["onset_quantiles"].items():
-            lines.append(f"  onset {name:<12} {_num(q['value'])} {_interval(q['ci'])}")
+            lines.append(f"  onset {name:<12} {_four(q['value'])} {_interval(q['ci'])}")
     sh = s["shares"]
     if s["n"]:
         lines.append(f"  shares             flutter {sh['flutter']:.3f}, divergence "
                      f"{sh['divergence']:.3f}, censored {sh['censored']:.3f}, unstable at "
                      f"the sweep start {sh['at_start']:.3f}")
         lines.append("  convergence        " + "  ".join(
-            f"N={r['n']}: {_num(r['p_failure'], '.3f')}" for r in s["convergence"]))
+            f"N={r['n']}: {number(r['p_failure'], '.3f')}" for r in s["convergence"]))
     if "control" in s:  # a controlled vehicle: the closed loop's onset and the margins
         lines.append("  flight control     P(event) over the solved samples, 95 % "
                      "Clopper-Pearson (requirements: docs/control.md)")
         for name, e in s["control"]["events"].items():
-            lines.append(f"    {name:<18} {_num(e['p'])}  ({_num(e['ci95'][0])} .. "
-                         f"{_num(e['ci95'][1])}; {e['failures']} of {e['n']})")
+            lines.append(f"    {name:<18} {_four(e['p'])}  ({_four(e['ci95'][0])} .. "
+                         f"{_four(e['ci95'][1])}; {e['failures']} of {e['n']})")
     if not s["complete"]:
         lines.append("  (incomplete: lvstab campaign resume DIR computes the rest)")
     return "\n".join(lines)

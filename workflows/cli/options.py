@@ -54,6 +54,11 @@ def print_json(data: object) -> None:
         print(f"lvstab: written as null (no JSON form): {', '.join(dropped)}", file=sys.stderr)
 
 
+def number(value: object, spec: str = ".4g") -> str:
+    """A number for a command's text, or ``-`` where it does not exist (null, NaN)."""
+    return format(value, spec) if value is not None and math.isfinite(value) else "-"
+
+
 def parse_range(text: str, option: str = "--range") -> tuple[float, float]:
     """``"A:B"`` with finite ``A < B``."""
     try:

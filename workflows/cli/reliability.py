@@ -5,7 +5,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from workflows.cli.options import bounded, cluster_kwargs, cluster_options, json_option, print_json
+from workflows.cli.options import (
+    bounded,
+    cluster_kwargs,
+    cluster_options,
+    json_option,
+    number,
+    print_json,
+)
 
 EXIT_NOT_CONVERGED = 1
 METHODS = ("auto", "form", "sorm", "is", "subset", "mc")  # workflows.studies.rare_events.METHODS
@@ -111,9 +118,6 @@ def reliability(args: argparse.Namespace) -> int:
 
 def format_result(r: dict) -> str:
     """The result as the text the command prints."""
-    def num(value, spec=".4g"):
-        return "-" if value is None else format(value, spec)
-
     def below(name: str, limit: float) -> str:
         return (f"onset < {limit:g}" if name == "onset_mach" else
                 f"{name} {'>' if name.endswith('low_db') else '<'} {limit:g}")
@@ -122,10 +126,10 @@ def format_result(r: dict) -> str:
              if r.get("events") else below(r.get("target", "onset_mach"),
                                            r["m_req"] if r.get("limit") is None
                                            else r["limit"]))
-    lines = [f"P({event}) by {r['method']}: {num(r['p_failure'], '.4e')}"
+    lines = [f"P({event}) by {r['method']}: {number(r['p_failure'], '.4e')}"
              + (f"  [{r['ci'][0]:.4e}, {r['ci'][1]:.4e}]" if r["ci"] else "")
              + (f"  CoV {r['cov']:.3f}" if r["cov"] is not None else ""),
-             f"  reliability index beta {num(r['beta'], '.4f')}; FE onsets {r['n_fe']}"
+             f"  reliability index beta {number(r['beta'], '.4f')}; FE onsets {r['n_fe']}"
              + (f", surrogate predictions {r['n_surrogate']}" if r["n_surrogate"] else "")]
     d = r["details"]
     if r["method"] == "auto":

@@ -173,8 +173,8 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
                                     f"lambda = {value.real:.3f} + {value.imag:.2f} i (1/s)",
                               out / "mode-shape.png")
     s["conclusions"] = conclusions(s)
-    s = plain(s)  # as summary.json holds it: undefined numbers null
-    write_json(out / "summary.json", s)
+    write_json(out / "summary.json", s)  # strict: it names a value with no JSON form
+    s = plain(s)  # the page shows what summary.json holds: undefined numbers null
     html = render(s)
     with atomic_path(out / "index.html") as tmp:
         tmp.write_text(html)

@@ -55,8 +55,8 @@ def build_control(campaign, out: Path) -> Path:
     ok = results[results["status"] == "ok"]
     plots.margin_distributions(ok, list(MARGIN_COLUMNS), nominal["requirements"],
                                out / "margin-distributions.png")
-    s = plain(s)  # as summary.json holds it: undefined numbers null
-    write_json(out / "summary.json", s)
+    write_json(out / "summary.json", s)  # strict: it names a value with no JSON form
+    s = plain(s)  # the page shows what summary.json holds: undefined numbers null
     html = render(s, "control.html.j2")
     with atomic_path(out / "index.html") as tmp:
         tmp.write_text(html)
