@@ -33,7 +33,7 @@ import torch
 
 from fem.assembly import DTYPE, Matrices
 from fem.feedback import Feedback
-from fem.flight.control_paths import control_numbers
+from fem.flight.control_paths import FILTER_NUMBERS, control_numbers
 from lvstab.errors import InputError
 
 REQUIREMENTS = ("rigid_gain_db", "rigid_phase_deg", "bending_gain_db", "bending_phase_deg")
@@ -61,6 +61,57 @@ class Law:
     engine_inertia: np.ndarray
     filters: tuple
     gains: np.ndarray | None  # batch x 2 (K_p, K_d) given, or None: scheduled
+    integral: np.ndarray | None = None  # K_I (1/s) of (s + K_I) / s; None: no integrator
+    actuator_order: int = 2
+
+
+def block_law(c, get, mach: np.ndarray, stations: tuple[np.ndarray, ...] | None = None
+              ) -> Law:
+    """The :class:`Law` of the control block ``c`` (a segment vehicle's or a data
+    book's) at a batch of states: ``get(path)`` gives each ``control/...`` number
+    (`batch`, a campaign's value or the file's), ``mach`` (`batch`) reads gain tables,
+    ``stations`` (gimbal, attitude sensor, rate gyro; `batch` each, m) where the plant
+    has stations on a mesh (NaN otherwise)."""
+    nan = np.full(np.shape(mach), np.nan)
+    gains = None
+    g = c.gains
+    if g != "scheduled":
+        if g.mach is None:
+            gains = np.stack([get("gains/K_p"), get("gains/K_d")], axis=1)
+        else:
+            gains = np.stack([np.interp(mach, g.mach, g.K_p), np.interp(mach, g.mach, g.K_d)],
+                             axis=1)
+    filters = tuple((f.type, {name: get(f"filters/{i}/{name}") for name in FILTER_NUMBERS
+                              if getattr(f, name) is not None})
+                    for i, f in enumerate(c.filters))
+    engine = [get(f"engine/{name}") for name in ("mass", "arm", "inertia")]
+    if c.actuator.order == 1 and (np.any(engine[0] > 0) or np.any(engine[2] > 0)):
+        raise InputError("control/engine/mass: a first-order actuator gives no gimbal "
+                         "acceleration for the nozzle's inertia; engine mass and inertia "
+                         "must stay 0")
+    integral = get("integral")
+    gimbal, sensor, gyro = stations if stations is not None else (nan, nan, nan)
+    return Law(gimbal, sensor, gyro, get("delay"), get("gain_scale"), get("actuator/omega"),
+               get("actuator/zeta"), get("design/omega_c"), get("design/zeta_c"),
+               get("design/factor"), get("design/minimum"), *engine, filters, gains,
+               integral if np.any(integral > 0) else None, c.actuator.order)
+
+
+@dataclass(frozen=True)
+class Readings:
+    """What a plant gives the loop at a batch of states, in its own coordinates (`n`:
+    a mesh's dofs, a basis' modes, or a data book's rigid and bending coordinates):
+    the force shapes ``G`` (`batch x n x 2`: per unit gimbal angle ``b``, per unit
+    gimbal acceleration ``h``), the sensors' readings of the attitude and of the rate
+    gyro's station ``sensors`` (`batch x 2 x n`: each row the attitude ``theta`` that
+    station reads per unit coordinate), the rigid pitch rotation about the centre of
+    mass ``phi`` (`batch x n`, ``theta = 1``) and the rigid translation ``trans``
+    (`batch x n`; None: a body-frame plant whose translation the pitch does not see)."""
+
+    G: torch.Tensor
+    sensors: torch.Tensor
+    phi: torch.Tensor
+    trans: torch.Tensor | None
 
 
 @dataclass(frozen=True)
@@ -81,18 +132,25 @@ class LoopParts:
     zeta_a: torch.Tensor
     rigid: dict
 
+    actuator_order: int = 2
+
     def chain(self, s: torch.Tensor) -> torch.Tensor:
         """``F(s)`` of the filters and delay at points ``s`` (`batch x m` complex)."""
         out = torch.ones_like(s)
-        for b2, b1, b0, a1, a0 in self.sections:
-            b2, b1, b0, a1, a0 = (torch.as_tensor(a, dtype=DTYPE)[:, None]
-                                  for a in (b2, b1, b0, a1, a0))
-            out = out * (b2 * s * s + b1 * s + b0) / (s * s + a1 * s + a0)
+        for section in self.sections:
+            c = [torch.as_tensor(a, dtype=DTYPE)[:, None] for a in section]
+            if len(c) == 3:  # first order: (b1 s + b0) / (s + a0)
+                out = out * (c[0] * s + c[1]) / (s + c[2])
+            else:
+                out = out * (c[0] * s * s + c[1] * s + c[2]) / (s * s + c[3] * s + c[4])
         return out
 
     def actuator(self, s: torch.Tensor) -> torch.Tensor:
-        """``omega_a^2 / (s^2 + 2 zeta_a omega_a s + omega_a^2)`` at ``s`` (`batch x m`)."""
+        """``omega_a^2 / (s^2 + 2 zeta_a omega_a s + omega_a^2)``, or ``omega_a / (s +
+        omega_a)`` for a first-order actuator, at ``s`` (`batch x m`)."""
         w, z = self.omega_a[:, None], self.zeta_a[:, None]
+        if self.actuator_order == 1:
+            return w / (s + w)
         return w * w / (s * s + 2 * z * w * s + w * w)
 
     def feedback(self) -> Feedback:
@@ -100,6 +158,8 @@ class LoopParts:
         batch = self.Ky.shape[0]
         A_f, B_f, C_f, D_f = _series(self.sections, batch)
         nf = A_f.shape[-1]
+        if self.actuator_order == 1:
+            return self._first_order_feedback(A_f, B_f, C_f, D_f)
         w2 = (self.omega_a**2)[:, None, None]
         two_zw = (2 * self.zeta_a * self.omega_a)[:, None, None]
         Ky = self.Ky[:, None, :]  # batch x 1 x 2
@@ -119,31 +179,57 @@ class LoopParts:
         D[:, 1:2, :] = w2 * D_f @ Ky
         return Feedback(self.G, self.S_q, self.S_v, A, B, C, D)
 
+    def _first_order_feedback(self, A_f, B_f, C_f, D_f) -> Feedback:
+        """The block with the actuator ``delta' = omega_a (delta_c - delta)``: states ``[filter
+        states, delta]``, outputs ``[delta, 0]`` (no gimbal acceleration: the nozzle's
+        inertia term ``h`` must be zero, :meth:`Loop.law` refuses it otherwise)."""
+        batch, nf = A_f.shape[0], A_f.shape[-1]
+        w = self.omega_a[:, None, None]
+        Ky = self.Ky[:, None, :]
+        A = torch.zeros(batch, nf + 1, nf + 1, dtype=DTYPE)
+        A[:, :nf, :nf] = A_f
+        A[:, nf : nf + 1, :] = torch.cat([w * C_f, -w], dim=2)
+        B = torch.zeros(batch, nf + 1, 2, dtype=DTYPE)
+        B[:, :nf, :] = B_f @ Ky
+        B[:, nf : nf + 1, :] = w * D_f @ Ky
+        C = torch.zeros(batch, 2, nf + 1, dtype=DTYPE)
+        C[:, 0, nf] = 1.0
+        D = torch.zeros(batch, 2, 2, dtype=DTYPE)
+        return Feedback(self.G, self.S_q, self.S_v, A, B, C, D)
+
     def block_poles(self) -> torch.Tensor:
         """The block's own poles (actuator, filters, delay): `batch x n_z` complex."""
         return torch.linalg.eigvals(self.feedback().A)
 
 
 def _series(sections: list, batch: int) -> tuple[torch.Tensor, ...]:
-    """The chain of second-order sections as one state space ``(A, B, C, D)``
-    (controllable canonical form per section, in series): `batch x n x n`, `batch x n x
+    """The chain of sections (second order ``(b2, b1, b0, a1, a0)``, first order ``(b1,
+    b0, a0)``) as one state space ``(A, B, C, D)`` (controllable canonical form per
+    section, in series): `batch x n x n`, `batch x n x
     1`, `batch x 1 x n`, `batch x 1 x 1`."""
     A = torch.zeros(batch, 0, 0, dtype=DTYPE)
     B = torch.zeros(batch, 0, 1, dtype=DTYPE)
     C = torch.zeros(batch, 1, 0, dtype=DTYPE)
     D = torch.ones(batch, 1, 1, dtype=DTYPE)
-    for b2, b1, b0, a1, a0 in sections:
-        t = lambda a: torch.as_tensor(np.broadcast_to(a, (batch,)).copy(), dtype=DTYPE)  # noqa: E731
-        b2, b1, b0, a1, a0 = (t(a) for a in (b2, b1, b0, a1, a0))
-        A2 = torch.zeros(batch, 2, 2, dtype=DTYPE)
-        A2[:, 0, 1] = 1.0
-        A2[:, 1, 0], A2[:, 1, 1] = -a0, -a1
-        B2 = torch.zeros(batch, 2, 1, dtype=DTYPE)
-        B2[:, 1, 0] = 1.0
-        C2 = torch.stack([b0 - b2 * a0, b1 - b2 * a1], dim=1)[:, None, :]
-        D2 = b2[:, None, None]
-        n = A.shape[-1]
-        A_new = torch.zeros(batch, n + 2, n + 2, dtype=DTYPE)
+    t = lambda a: torch.as_tensor(np.broadcast_to(a, (batch,)).copy(), dtype=DTYPE)  # noqa: E731
+    for section in sections:
+        if len(section) == 3:  # (b1 s + b0) / (s + a0): one state
+            b1, b0, a0 = (t(a) for a in section)
+            A2 = -a0[:, None, None]
+            B2 = torch.ones(batch, 1, 1, dtype=DTYPE)
+            C2 = (b0 - b1 * a0)[:, None, None]
+            D2 = b1[:, None, None]
+        else:
+            b2, b1, b0, a1, a0 = (t(a) for a in section)
+            A2 = torch.zeros(batch, 2, 2, dtype=DTYPE)
+            A2[:, 0, 1] = 1.0
+            A2[:, 1, 0], A2[:, 1, 1] = -a0, -a1
+            B2 = torch.zeros(batch, 2, 1, dtype=DTYPE)
+            B2[:, 1, 0] = 1.0
+            C2 = torch.stack([b0 - b2 * a0, b1 - b2 * a1], dim=1)[:, None, :]
+            D2 = b2[:, None, None]
+        n, k = A.shape[-1], A2.shape[-1]
+        A_new = torch.zeros(batch, n + k, n + k, dtype=DTYPE)
         A_new[:, :n, :n] = A
         A_new[:, n:, :n] = B2 @ C
         A_new[:, n:, n:] = A2
@@ -190,24 +276,8 @@ class Loop:
             if fleet is not None and key in fleet.varied:
                 return np.asarray(fleet.values[key], dtype=float)[sample]
             return np.full(sample.shape, self.nominal[key])
-        gains = None
-        g = self.spec.gains
-        if g != "scheduled":
-            if g.mach is None:
-                gains = np.stack([get("gains/K_p"), get("gains/K_d")], axis=1)
-            else:
-                gains = np.stack([np.interp(mach, g.mach, g.K_p), np.interp(mach, g.mach, g.K_d)],
-                                 axis=1)
-        filters = tuple((f.type, {name: get(f"filters/{i}/{name}") for name in
-                                  ("omega", "zeta", "zeta_zero", "zeta_pole")
-                                  if getattr(f, name) is not None})
-                        for i, f in enumerate(self.spec.filters))
-        return Law(get("gimbal_station"), get("attitude_sensor"), get("rate_gyro"),
-                   get("delay"), get("gain_scale"), get("actuator/omega"),
-                   get("actuator/zeta"), get("design/omega_c"), get("design/zeta_c"),
-                   get("design/factor"), get("design/minimum"),
-                   get("engine/mass"), get("engine/arm"), get("engine/inertia"), filters,
-                   gains)
+        stations = tuple(get(n) for n in ("gimbal_station", "attitude_sensor", "rate_gyro"))
+        return block_law(self.spec, get, np.asarray(mach, dtype=float), stations)
 
     def _reader(self, x: float, order: int) -> np.ndarray:
         key = (float(x), order)
@@ -224,6 +294,11 @@ class Loop:
         """The loop at states with matrices ``m`` (`batch x n x n`: full dofs, or the
         modes of ``basis``, `ndof x k` shared or `batch x ndof x k`), thrust ``f_t``
         and centre of mass ``x_cg`` (m from the nose), each `batch`."""
+        return assemble(law, m, self.readings(law, thrust, x_cg, basis))
+
+    def readings(self, law: Law, thrust: np.ndarray, x_cg: np.ndarray,
+                 basis: torch.Tensor | None = None) -> Readings:
+        """The beam's :class:`Readings` at the law's stations (:meth:`parts`)."""
         t = lambda a: torch.as_tensor(np.asarray(a, dtype=float), dtype=DTYPE)  # noqa: E731
         e_wg = t(self._readers_at(law.gimbal, 0))
         e_sg = t(self._readers_at(law.gimbal, 1))
@@ -251,27 +326,35 @@ class Loop:
             rigid[:, :2] = coords
             phi, trans = rigid[..., 0], rigid[..., 1]
         else:
-            b_h, sensors, phi = vectors[:, :2], vectors[:, 2:4], vectors[:, 4]
-        n = b_h.shape[-1]
-        G = b_h.transpose(1, 2)  # batch x n x 2
-        zero = torch.zeros(len(x_cg), 1, n, dtype=DTYPE)
-        S_q = torch.cat([sensors[:, :1], zero], dim=1)
-        S_v = torch.cat([zero, sensors[:, 1:2]], dim=1)
-        rigid = {"J": bilinear(phi, m.M, phi), "d": bilinear(phi, m.C, phi),
-                 "k": bilinear(phi, m.K, phi),
-                 "g": -(phi * G[:, :, 0]).sum(1)}
-        if law.gains is None:
-            J, k = rigid["J"], rigid["k"]
-            rule = torch.maximum(t(law.omega_c_minimum), t(law.omega_c_factor)
-                                 * torch.sqrt(torch.clamp(-k / J, min=0.0)))
-            omega_c = torch.where(torch.isfinite(t(law.omega_c)), t(law.omega_c), rule)
-            gains = scheduled_gains(m, phi, trans, G[:, :, 0], omega_c, t(law.zeta_c))
-        else:
-            omega_c = torch.full_like(rigid["J"], torch.nan)
-            gains = t(law.gains)
-        Ky = t(law.gain_scale)[:, None] * gains
-        return LoopParts(G, S_q, S_v, Ky, _sections(law), t(law.omega_a), t(law.zeta_a),
-                         {**rigid, "omega_c": omega_c, "zeta_c": t(law.zeta_c)})
+            b_h, sensors = vectors[:, :2], vectors[:, 2:4]
+        return Readings(b_h.transpose(1, 2), sensors, phi, trans)
+
+
+def assemble(law: Law, m: Matrices, r: Readings) -> LoopParts:
+    """The loop at states with matrices ``m`` and a plant's readings ``r``: whatever the
+    plant (a beam's mesh or modes, a data book), the same gains, schedule, filters and
+    actuator (module docstring)."""
+    t = lambda a: torch.as_tensor(np.asarray(a, dtype=float), dtype=DTYPE)  # noqa: E731
+    batch, n = r.G.shape[0], r.G.shape[1]
+    zero = torch.zeros(batch, 1, n, dtype=DTYPE)
+    S_q = torch.cat([r.sensors[:, :1], zero], dim=1)
+    S_v = torch.cat([zero, r.sensors[:, 1:2]], dim=1)
+    phi = r.phi
+    rigid = {"J": bilinear(phi, m.M, phi), "d": bilinear(phi, m.C, phi),
+             "k": bilinear(phi, m.K, phi), "g": -(phi * r.G[:, :, 0]).sum(1)}
+    if law.gains is None:
+        J, k = rigid["J"], rigid["k"]
+        rule = torch.maximum(t(law.omega_c_minimum), t(law.omega_c_factor)
+                             * torch.sqrt(torch.clamp(-k / J, min=0.0)))
+        omega_c = torch.where(torch.isfinite(t(law.omega_c)), t(law.omega_c), rule)
+        gains = scheduled_gains(m, phi, r.trans, r.G[:, :, 0], omega_c, t(law.zeta_c))
+    else:
+        omega_c = torch.full_like(rigid["J"], torch.nan)
+        gains = t(law.gains)
+    Ky = t(law.gain_scale)[:, None] * gains
+    return LoopParts(r.G, S_q, S_v, Ky, _sections(law), t(law.omega_a), t(law.zeta_a),
+                     {**rigid, "omega_c": omega_c, "zeta_c": t(law.zeta_c)},
+                     law.actuator_order)
 
 
 def bilinear(u: torch.Tensor, X: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
@@ -282,8 +365,9 @@ def bilinear(u: torch.Tensor, X: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     return ((X @ v[..., None])[..., 0] * u).sum(-1)
 
 
-def scheduled_gains(m: Matrices, phi: torch.Tensor, trans: torch.Tensor, b: torch.Tensor,
-                    omega_c: torch.Tensor, zeta_c: torch.Tensor) -> torch.Tensor:
+def scheduled_gains(m: Matrices, phi: torch.Tensor, trans: torch.Tensor | None,
+                    b: torch.Tensor, omega_c: torch.Tensor, zeta_c: torch.Tensor
+                    ) -> torch.Tensor:
     """``K_p, K_d`` (`batch x 2`) that put the rigid vehicle's closed-loop pitch pair at
     ``s_c = omega_c (-zeta_c + i sqrt(1 - zeta_c^2))`` (ideal actuator, no filter).
 
@@ -297,6 +381,7 @@ def scheduled_gains(m: Matrices, phi: torch.Tensor, trans: torch.Tensor, b: torc
     body-frame model) this is the spec's rule ``K_p = (J omega_c^2 - k) / g``, ``K_d =
     (2 zeta_c omega_c J - d) / g``; the paper's velocity terms couple them (``phi^T C_1
     t = -c m``), and the spec's rule would misplace the pair (by 60 % at lift-off).
+    ``trans`` None (a body-frame plant, a data book's): ``K(s_c) = -Q / g``.
     """
     s = torch.complex(-zeta_c * omega_c, omega_c * torch.sqrt(torch.clamp(1 - zeta_c**2,
                                                                          min=0.0)))
@@ -306,19 +391,32 @@ def scheduled_gains(m: Matrices, phi: torch.Tensor, trans: torch.Tensor, b: torc
         return (s * s * bilinear(u, m.M, v).to(cplx) + s * bilinear(u, m.C, v).to(cplx)
                 + bilinear(u, m.K, v).to(cplx))
 
-    a, e, c, Q = pencil(trans, trans), pencil(trans, phi), pencil(phi, trans), pencil(phi, phi)
-    beta, g = (trans * b).sum(1).to(cplx), -(phi * b).sum(1).to(cplx)
-    R = (c * e - a * Q) / (g * a + beta * c)
+    Q, g = pencil(phi, phi), -(phi * b).sum(1).to(cplx)
+    if trans is None:
+        R = -Q / g
+    else:
+        a, e, c = pencil(trans, trans), pencil(trans, phi), pencil(phi, trans)
+        beta = (trans * b).sum(1).to(cplx)
+        R = (c * e - a * Q) / (g * a + beta * c)
     K_d = R.imag / s.imag
     return torch.stack([R.real - K_d * s.real, K_d], dim=1)
 
 
 def _sections(law: Law) -> list:
-    """The filter chain and the delay as sections ``(b2, b1, b0, a1, a0)`` of
-    ``(b2 s^2 + b1 s + b0) / (s^2 + a1 s + a0)`` (each `batch`)."""
+    """The integrator, the filter chain and the delay as sections ``(b2, b1, b0, a1,
+    a0)`` of ``(b2 s^2 + b1 s + b0) / (s^2 + a1 s + a0)`` or ``(b1, b0, a0)`` of ``(b1 s +
+    b0) / (s + a0)`` (each `batch`)."""
     out = []
     zero, one = np.zeros_like(law.delay), np.ones_like(law.delay)
+    if law.integral is not None:
+        # (s + K_I) / s; a state of the batch with K_I = 0 gets the identity (s + 1e3) /
+        # (s + 1e3) (a pole at the origin cancelled by a zero would stay a closed-loop pole)
+        has = law.integral > 0
+        out.append((one, np.where(has, law.integral, 1e3), np.where(has, 0.0, 1e3)))
     for kind, v in law.filters:
+        if kind == "lag":
+            out.append((zero, 1 / v["tau"], 1 / v["tau"]))
+            continue
         w = v["omega"]
         if kind == "lowpass":
             out.append((zero, zero, w * w, 2 * v["zeta"] * w, w * w))

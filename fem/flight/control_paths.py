@@ -9,6 +9,7 @@ import numpy as np
 from fem.flight.spec import VehicleSpec
 
 SENSOR_DEFAULT = 0.25  # share of the length: the spec's forward instrument bay
+FILTER_NUMBERS = ("omega", "zeta", "zeta_zero", "zeta_pole", "tau")
 
 
 def control_numbers(spec: VehicleSpec) -> dict[str, float]:
@@ -20,12 +21,19 @@ def control_numbers(spec: VehicleSpec) -> dict[str, float]:
     if c is None:
         return {}
     length = sum(s.length for s in spec.segments)
-    out = {
+    return block_numbers(c, {
         "gimbal_station": length if c.gimbal_station is None else c.gimbal_station,
         "attitude_sensor": (SENSOR_DEFAULT * length if c.attitude_sensor is None
                             else c.attitude_sensor),
-        "rate_gyro": SENSOR_DEFAULT * length if c.rate_gyro is None else c.rate_gyro,
-        "delay": c.delay, "gain_scale": c.gain_scale,
+        "rate_gyro": SENSOR_DEFAULT * length if c.rate_gyro is None else c.rate_gyro})
+
+
+def block_numbers(c, stations: dict[str, float]) -> dict[str, float]:
+    """The numbers of a control block ``c`` by path, with the ``stations`` given (a
+    segment vehicle's in m; a data book names its stations, so none)."""
+    out = {
+        **stations,
+        "delay": c.delay, "gain_scale": c.gain_scale, "integral": c.integral,
         "actuator/omega": c.actuator.omega, "actuator/zeta": c.actuator.zeta,
         "design/omega_c": np.nan if c.design.omega_c is None else c.design.omega_c,
         "design/zeta_c": c.design.zeta_c, "design/factor": c.design.factor,
@@ -36,7 +44,7 @@ def control_numbers(spec: VehicleSpec) -> dict[str, float]:
     if c.gains != "scheduled" and c.gains.mach is None:
         out["gains/K_p"], out["gains/K_d"] = float(c.gains.K_p), float(c.gains.K_d)
     for i, f in enumerate(c.filters):
-        for name in ("omega", "zeta", "zeta_zero", "zeta_pole"):
+        for name in FILTER_NUMBERS:
             if getattr(f, name) is not None:
                 out[f"filters/{i}/{name}"] = getattr(f, name)
     return {f"control/{k}": float(v) for k, v in out.items()}

@@ -12,9 +12,10 @@ Margins, each the factor or rotation at which a closed-loop pole reaches the
 imaginary axis (the nominal closed loop being stable, ``closed_loop_stable``):
 
 * rigid body (frequencies below half the first bending frequency): the lower and upper
-  gain margins, ``1 / |L|`` at the phase crossovers (``L`` real and negative) below and
-  above one, in dB (the lower one negative: the gain may fall by that much), and the
-  phase margin ``|180 + arg L|`` at the gain crossovers (``|L| = 1``);
+  gain margins, ``1 / |L|`` at the phase crossovers (``L`` real and negative, zero
+  frequency among them where ``L(0)`` is finite) below and above one, in dB (the
+  lower one negative: the gain may fall by that much), and the phase margin ``|180 +
+  arg L|`` at the gain crossovers (``|L| = 1``);
 * each bending mode (the band between the geometric means with its neighbours): its
   peak ``|L|`` in dB; below 0 dB the mode is *gain stabilised* and its margin is
   ``-peak`` dB (the requirement: at least ``bending_gain_db``), otherwise *phase
@@ -72,7 +73,7 @@ def _rows(parts: LoopParts, rows: torch.Tensor) -> LoopParts:
     return LoopParts(parts.G[rows], parts.S_q[rows], parts.S_v[rows], parts.Ky[rows],
                      [tuple(np.asarray(a)[rows.numpy()] for a in sec) for sec in parts.sections],
                      parts.omega_a[rows], parts.zeta_a[rows],
-                     {k: v[rows] for k, v in parts.rigid.items()})
+                     {k: v[rows] for k, v in parts.rigid.items()}, parts.actuator_order)
 
 
 def bending_poles(poles: np.ndarray, count: int) -> np.ndarray:
@@ -89,7 +90,10 @@ def bending_poles(poles: np.ndarray, count: int) -> np.ndarray:
 
 def _taken(poles: np.ndarray, cols: np.ndarray) -> np.ndarray:
     """``poles`` at ``cols`` (from :func:`bending_poles`), NaN where a column is -1."""
-    return np.where(cols >= 0, np.take_along_axis(poles, np.maximum(cols, 0), axis=1), np.nan)
+    # NaN in both parts: a complex np.nan is nan + 0j, whose imaginary part (a
+    # frequency) would read as 0 where a vehicle has fewer modes than asked for
+    return np.where(cols >= 0, np.take_along_axis(poles, np.maximum(cols, 0), axis=1),
+                    complex(np.nan, np.nan))
 
 
 def mode_terms(r: Residues, n_bending: int = N_BENDING) -> tuple[np.ndarray, np.ndarray]:
@@ -176,6 +180,22 @@ def _bisect(f, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.sqrt(lo * hi)
 
 
+def _dc_crossing(r: Residues) -> np.ndarray:
+    """Per state the gain factor ``1 / |L(0)|`` where ``L(0)`` is finite, real and
+    negative (NaN elsewhere): the phase crossover at zero frequency, where a real pole
+    passes the origin (a short-period plant's divergence, ``mu_alpha > 0``, below the
+    gain ``mu_alpha / mu_c``). A pole at the origin (a beam's free drift, an integrator)
+    makes ``L(0)`` infinite and there is none; so does a near one (``|L(0)| > 1e6``)."""
+    # at s = 1e-7 i rather than 0: a term of zero residue at a pole at the origin (a
+    # data book's unforced drift) is 0 there, not 0 / 0; ``Im L`` is then O(1e-7) of it
+    s = torch.full((r.poles.shape[0], 1), 1e-7j, dtype=torch.complex128)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        L0 = r(s).numpy()[:, 0]
+        ok = (np.isfinite(L0) & (L0.real < 0) & (np.abs(L0.imag) <= 1e-4 * np.abs(L0))
+              & (np.abs(L0) < 1e6))
+        return np.where(ok, 1.0 / np.abs(L0), np.nan)
+
+
 def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
                   frequency_factors: np.ndarray | None = None) -> StateMargins:
     """The margins of the loop at every state of the batch (module docstring);
@@ -209,7 +229,8 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     s = torch.complex(torch.zeros_like(torch.as_tensor(omega)), torch.as_tensor(omega))
     L = r(s).numpy()
     gain = np.log(np.abs(L))
-    split = 0.5 * freq[:, 0]
+    # the rigid band: below half the first bending frequency (all of it without modes)
+    split = np.where(np.isfinite(freq[:, 0]), 0.5 * freq[:, 0], np.inf)
 
     # crossings: gain (|L| = 1) and phase (L real, negative)
     def crossings(value: np.ndarray, keep: np.ndarray, f) -> tuple[np.ndarray, ...]:
@@ -223,11 +244,15 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     negative = (L.real[:, 1:] < 0) & (L.real[:, :-1] < 0)
     phase_rows, phase_w, phase_L = crossings(L.imag, negative,
                                              lambda rows, w: L_at(rows, w).imag)
+    dc = _dc_crossing(r)
     nan = np.full(batch, np.nan)
     low, high, pm, wc = nan.copy(), nan.copy(), nan.copy(), nan.copy()
     for i in range(batch):
         at = (phase_rows == i) & (phase_w < split[i])
-        low[i], high[i] = gain_margins(1.0 / np.abs(phase_L[at]))
+        critical = 1.0 / np.abs(phase_L[at])
+        if np.isfinite(dc[i]):
+            critical = np.append(critical, dc[i])
+        low[i], high[i] = gain_margins(critical)
         at = (gain_rows == i) & (gain_w < split[i])
         if np.any(at):
             margins = np.abs(_phase_margin(gain_L[at]))
@@ -249,9 +274,9 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
                 kind[i, j] = "phase"
                 margin[i, j] = np.abs(_phase_margin(gain_L[at])).min() if np.any(at) else np.nan
     # the disk margin over the grid and every crossover
-    worst = np.abs((1 - L) / (1 + L)).max(axis=1)
+    worst = _disk_ratio(L).max(axis=1)
     for rows, values in ((gain_rows, gain_L), (phase_rows, phase_L)):
-        np.maximum.at(worst, rows, np.abs((1 - values) / (1 + values)))
+        np.maximum.at(worst, rows, _disk_ratio(values))
     alpha = 2.0 / worst
     disk_db = np.where(alpha < 2, 20 * np.log10((2 + alpha) / np.clip(2 - alpha, 1e-300, None)),
                        np.inf)
@@ -264,6 +289,13 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     return StateMargins(low, high, pm, wc, alpha, disk_db, np.degrees(2 * np.arctan(alpha / 2)),
                         peak, kind, margin, freq[:, :n_bending], unstable, delay,
                         (gain_rows, gain_w, gain_L))
+
+
+def _disk_ratio(L: np.ndarray) -> np.ndarray:
+    """``|(1 - L) / (1 + L)|``; 1 (its limit) where ``L`` is infinite: an undamped mode
+    (a data book's zero damping) at its own frequency on the grid."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(np.isfinite(L), np.abs((1 - L) / (1 + L)), 1.0)
 
 
 def bending_ratio(kind: np.ndarray, margin: np.ndarray, requirements: dict) -> np.ndarray:
@@ -295,6 +327,7 @@ class TrajectoryMargins:
     rigid_poles: np.ndarray
     closed_loop_stable: np.ndarray
     requirements: dict
+    axis: str = "mach"  # what ``mach`` holds: Mach numbers, or a data book's time (s)
 
     def shaped(self, name: str) -> np.ndarray:
         value = getattr(self.margins, name)
@@ -307,15 +340,15 @@ class TrajectoryMargins:
         for name in MARGINS:
             v = self.shaped(name)[i]
             if not np.isfinite(v).any():
-                out[name] = {"value": None, "mach": None}
+                out[name] = {"value": None, self.axis: None}
                 continue
             j = int(np.nanargmax(v) if WORST[name] == "max" else
                     np.nanargmin(np.where(np.isfinite(v), v, np.inf)))
-            out[name] = {"value": float(v[j]), "mach": float(self.mach[i, j])}
+            out[name] = {"value": float(v[j]), self.axis: float(self.mach[i, j])}
         delay = self.shaped("delay_margin")[i]  # inf: no gain crossover at that state
         j = int(np.argmin(delay))
-        out["delay_margin_s"] = ({"value": float(delay[j]), "mach": float(self.mach[i, j])}
-                                 if np.isfinite(delay[j]) else {"value": None, "mach": None})
+        out["delay_margin_s"] = ({"value": float(delay[j]), self.axis: float(self.mach[i, j])}
+                                 if np.isfinite(delay[j]) else {"value": None, self.axis: None})
         margin = self.shaped("bending_margin")[i]
         kind = self.shaped("bending_kind")[i]
         r = self.requirements
@@ -324,7 +357,7 @@ class TrajectoryMargins:
         for k in range(margin.shape[1]):
             j = int(np.argmin(ratio[:, k]))
             out[f"bending_{k + 1}"] = {"value": plain(margin[j, k]), "kind": kind[j, k],
-                                       "mach": float(self.mach[i, j])}
+                                       self.axis: float(self.mach[i, j])}
         return out
 
     def as_dict(self, i: int = 0) -> dict:
@@ -337,7 +370,7 @@ class TrajectoryMargins:
                     "kind": list(self.shaped("bending_kind")[i][:, k]),
                     "margin": [plain(v) for v in self.shaped("bending_margin")[i][:, k]]}
                    for k in range(m.bending_margin.shape[1])]
-        return {"mach": [float(x) for x in self.mach[i]],
+        return {self.axis: [float(x) for x in self.mach[i]],
                 **{name: at(name) for name in MARGINS},
                 "rigid_crossover": at("rigid_crossover"),
                 "disk_phase_margin_deg": at("disk_phase_margin_deg"),
@@ -371,17 +404,28 @@ def trajectory_margins(solver, params, mach: np.ndarray, *,
     """The margins of every sample of ``params`` (resolved; a
     :class:`fem.flight.solver.Solver` with the loop) at the Mach numbers ``mach``
     (`n_samples x n_mach`, each row within the sample's trajectory)."""
-    from fem.feedback import closed_loop
     from fem.flight.states import trajectories
 
-    p = params
-    traj = trajectories(solver.vehicle, p)
+    traj = trajectories(solver.vehicle, params)
     n, k = mach.shape
     rows = np.repeat(np.arange(n), k)
-    m, parts, _ = solver.loop_parts(p, traj, rows, mach.reshape(-1))
+    m, parts, _ = solver.loop_parts(params, traj, rows, mach.reshape(-1))
+    return margins_at(m, parts, mach, solver.loop.requirements, solver.vehicle.omega1,
+                      frequency_factors=frequency_factors)
+
+
+def margins_at(m: Matrices, parts: LoopParts, at: np.ndarray, requirements: dict,
+               scale: float, *, frequency_factors: np.ndarray | None = None,
+               axis: str = "mach") -> TrajectoryMargins:
+    """The margins of a plant's loop at states ``m``, ``parts`` (`n * k` of them, row
+    major) laid out as ``at`` (`n x k`: Mach numbers, or a data book's ``axis``),
+    whatever the plant; ``scale`` (rad/s) sets the closed loop's stability tolerance
+    (``Re <= 1e-6 scale``)."""
+    from fem.feedback import closed_loop
+
+    n, k = at.shape
     sm = state_margins(m, parts, frequency_factors=frequency_factors)
     values = torch.linalg.eigvals(closed_loop(m, parts.feedback())).numpy()
-    scale = solver.vehicle.omega1
     stable = (values.real <= 1e-6 * scale).all(axis=1)
-    return TrajectoryMargins(mach, sm, rigid_pair(values, parts).reshape(n, k),
-                             stable.reshape(n, k), solver.loop.requirements)
+    return TrajectoryMargins(at, sm, rigid_pair(values, parts).reshape(n, k),
+                             stable.reshape(n, k), requirements, axis)

@@ -100,22 +100,35 @@ class FlightSpec(Strict):
 
 
 class ActuatorSpec(Strict):
+    """The gimbal's servo: ``omega^2 / (s^2 + 2 zeta omega s + omega^2)`` (``order: 2``)
+    or ``omega / (s + omega)`` (``order: 1``, CR-826's ``K_c / (s + K_c)``; no zeta)."""
+
+    order: Literal[1, 2] = 2
     omega: float = Field(50.0, gt=0)  # rad/s
     zeta: float = Field(0.7, gt=0)
 
 
 class FilterSpec(Strict):
-    """A low-pass ``w^2 / (s^2 + 2 zeta w s + w^2)`` or a notch ``(s^2 + 2 zeta_zero w s
-    + w^2) / (s^2 + 2 zeta_pole w s + w^2)``; both stable (damping > 0 in the poles)."""
+    """A low-pass ``w^2 / (s^2 + 2 zeta w s + w^2)``, a notch ``(s^2 + 2 zeta_zero w s
+    + w^2) / (s^2 + 2 zeta_pole w s + w^2)`` or a first-order lag ``1 / (tau s + 1)``;
+    all stable (damping > 0 in the poles, tau > 0)."""
 
-    type: Literal["lowpass", "notch"]
-    omega: float = Field(gt=0)  # rad/s
+    type: Literal["lowpass", "notch", "lag"]
+    omega: float | None = Field(None, gt=0)  # rad/s: lowpass, notch
     zeta: float | None = Field(None, gt=0)  # lowpass
     zeta_zero: float | None = Field(None, ge=0)  # notch
     zeta_pole: float | None = Field(None, gt=0)  # notch
+    tau: float | None = Field(None, gt=0)  # s: lag
 
     @model_validator(mode="after")
     def _fields_of_type(self) -> "FilterSpec":
+        if self.type == "lag":
+            if self.tau is None or any(getattr(self, n) is not None for n in
+                                       ("omega", "zeta", "zeta_zero", "zeta_pole")):
+                raise ValueError("a lag filter takes tau (> 0, s) only")
+            return self
+        if self.omega is None or self.tau is not None:
+            raise ValueError(f"a {self.type} filter takes omega (> 0, rad/s), not tau")
         if self.type == "lowpass" and (self.zeta is None or self.zeta_zero is not None
                                        or self.zeta_pole is not None):
             raise ValueError("a lowpass filter takes omega and zeta (> 0)")
@@ -182,8 +195,17 @@ class ControlSpec(Strict):
     design: DesignSpec = DesignSpec()
     gain_scale: float = Field(1.0, gt=0)
     filters: list[FilterSpec] = Field(default_factory=list)
+    integral: float = Field(0.0, ge=0)  # 1/s: K_I of the law's (s + K_I) / s; 0: none
     engine: EngineSpec = EngineSpec()
     requirements: RequirementsSpec = RequirementsSpec()
+
+    @model_validator(mode="after")
+    def _first_order_actuator(self) -> "ControlSpec":
+        if self.actuator.order == 1 and (self.engine.mass > 0 or self.engine.inertia > 0):
+            raise ValueError("actuator.order: a first-order actuator gives no gimbal "
+                             "acceleration for the nozzle's inertia; use order 2 or "
+                             "engine mass and inertia 0")
+        return self
 
 
 class VehicleSpec(Strict):
