@@ -145,8 +145,17 @@ def frequency_rule(vehicle: Vehicle, params: Parameters | None = None, *,
                                      *[(1 - higher, 1 + higher)] * (N_BENDING - 1)))
     results = [trajectory_margins(solver, p, grid, frequency_factors=np.broadcast_to(
         np.asarray(c), (points, N_BENDING))) for c in corners]
-    out: dict = {"rule": {"first": first, "higher": higher}, "corners": len(corners),
-                 "mach": [float(x) for x in grid[0]]}
+    return rule_table(results, grid[0], rule)
+
+
+def rule_table(results: list[TrajectoryMargins], at: np.ndarray, rule, axis: str = "mach"
+               ) -> dict:
+    """Per margin and flight state the worst of the rule's corners (``results``, one
+    sample each, at ``at``): the JSON of ``--frequency-rule``, whatever the plant."""
+    first, higher = rule
+    points = len(at)
+    out: dict = {"rule": {"first": first, "higher": higher}, "corners": len(results),
+                 axis: [float(x) for x in at]}
     for name in MARGINS:
         stack = np.stack([r.shaped(name)[0] for r in results])
         pick = np.nanmax if WORST[name] == "max" else np.nanmin
@@ -180,6 +189,35 @@ def frequency_rule(vehicle: Vehicle, params: Parameters | None = None, *,
     return out
 
 
+def max_q_mach(vehicle: Vehicle, p: Parameters) -> float:
+    """The Mach number of the trajectory's maximum dynamic pressure (200 states)."""
+    grid = mach_grid(vehicle, p, 0.05, 2.8, 200)
+    state = trajectories(vehicle, p).at_mach(grid)
+    return float(grid[0, int(np.argmax(state.dynamic_pressure[0]))])
+
+
+def vehicle_locus(vehicle: Vehicle, params: Parameters | None, gains: np.ndarray, *,
+                  mach: float | None = None, method: str = "reduced", k: int = MODES):
+    """The root locus (:func:`fem.flight.locus.root_locus`) of a controlled vehicle
+    against ``gain_scale`` at Mach ``mach`` (default: maximum dynamic pressure); returns
+    the locus and the Mach."""
+    from fem.flight.locus import root_locus
+
+    if vehicle.spec.control is None:
+        raise InputError("--vehicle: the vehicle file has no control block (docs/control.md)")
+    p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
+    solver = Solver(vehicle, method, k, loop=True)
+    mach = max_q_mach(vehicle, p) if mach is None else float(mach)
+    end = float(trajectories(vehicle, p).burnout_mach[0])
+    if not 0 < mach <= end:
+        raise InputError(f"--at: expected a Mach number in (0, {end:.3f}] (burnout), got {mach:g}")
+    m, parts, state = solver.loop_parts(p, trajectories(vehicle, p), np.array([0]),
+                                        np.array([mach]))
+    law = solver.loop.law(state.fleet, np.array([0]), np.array([mach]))
+    return root_locus(m, parts, gains, gain_scale=float(law.gain_scale[0]),
+                      scale=vehicle.omega1), mach
+
+
 def loop_response(vehicle: Vehicle, params: Parameters | None = None, *,
                   mach: float | None = None, omega: np.ndarray | None = None,
                   method: str = "reduced", k: int = MODES) -> dict:
@@ -192,9 +230,7 @@ def loop_response(vehicle: Vehicle, params: Parameters | None = None, *,
     p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
     solver = Solver(vehicle, method, k, loop=True)
     if mach is None:
-        grid = mach_grid(vehicle, p, 0.05, 2.8, 200)
-        state = trajectories(vehicle, p).at_mach(grid)
-        mach = float(grid[0, int(np.argmax(state.dynamic_pressure[0]))])
+        mach = max_q_mach(vehicle, p)
     w = GRID if omega is None else np.asarray(omega, dtype=float)
     m, parts, _ = solver.loop_parts(p, trajectories(vehicle, p), np.array([0]),
                                     np.array([mach]))

@@ -5,6 +5,7 @@ import argparse
 from workflows.cli.options import (
     bounded,
     parse_range,
+    parse_set,
     print_json,
     vehicle_and_params,
     vehicle_options,
@@ -15,8 +16,11 @@ def register(sub) -> None:
     p = sub.add_parser("margins", help="stability margins of a controlled vehicle along its "
                                        "trajectory (docs/control.md)")
     vehicle_options(p)
-    p.add_argument("--mach", default="0.05:2.8", metavar="A:B")
-    p.add_argument("--points", type=bounded(2, 2000), default=60, help="flight states")
+    p.add_argument("--mach", default=None, metavar="A:B", help="default 0.05:2.8 (a data "
+                   "book: its own flight points)")
+    p.add_argument("--points", type=bounded(2, 2000), default=None,
+                   help="flight states (default 60; a data book: its own points, or this "
+                        "many between its first and last)")
     p.add_argument("--method", choices=("reduced", "full"), default="reduced")
     p.add_argument("--plot", metavar="FILE.png", help="margins against Mach; beside it "
                    "FILE-nichols.png, the Nichols and Bode plots at maximum dynamic pressure")
@@ -27,6 +31,22 @@ def register(sub) -> None:
                    help="the margins at the worst corner of the first bending frequency "
                         "+-10 %% and the higher ones +-20 %%")
     p.set_defaults(func=margins)
+
+    p = sub.add_parser("locus", help="root locus of the attitude loop against its gain "
+                                     "at one flight state (docs/control.md)")
+    vehicle_options(p)
+    p.add_argument("--gain", default="0.05:20", metavar="A:B",
+                   help="the range of gain_scale (default 0.05:20), log-spaced")
+    p.add_argument("--points", type=bounded(20, 20000), default=400, help="gains tracked")
+    p.add_argument("--at", type=float, default=None, metavar="X",
+                   help="the flight state: Mach (a segment vehicle; default its maximum "
+                        "dynamic pressure) or the data book's time or Mach (default its "
+                        "only point)")
+    p.add_argument("--mark", default=None, metavar="G1,G2,...",
+                   help="gains whose closed-loop poles are marked and listed")
+    p.add_argument("--method", choices=("reduced", "full"), default="reduced")
+    p.add_argument("--plot", metavar="FILE.png", help="the locus, marks and crossings")
+    p.set_defaults(func=locus)
 
 
 def parse_stations(text: str) -> tuple[str, "object"]:
@@ -46,10 +66,35 @@ def parse_stations(text: str) -> tuple[str, "object"]:
     return name, np.linspace(a, b, n)
 
 
+def book_of(args: argparse.Namespace):
+    """The data book ``--vehicle`` names (``--set`` its paths), or None for a segment
+    vehicle."""
+    from fem.flight.databook.plant import is_databook_file, load_book
+    from lvstab.errors import InputError
+
+    if not is_databook_file(args.vehicle):
+        return None
+    if getattr(args, "model", None):
+        raise InputError("--model: a data book has no model form (its coefficients are "
+                         "the book's)")
+    if getattr(args, "method", "reduced") != "reduced":
+        raise InputError("--method: a data book is modal already; no --method")
+    values = parse_set(args.set, None, positive=False)
+    plain = [k for k in values if "/" not in k]
+    if plain:
+        raise InputError(f"--set {plain[0]}: a data book takes paths such as "
+                         "flight_points/0/modes/0/frequency or control/gain_scale")
+    return load_book(args.vehicle, values)
+
+
 def margins(args: argparse.Namespace) -> None:
     from fem.flight.margin_studies import frequency_rule, station_sweep, vehicle_margins
 
-    lo, hi = parse_range(args.mach, "--mach")
+    book = book_of(args)
+    if book is not None:
+        return book_margins_command(args, book)
+    args.points = 60 if args.points is None else args.points
+    lo, hi = parse_range(args.mach or "0.05:2.8", "--mach")
     vehicle, params = vehicle_and_params(args)
     common = {"mach_min": lo, "mach_max": hi, "method": args.method}
     stations = parse_stations(args.station_sweep) if args.station_sweep else None
@@ -80,6 +125,96 @@ def margins(args: argparse.Namespace) -> None:
     print_margins(result)
 
 
+def book_margins_command(args: argparse.Namespace, book) -> None:
+    """``lvstab margins`` of a data book: at its flight points."""
+    from fem.flight.databook.studies import book_frequency_rule, book_margins_dict
+    from lvstab.errors import InputError
+
+    for flag, name in ((args.mach, "--mach"), (args.station_sweep, "--station-sweep")):
+        if flag is not None:
+            raise InputError(f"{name}: a data book has its flight points and named "
+                             "stations; not for a data book")
+    result = book_margins_dict(book, args.points)
+    if args.frequency_rule:
+        result["frequency_rule"] = book_frequency_rule(book, args.points)
+    if args.plot:
+        from pathlib import Path
+
+        from workflows.reports.plots import margins_plot
+
+        result["plots"] = [str(margins_plot(result, Path(args.plot), title=book.name))]
+    if args.json:
+        print_json(result)
+        return
+    print_margins(result)
+
+
+def locus(args: argparse.Namespace) -> None:
+    import numpy as np
+
+    from lvstab.errors import InputError
+
+    lo, hi = parse_range(args.gain, "--gain")
+    if lo <= 0:
+        raise InputError(f"--gain: expected 0 < A < B (log-spaced gains), got {args.gain!r}")
+    marks = None
+    if args.mark:
+        try:
+            marks = np.array([float(g) for g in args.mark.split(",")])
+        except ValueError:
+            raise InputError(f"--mark: expected gains separated by commas, got "
+                             f"{args.mark!r}") from None
+        if not (np.isfinite(marks).all() and (marks > 0).all()):
+            raise InputError(f"--mark: expected gains > 0, got {args.mark!r}")
+    gains = np.unique(np.concatenate([np.geomspace(lo, hi, args.points),
+                                      [] if marks is None else marks]))
+    book = book_of(args)
+    if book is not None:
+        from fem.flight.databook.studies import book_locus
+
+        result = book_locus(book, gains, args.at)
+        name, where = book.name, {book.axis: float(args.at if args.at is not None
+                                                   else book.points[0])}
+    else:
+        from fem.flight.margin_studies import vehicle_locus
+
+        vehicle, params = vehicle_and_params(args)
+        result, mach = vehicle_locus(vehicle, params, gains, mach=args.at, method=args.method)
+        name, where = vehicle.spec.name, {"mach": mach}
+    out = {"vehicle": name, **where, **result.as_dict(marks)}
+    if args.plot:
+        from pathlib import Path
+
+        from workflows.reports.plots import locus_plot
+
+        title = f"{name} ({', '.join(f'{k} {v:g}' for k, v in where.items())})"
+        out["plots"] = [str(locus_plot(result, Path(args.plot), marks=marks, title=title))]
+    if args.json:
+        print_json(out)
+        return
+    print_locus(out)
+
+
+def print_locus(out: dict) -> None:
+    where = ", ".join(f"{k} {out[k]:g}" for k in ("mach", "time") if k in out)
+    print(f"{out['vehicle']}: root locus against gain_scale at {where}, gains "
+          f"{out['gains'][0]:g}..{out['gains'][-1]:g} ({len(out['gains'])} tracked)")
+    stable = out["stable_gains"]
+    print("closed loop stable for gains: " + (", ".join(f"{a:.4g}..{b:.4g}" for a, b in stable)
+                                             or "none in the range"))
+    for c in out["crossings"]:
+        what = {"into_rhp": "crosses into the right half plane",
+                "into_lhp": "crosses into the left half plane",
+                "unstable_at_start": "is unstable from the range's start"}[c["direction"]]
+        print(f"  {c['branch']:<10} {what} at gain {c['gain']:.4f} ({c['frequency']:.3f} rad/s)")
+    for mk in out.get("marks", []):
+        upper = sorted((p for p in mk["poles"] if p[1] > 1e-9), key=lambda p: p[1])[:6]
+        poles = ", ".join(f"{re:.3f}{im:+.3f}j" for re, im in upper)
+        print(f"  gain {mk['gain']:g} ({'stable' if mk['stable'] else 'UNSTABLE'}): {poles}")
+    for path in out.get("plots", []):
+        print(f"plot: {path}")
+
+
 def _fmt(v, unit: str) -> str:
     if v is None:
         return "none"
@@ -88,14 +223,16 @@ def _fmt(v, unit: str) -> str:
 
 def print_margins(result: dict) -> None:
     r = result["requirements"]
+    axis = result.get("axis", "mach")
+    label = "Mach" if axis == "mach" else "t (s)"
     print(f"{result['vehicle']} (model form {result['model']}), "
-          f"{len(result['mach'])} flight states, Mach {result['mach'][0]:g}.."
-          f"{result['mach'][-1]:.3f}")
+          f"{len(result[axis])} flight states, {label} {result[axis][0]:g}.."
+          f"{result[axis][-1]:.3f}")
     o = result["closed_loop_onset"]
     where = ("none (censored)" if o["censored"] else
-             f"Mach {o['mach']:.4f}, {o['type']} of the {o.get('loop_branch')} branch")
+             f"{label} {o[axis]:.4f}, {o['type']} of the {o.get('loop_branch')} branch")
     print(f"closed-loop onset: {where}")
-    print(f"{'margin':<28} {'minimum':>12} {'at Mach':>8}  requirement")
+    print(f"{'margin':<28} {'minimum':>12} {'at ' + label:>8}  requirement")
     reqs = {"rigid_gain_margin_low_db": f"<= -{r['rigid_gain_db']:g} dB",
             "rigid_gain_margin_high_db": f">= {r['rigid_gain_db']:g} dB",
             "rigid_phase_margin_deg": f">= {r['rigid_phase_deg']:g} deg",
@@ -106,7 +243,7 @@ def print_margins(result: dict) -> None:
         req = reqs.get(name) or (f">= {r['bending_gain_db']:g} dB" if m.get("kind") == "gain"
                                  else f">= {r['bending_phase_deg']:g} deg")
         kind = f" ({m['kind']})" if m.get("kind") else ""
-        mach = "" if m["mach"] is None else f"{m['mach']:.3f}"
+        mach = "" if m[axis] is None else f"{m[axis]:.3f}"
         print(f"{name + kind:<28} {_fmt(m['value'], unit):>12} {mach:>8}  {req}")
     if "station_sweep" in result:
         s = result["station_sweep"]

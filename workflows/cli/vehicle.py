@@ -52,6 +52,21 @@ def register(sub) -> None:
     p.add_argument("--plot", metavar="FILE.png")
     p.set_defaults(func=thrust_sweep)
 
+    p = vsub.add_parser("databook", help="the vehicle as a flight-control data book: rigid "
+                                         "coefficients and bending modes at flight states "
+                                         "(docs/vehicle-format.md)")
+    vehicle_options(p)
+    p.add_argument("--mach", default="0.05:2.8", metavar="A:B")
+    p.add_argument("--points", type=bounded(1, 500), default=5, help="flight states")
+    p.add_argument("--modes", type=bounded(1, 14), default=4, help="bending modes")
+    p.add_argument("--terms", choices=("all", "beam"), default="all",
+                   help="the matrices the modes come from: every term of the model form "
+                        "(default), or the free beam's alone (M_T, M_R, K_E, C_s: the split "
+                        "into rigid body and modes exact)")
+    p.add_argument("--csv", action="store_true", help="one row per flight point and mode")
+    p.add_argument("--out", metavar="FILE", help="write here (atomically) instead of stdout")
+    p.set_defaults(func=databook)
+
     p = sub.add_parser("terms", help="non-dimensional matrix term sizes (the paper's Table 3)")
     vehicle_options(p)
     p.add_argument("--mach", type=float, required=True, metavar="M")
@@ -195,3 +210,45 @@ def terms(args: argparse.Namespace) -> None:
     for r in table.rows:
         value = f"{r['value']:>14.6g}" if r["on"] else f"{'off':>14}"
         print(f"  {r['term'] + str(tuple(r['entry'])):<14} {value}   {r['element']}")
+
+
+BEAM_TERMS = ("M_T", "M_R", "K_E", "C_s")
+
+
+def databook(args: argparse.Namespace) -> None:
+    """``lvstab vehicle databook``: YAML (a data-book vehicle file), ``--json`` or
+    ``--csv``."""
+    import yaml
+
+    from fem.flight.databook.export import databook_of, databook_rows
+    from fem.terms import ALL_TERMS
+    from lvstab.errors import InputError
+    from lvstab.jsonout import dumps
+
+    if args.json and args.csv:
+        raise InputError("--csv: give one of --json, --csv")
+    lo, hi = parse_range(args.mach, "--mach")
+    vehicle, params = vehicle_and_params(args)
+    terms = vehicle.model.terms(ALL_TERMS) if args.terms == "all" else BEAM_TERMS
+    book = databook_of(vehicle, params, mach_min=lo, mach_max=hi, points=args.points,
+                       modes=args.modes, terms=terms)
+    if args.json:
+        text = dumps(book)[0] + "\n"
+    elif args.csv:
+        import io
+
+        import pandas as pd
+
+        buffer = io.StringIO()
+        pd.DataFrame(databook_rows(book)).to_csv(buffer, index=False)
+        text = buffer.getvalue()
+    else:
+        text = yaml.safe_dump(book, sort_keys=False, width=100)
+    if args.out:
+        from lvstab.storage import atomic_path
+
+        with atomic_path(args.out) as tmp:
+            tmp.write_text(text)
+        print(f"wrote {args.out}")
+        return
+    print(text, end="")

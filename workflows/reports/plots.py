@@ -252,7 +252,8 @@ def margins_plot(margins: dict, path: str | Path, *, title: str = "") -> Path:
     """The margins against Mach with their requirement lines: rigid-body gain margins
     (lower and upper), phase margin, the bending modes' margins by kind."""
     r = margins["requirements"]
-    mach = np.asarray(margins["mach"])
+    axis = margins.get("axis", "mach")
+    mach = np.asarray(margins[axis])
     value = lambda key: np.array([np.nan if v is None else v for v in margins[key]])  # noqa: E731
     fig, (ax_g, ax_p) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     ax_g.plot(mach, -value("rigid_gain_margin_low_db"), color="0.3", label="rigid, lower (|GM|)")
@@ -269,7 +270,7 @@ def margins_plot(margins: dict, path: str | Path, *, title: str = "") -> Path:
     ax_p.axhline(r["rigid_phase_deg"], color="crimson", lw=1, label="requirement")
     ax_g.set_ylabel("gain margin (dB)")
     ax_p.set_ylabel("phase margin (deg)")
-    ax_p.set_xlabel("Mach number")
+    ax_p.set_xlabel("Mach number" if axis == "mach" else "flight time (s)")
     for ax in (ax_g, ax_p):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=3)
@@ -290,8 +291,10 @@ def nichols_bode(response: dict, path: str | Path, *, title: str = "") -> Path:
         ax_n.plot(-180 + 360 * k, 0, "x", color="crimson", ms=9)
     ax_n.set_xlabel("phase (deg)")
     ax_n.set_ylabel("|L| (dB)")
-    ax_n.set_title((title + "\n" if title else "") + f"Nichols chart at Mach "
-                   f"{response['mach']:.3f}; x: the critical point")
+    where = (f"Mach {response['mach']:.3f}" if "mach" in response
+             else f"t = {response['time']:g} s")
+    ax_n.set_title((title + "\n" if title else "") + f"Nichols chart at {where}; x: the "
+                   "critical point")
     ax_m.semilogx(w, db, color="tab:blue")
     ax_m.axhline(0, color="k", lw=0.8)
     ax_m.set_ylabel("|L| (dB)")
@@ -356,4 +359,49 @@ def margin_distributions(results, columns: list[str], requirements: dict,
                 transform=ax.transAxes, fontsize=7, va="top")
         ax.grid(alpha=0.3)
     fig.suptitle("worst margin along the trajectory, per run; red: the requirement")
+    return _save(fig, path)
+
+
+def locus_plot(locus, path: str | Path, *, marks=None, title: str = "") -> Path:
+    """The root locus (:class:`fem.flight.locus.Locus`): each branch against the gain
+    (colour by what it leaves), the open-loop poles (x) and the structure's zeros'
+    neighbourhood as the branches end, the marked gains' poles (dots, labelled) and the
+    axis crossings (diamonds, labelled with their gain)."""
+    fig, ax = plt.subplots(figsize=(7, 8))
+    colours = {"rigid": "0.25", "block": "tab:green"}
+    shown = set()
+    for j, label in enumerate(locus.labels):
+        v = locus.poles[:, j]
+        if (v.imag < -1e-9).all():
+            continue
+        colour = colours.get(label, PALETTE[(int(label.split()[-1]) - 1) % len(PALETTE)]
+                             if label.startswith("bending") else "0.5")
+        ax.plot(v.real, v.imag, color=colour, lw=1.2,
+                label=None if label in shown else label)
+        shown.add(label)
+    structure, block = locus.open_loop
+    for poles in (structure, block):
+        poles = poles[poles.imag >= -1e-9]
+        ax.plot(poles.real, poles.imag, "x", color="k", ms=8)
+    for g in [] if marks is None else marks:
+        v = locus.at(g)
+        v = v[v.imag > 1e-9]
+        ax.plot(v.real, v.imag, "o", color="k", ms=3)
+        for z in v:
+            ax.annotate(f"{g:g}", (z.real, z.imag), textcoords="offset points", xytext=(4, 3),
+                        fontsize=7)
+    for c in locus.crossings:
+        if c["direction"] == "unstable_at_start":
+            continue
+        ax.plot(0, c["frequency"], "D", color="crimson", ms=5)
+        ax.annotate(f"{c['gain']:.3g}", (0, c["frequency"]), textcoords="offset points",
+                    xytext=(6, -10), fontsize=7, color="crimson")
+    ax.axvline(0, color="k", lw=0.8)
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xlabel("Re (1/s)")
+    ax.set_ylabel("Im (rad/s)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title((title + "\n" if title else "") + "root locus against gain_scale; "
+                 "x open loop, dots marked gains, diamonds axis crossings")
     return _save(fig, path)

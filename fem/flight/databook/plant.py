@@ -1,0 +1,200 @@
+"""A data book's plant at flight states: the modal form the loop reads.
+
+Coordinates ``[z, theta, eta_1 .. eta_n]``: the drift ``z``, the rigid pitch ``theta``
+and the bending modes scaled to unit generalised mass (``eta_j = sqrt(M_j) q_j``), so
+``M = I`` and::
+
+    z''     = 0                                   (the book's alpha = theta: decoupled)
+    theta'' = mu_alpha theta - mu_c delta
+    eta_j'' + 2 zeta_j omega_j eta_j' + omega_j^2 eta_j = T_c phi_j(x_g) / sqrt(M_j) delta
+
+and a sensor at ``x_s`` reads ``theta - sum_j phi_j'(x_s) / sqrt(M_j) eta_j``. The drift
+is carried so that the rigid body has its four poles as a beam's has (two at the origin
+here, unobserved and unforced: the classical short-period model), and the margins, the
+locus and the closed loop read a data book exactly as they read a beam
+(:func:`fem.flight.control.assemble` on :class:`fem.flight.control.Readings`).
+
+Between flight points every number is linear in the book's axis (time or Mach); a
+mode's order is the book's at every point.
+"""
+
+import numpy as np
+import torch
+
+from fem.assembly import DTYPE, Matrices
+from fem.flight.control import Law, LoopParts, Readings, assemble, block_law
+from fem.flight.control_paths import block_numbers
+from fem.flight.databook.spec import DataBookSpec, databook_spec, is_databook
+from lvstab.errors import InputError
+from lvstab.schema import read_yaml
+
+RIGID = 2  # z, theta
+
+
+class DataBook:
+    """A data-book vehicle (:class:`DataBookSpec`, SI) as arrays over its flight points."""
+
+    def __init__(self, spec: DataBookSpec, overrides: dict[str, float] | None = None):
+        self.spec = spec
+        self.axis = spec.axis
+        points = spec.flight_points
+        self.points = np.array([getattr(p, self.axis) for p in points], dtype=float)
+        self.n_modes = len(points[0].modes)
+        mu = np.array([p.mu for p in points])
+        c = spec.conventions
+        table = {"mu_alpha": mu[:, 0], "mu_c": mu[:, 1],
+                 "thrust": np.array([np.nan if p.thrust is None else p.thrust for p in points])}
+        for name in ("frequency", "damping", "generalised_mass"):
+            table[name] = np.array([[getattr(m, name) for m in p.modes] for p in points],
+                                   dtype=float).reshape(len(points), self.n_modes)
+        table["gimbal"] = c.displacement_sign * np.array(
+            [[m.gimbal_displacement for m in p.modes] for p in points],
+            dtype=float).reshape(len(points), self.n_modes)
+        self.table = table
+        self.control = spec.control
+        if self.control is not None:
+            for which in ("attitude_sensor", "rate_gyro"):
+                name = getattr(self.control, which)
+                table[which] = c.slope_sign * np.array(
+                    [[m.slopes[name] for m in p.modes] for p in points],
+                    dtype=float).reshape(len(points), self.n_modes)
+            self.nominal = block_numbers(self.control, {})
+        self.overrides = dict(overrides or {})
+        unknown = [k for k in self.overrides if self.control is None or k not in self.nominal]
+        if unknown:
+            raise InputError(f"--set {unknown[0]}: no such control number; the data book's: "
+                             + ", ".join(getattr(self, "nominal", {}) or ["none"]))
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def requirements(self) -> dict[str, float]:
+        r = self.control.requirements
+        return {n: float(getattr(r, n)) for n in ("rigid_gain_db", "rigid_phase_deg",
+                                                   "bending_gain_db", "bending_phase_deg")}
+
+    def numbers(self, at: np.ndarray) -> dict[str, np.ndarray]:
+        """Every number at axis values ``at`` (`batch`; within the book's points):
+        linear between points."""
+        at = np.asarray(at, dtype=float).reshape(-1)
+        lo, hi = self.points[0], self.points[-1]
+        if np.any((at < lo - 1e-9 * max(1.0, abs(lo))) | (at > hi + 1e-9 * max(1.0, abs(hi)))):
+            raise InputError(f"--at: the data book's {self.axis} runs {lo:g}..{hi:g}")
+        if self.points.size == 1:
+            return {k: np.repeat(v[:1], at.size, axis=0) for k, v in self.table.items()}
+        out = {}
+        for k, v in self.table.items():
+            cols = v.reshape(v.shape[0], -1)
+            out[k] = np.stack([np.interp(at, self.points, cols[:, j])
+                               for j in range(cols.shape[1])], axis=1).reshape(
+                                   at.size, *v.shape[1:])
+        return out
+
+    def matrices(self, n: dict) -> Matrices:
+        """``M = I``, ``C``, ``K`` (module docstring) at states ``n`` (:meth:`numbers`):
+        `batch x (2 + n_modes) x (2 + n_modes)`."""
+        batch = n["mu_alpha"].shape[0]
+        size = RIGID + self.n_modes
+        M = torch.eye(size, dtype=DTYPE).expand(batch, size, size).clone()
+        c = np.zeros((batch, size))
+        k = np.zeros((batch, size))
+        k[:, 1] = -n["mu_alpha"]
+        c[:, RIGID:] = 2 * n["damping"] * n["frequency"]
+        k[:, RIGID:] = n["frequency"] ** 2
+        diag = lambda a: torch.diag_embed(torch.as_tensor(a, dtype=DTYPE))  # noqa: E731
+        return Matrices(M, diag(c), diag(k))
+
+    def readings(self, n: dict) -> Readings:
+        """The gimbal's force and the sensors' readings (module docstring)."""
+        batch = n["mu_alpha"].shape[0]
+        size = RIGID + self.n_modes
+        root = np.sqrt(n["generalised_mass"])
+        G = np.zeros((batch, size, 2))
+        G[:, 1, 0] = -n["mu_c"]
+        G[:, RIGID:, 0] = n["thrust"][:, None] * n["gimbal"] / root
+        sensors = np.zeros((batch, 2, size))
+        sensors[:, :, 1] = 1.0
+        for row, which in enumerate(("attitude_sensor", "rate_gyro")):
+            sensors[:, row, RIGID:] = -n[which] / root
+        phi = np.zeros((batch, size))
+        phi[:, 1] = 1.0
+        t = lambda a: torch.as_tensor(a, dtype=DTYPE)  # noqa: E731
+        return Readings(t(np.nan_to_num(G)), t(sensors), t(phi), None)
+
+    def law(self, batch: int, overrides: dict[str, np.ndarray] | None = None) -> Law:
+        """The control block's :class:`Law` at `batch` states (``overrides``: arrays by
+        ``control/...`` path)."""
+        if self.control is None:
+            raise InputError("control: the data book has no control block (docs/control.md)")
+        overrides = {**self.overrides, **(overrides or {})}
+
+        def get(name: str) -> np.ndarray:
+            key = f"control/{name}"
+            if key in overrides:
+                return np.broadcast_to(np.asarray(overrides[key], dtype=float), (batch,)).copy()
+            return np.full(batch, self.nominal[key])
+        return block_law(self.control, get, np.zeros(batch))
+
+    def loop_parts(self, at: np.ndarray, overrides: dict | None = None
+                   ) -> tuple[Matrices, LoopParts]:
+        """The open loop's matrices and the loop at axis values ``at`` (`batch`)."""
+        n = self.numbers(at)
+        m = self.matrices(n)
+        return m, assemble(self.law(len(np.atleast_1d(at)), overrides), m, self.readings(n))
+
+    @property
+    def omega1(self) -> float:
+        """The first bending frequency at the first point (rad/s; 1 without modes): the
+        scale of the closed loop's stability tolerance."""
+        return float(self.table["frequency"][0, 0]) if self.n_modes else 1.0
+
+
+def set_values(data: dict, values: dict[str, float]) -> dict:
+    """The raw data-book ``data`` with each number at a path (``flight_points/1/modes/0/
+    frequency``, ``flight_points/0/modes/0/slopes/SN966``, ...; in the file's units)
+    replaced (the control block's numbers go to :class:`DataBook`'s overrides)."""
+    import copy
+
+    out = copy.deepcopy(data)
+    for path, value in values.items():
+        node, keys = out, path.split("/")
+        try:
+            for key in keys[:-1]:
+                node = node[int(key)] if isinstance(node, list) else node[key]
+            last = int(keys[-1]) if isinstance(node, list) else keys[-1]
+            old = node[last]
+        except (KeyError, IndexError, ValueError, TypeError):
+            raise InputError(f"--set {path}: no such number in the data book (paths like "
+                             "flight_points/0/mu_c, flight_points/0/modes/0/frequency, "
+                             "control/gain_scale)") from None
+        if isinstance(old, bool) or not isinstance(old, int | float):
+            raise InputError(f"--set {path}: not a number in the data book (got {old!r})")
+        node[last] = float(value)
+    return out
+
+
+def load_book(path, values: dict[str, float] | None = None) -> DataBook:
+    """A data-book vehicle from its file, with ``--set`` values applied."""
+    data = read_yaml(path)
+    if not is_databook(data):
+        raise InputError(f"{path}: not a data-book vehicle (expected kind: databook)")
+    values = values or {}
+    control = {k: v for k, v in values.items() if k.startswith("control/")}
+    data = set_values(data, {k: v for k, v in values.items() if k not in control})
+    return DataBook(databook_spec(data, f"{path}: "), control)
+
+
+def is_databook_file(path) -> bool:
+    """Whether ``path`` names a data-book file (``kind: databook``); built-in names and
+    files that do not parse are not."""
+    from pathlib import Path
+
+    p = Path(str(path))
+    if path is None or not p.is_file():
+        return False
+    try:
+        return is_databook(read_yaml(p))
+    except InputError:
+        return False
