@@ -4,12 +4,16 @@
    closed-loop onset plus its margins at ``--states`` flight states (default 60),
    against its open-loop onset, taking turns, best of ``--repeats``:
    ``closed_loop_ratio`` (target <= 3).
-2. The margins of ``--samples`` samples (default 512; stiffness, gyro station and
+2. A data-book vehicle of three modes (CR-826's Appendix A, the gyro at SN400 and case
+   D's loop) at ``--book-points`` flight points (default 50, between its 0.5 and 152 s):
+   its margins, best of ``--repeats`` (target: under 1 s).
+3. The margins of ``--samples`` samples (default 512; stiffness, gyro station and
    actuator bandwidth drawn as in the README's campaign) as a campaign on 2 local
    dask workers: wall time, and the peak resident memory of the submitting process and
    of each worker (target: each under 2 GB).
 
-Usage: python benchmarks/control.py [--json] [--samples N] [--states N] [--repeats N]
+Usage: python benchmarks/control.py [--json] [--samples N] [--states N] [--book-points N]
+       [--repeats N]
 """
 
 import os
@@ -63,6 +67,22 @@ def one_sample(states: int, repeats: int) -> dict:
             "closed_loop_ratio": best["closed"] / best["open"], "states": states}
 
 
+def data_book(points: int, repeats: int) -> dict:
+    from fem.flight.databook.cr826 import example
+    from fem.flight.databook.studies import book_margins
+
+    book = example("appendix")
+    book = type(book)(book.spec.model_copy(update={"control": book.spec.control.model_copy(
+        update={"attitude_sensor": "SN400", "rate_gyro": "SN400"})}))
+    book_margins(book, points)  # warm
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        book_margins(book, points)
+        best = min(best, time.perf_counter() - start)
+    return {"points": points, "modes": book.n_modes, "margins_s": best}
+
+
 def campaign(samples: int) -> dict:
     from distributed import Client
 
@@ -96,12 +116,14 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--samples", type=int, default=512)
     parser.add_argument("--states", type=int, default=60)
+    parser.add_argument("--book-points", type=int, default=50)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     one = one_sample(args.states, args.repeats)
+    book = data_book(args.book_points, args.repeats)
     many = campaign(args.samples)
-    result = {"one_sample": one, "campaign": many,
-              "targets": {"closed_loop_ratio": 3.0, "peak_gb": 2.0}}
+    result = {"one_sample": one, "data_book": book, "campaign": many,
+              "targets": {"closed_loop_ratio": 3.0, "peak_gb": 2.0, "data_book_s": 1.0}}
     if args.json:
         print(json.dumps(result))
         return
@@ -110,6 +132,8 @@ def main() -> None:
     print(f"{'closed-loop onset + margins at ' + str(one['states']) + ' states (s)':<52} "
           f"{one['closed_s']:>10.3f}")
     print(f"{'closed_loop_ratio':<52} {one['closed_loop_ratio']:>10.2f}  <= 3")
+    label = f"data book, {book['modes']} modes: margins at {book['points']} points (s)"
+    print(f"{label:<52} {book['margins_s']:>10.3f}  < 1")
     print(f"{'campaign of ' + str(many['samples']) + ' samples, 2 workers (s)':<52} "
           f"{many['wall_s']:>10.1f}")
     print(f"{'submitting process peak (GB)':<52} {many['submitter_peak_gb']:>10.2f}  < 2")

@@ -289,3 +289,19 @@ def test_modal_test_format_examples_load_and_build(block):
     test = validate(ModalTest, yaml.safe_load(block))
     article = build_article(test, ROOT)
     assert article.frequencies(np.zeros((1, article.n_elem)), test.highest).shape == (1, 2)
+
+
+def test_the_flight_control_section_quotes_its_script():
+    """docs/validation.md's CR-826 table and the data-book comparison are what
+    docs/flight_control.py computes now (its rows, the figures aside)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("flight_control",
+                                                  ROOT / "docs/flight_control.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    page = (ROOT / "docs/validation.md").read_text()
+    lines = set(page.splitlines())
+    missing = ["| " + " | ".join(row) + " |" for row in [*script.rows(), *script.export_rows()]
+               if "| " + " | ".join(row) + " |" not in lines]
+    assert not missing, missing

@@ -59,7 +59,7 @@ class Locus:
                "open_loop": {"structure": pairs(self.open_loop[0]),
                              "block": pairs(self.open_loop[1])},
                "crossings": self.crossings,
-               "stable_gains": _intervals(self.gains, self.stable())}
+               "stable_gains": self.stable_gains()}
         if marks is not None:
             out["marks"] = [{"gain": float(g), "poles": pairs(self.at(g)),
                              "stable": bool((self.at(g).real <= self.tolerance).all())}
@@ -67,16 +67,28 @@ class Locus:
         return out
 
 
-def _intervals(gains: np.ndarray, ok: np.ndarray) -> list[list[float]]:
-    """The runs of gains where ``ok`` holds, as ``[first, last]`` grid gains."""
-    out, start = [], None
-    for i, good in enumerate([*ok, False]):
-        if good and start is None:
-            start = i
-        if not good and start is not None:
-            out.append([float(gains[start]), float(gains[i - 1])])
-            start = None
-    return out
+    def stable_gains(self) -> list[list[float]]:
+        """The ranges of gains where the closed loop is stable, ``[low, high]``: each run
+        of stable grid gains, its ends moved to the bisected crossings in the grid
+        intervals beside it (the range's own ends where the run reaches them)."""
+        g, ok = self.gains, self.stable()
+        cross = np.array([c["gain"] for c in self.crossings
+                          if c["direction"] != "unstable_at_start"])
+        out, start = [], None
+        for i, good in enumerate([*ok, False]):
+            if good and start is None:
+                start = i
+            if not good and start is not None:
+                lo, hi = float(g[start]), float(g[i - 1])
+                if start > 0:
+                    near = cross[(cross > g[start - 1]) & (cross <= g[start])]
+                    lo = float(near.max()) if near.size else lo
+                if i < g.size:
+                    near = cross[(cross >= g[i - 1]) & (cross < g[i])]
+                    hi = float(near.min()) if near.size else hi
+                out.append([lo, hi])
+                start = None
+        return out
 
 
 def _scaled(parts: LoopParts, factors: np.ndarray) -> LoopParts:

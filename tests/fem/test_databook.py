@@ -176,3 +176,37 @@ def test_set_paths(tmp_path):
         load_book(path, {"flight_points/0/modes/3/frequency": 1.0})
     with pytest.raises(InputError, match="no such control number"):
         load_book(path, {"control/nonsense": 1.0})
+
+
+def test_integral_switched_off_for_some_states_of_a_batch():
+    """A batch whose states differ in K_I (a campaign varying control/integral): a
+    state with K_I = 0 gets the identity section, and its closed loop is that of the
+    book without the integral term (the identity's own pole at -1000 aside)."""
+    control = {"actuator": {"order": 1, "omega": KC}, "filters": [{"type": "lag", "tau": TAU}],
+               "integral": KI}
+    book = DataBook(databook_spec(book_data(**control)))
+    m, parts = book.loop_parts(np.repeat(book.points[:1], 2),
+                               {"control/integral": np.array([KI, 0.0])})
+    values = torch.linalg.eigvals(closed_loop(m, parts.feedback())).numpy()
+    without = np.sort_complex(hand_polynomial(False).roots)
+    with_ = np.sort_complex(hand_polynomial(True).roots)
+    off = values[1][np.abs(values[1]) > 1e-9]
+    on = values[0][np.abs(values[0]) > 1e-9]
+    for r in with_:
+        assert np.abs(on - r).min() <= 1e-8 * max(1.0, abs(r))
+    for r in [*without, -1e3]:
+        assert np.abs(off - r).min() <= 1e-8 * max(1.0, abs(r))
+
+
+def test_zero_frequency_gain_margin_of_a_short_period_plant():
+    """No integrator, no mode: L(0) = -K_p mu_c / mu_alpha is finite, real and negative,
+    and the lower gain margin is 20 log10(mu_alpha / (K_p mu_c)), where a real pole
+    passes the origin (closed form; no phase crossover on the frequency grid)."""
+    data = book_data(actuator={"order": 1, "omega": KC})
+    data["flight_points"][0]["modes"] = []
+    data["flight_points"][0].pop("thrust")
+    book = DataBook(databook_spec(data))
+    m, parts = book.loop_parts(book.points[:1])
+    sm = state_margins(m, parts)
+    assert sm.rigid_gain_margin_low_db[0] == pytest.approx(
+        20 * np.log10(MU_ALPHA / (KP * MU_C)), abs=1e-6)
