@@ -151,11 +151,25 @@ def test_readme_calibration_example_is_what_it_says():
 @pytest.mark.parametrize("block", yaml_blocks("docs/vehicle-format.md"))
 def test_vehicle_format_examples_are_the_built_in_vehicles(block):
     """The complete example is the default vehicle; the control block is the
-    default-controlled vehicle's (with two filters added: the page shows the keys)."""
+    default-controlled vehicle's (with three filters added: the page shows the keys);
+    the data book is docs/examples/cr826-case-d.yaml (its slopes at two of its three
+    stations)."""
     from fem.flight.spec import default_controlled_spec
     from fem.flight.vehicle import VehicleSpec, default_vehicle
 
     data = yaml.safe_load(block)
+    if data.get("kind") == "databook":
+        from fem.flight.databook.spec import databook_spec, load_databook
+
+        shown = databook_spec(data)
+        book = load_databook(ROOT / "docs/examples/cr826-case-d.yaml")
+        assert shown.control == book.control and shown.conventions == book.conventions
+        for a, b in zip(shown.flight_points, book.flight_points, strict=True):
+            assert a.model_dump(exclude={"modes"}) == b.model_dump(exclude={"modes"})
+            for ma, mb in zip(a.modes, b.modes, strict=True):
+                assert ma.model_dump(exclude={"slopes"}) == mb.model_dump(exclude={"slopes"})
+                assert ma.slopes.items() <= mb.slopes.items()
+        return
     if "segments" in data:
         spec = VehicleSpec.model_validate(data)
         default = default_vehicle().spec
@@ -163,7 +177,7 @@ def test_vehicle_format_examples_are_the_built_in_vehicles(block):
         return
     built_in = default_controlled_spec()
     spec = VehicleSpec.model_validate({**built_in.model_dump(), **data})
-    assert len(spec.control.filters) == 2
+    assert len(spec.control.filters) == 3
     assert spec.control.model_copy(update={"filters": []}) == built_in.control
 
 

@@ -7,6 +7,21 @@ from pathlib import Path
 from tests.test_layers import ROOT, modules
 
 COVERED_BY = {  # module path -> (test files, how they cover it)
+    "fem/flight/databook/spec.py": (("tests/fem/test_databook.py", "tests/test_docs.py"),
+                                    "conventions, units, every refusal; the page's block"),
+    "fem/flight/databook/units.py": (("tests/fem/test_databook.py",),
+                                     "US against SI, a unit of the other system refused"),
+    "fem/flight/databook/plant.py": (("tests/fem/test_databook.py", "tests/fem/test_cr826.py"),
+                                     "the closed loop against hand polynomials; CR-826's A"),
+    "fem/flight/databook/studies.py": (("tests/workflows/test_databook_cli.py",
+                                        "tests/fem/test_cr826.py"),
+                                       "margins, rule, locus of the CR-826 cases"),
+    "fem/flight/databook/export.py": (("tests/fem/test_databook_export.py",),
+                                      "a vehicle's book read back: its reduced route's margins"),
+    "fem/flight/locus.py": (("tests/workflows/test_databook_cli.py", "tests/fem/test_cr826.py"),
+                            "crossing gains against the margins and CR-826's figures"),
+    "fem/flight/responses.py": (("tests/fem/test_cr826.py",),
+                                "the gust response against SciPy's step of Eq. (64)"),
     "fem/flight/aerodynamics.py": (("tests/fem/test_physics.py",
                                     "tests/fem/test_flight_conditions.py"),
                                    "slender-body slopes, nose drag, friction, cross flow by hand"),

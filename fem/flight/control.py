@@ -63,6 +63,7 @@ class Law:
     gains: np.ndarray | None  # batch x 2 (K_p, K_d) given, or None: scheduled
     integral: np.ndarray | None = None  # K_I (1/s) of (s + K_I) / s; None: no integrator
     actuator_order: int = 2
+    gyro: tuple | None = None  # (omega_g, zeta_g), each batch; None: an ideal rate gyro
 
 
 def block_law(c, get, mach: np.ndarray, stations: tuple[np.ndarray, ...] | None = None
@@ -90,11 +91,14 @@ def block_law(c, get, mach: np.ndarray, stations: tuple[np.ndarray, ...] | None 
                          "acceleration for the nozzle's inertia; engine mass and inertia "
                          "must stay 0")
     integral = get("integral")
+    dynamics = None
+    if c.rate_gyro_dynamics is not None:
+        dynamics = (get("rate_gyro_dynamics/omega"), get("rate_gyro_dynamics/zeta"))
     gimbal, sensor, gyro = stations if stations is not None else (nan, nan, nan)
     return Law(gimbal, sensor, gyro, get("delay"), get("gain_scale"), get("actuator/omega"),
                get("actuator/zeta"), get("design/omega_c"), get("design/zeta_c"),
                get("design/factor"), get("design/minimum"), *engine, filters, gains,
-               integral if np.any(integral > 0) else None, c.actuator.order)
+               integral if np.any(integral > 0) else None, c.actuator.order, dynamics)
 
 
 @dataclass(frozen=True)
@@ -120,8 +124,9 @@ class LoopParts:
     basis' modes): force shapes ``G`` (`batch x n x 2`: ``b``, ``h``), sensors ``S_q``,
     ``S_v`` (`batch x 2 x n`), the gains ``Ky = gain_scale [K_p, K_d]`` (`batch x 2`),
     the filter chain as sections ``(b2, b1, b0, a1, a0)`` (each `batch`), the actuator
-    ``omega_a``, ``zeta_a`` (`batch`), and the rigid pitch projections ``J, d, k, g``
-    (`batch`) the schedule used."""
+    ``omega_a``, ``zeta_a`` (`batch`), the rigid pitch projections ``J, d, k, g``
+    (`batch`) the schedule used, the actuator's order, and the rate gyro's own dynamics
+    ``gyro = (omega_g, zeta_g)`` (`batch` each; None: an ideal gyro)."""
 
     G: torch.Tensor
     S_q: torch.Tensor
@@ -133,6 +138,45 @@ class LoopParts:
     rigid: dict
 
     actuator_order: int = 2
+    gyro: tuple | None = None
+
+    def weights(self, s: torch.Tensor) -> torch.Tensor:
+        """The law's weight of each sensor at ``s``: ``[K_y0, K_y1 G_g(s)]`` with the rate
+        gyro's ``G_g = omega_g^2 / (s^2 + 2 zeta_g omega_g s + omega_g^2)`` (1 when
+        ideal): `batch x m x 2` complex."""
+        Ky = self.Ky[:, None, :].to(torch.complex128).expand(-1, s.shape[1], -1).clone()
+        if self.gyro is not None:
+            w, z = (x[:, None] for x in self.gyro)
+            Ky[..., 1] = Ky[..., 1] * w * w / (s * s + 2 * z * w * s + w * w)
+        return Ky
+
+    def law_stage(self) -> tuple[torch.Tensor, ...]:
+        """From the sensors' two readings to the actuator's command: the gyro's dynamics
+        (if any) on the rate channel, the weighted sum, the chain of sections, as one
+        state space ``(A, B, C, D)``: `batch x n x n`, `batch x n x 2`, `batch x 1 x n`,
+        `batch x 1 x 2`."""
+        batch = self.Ky.shape[0]
+        A_f, B_f, C_f, D_f = _series(self.sections, batch)
+        Ky = self.Ky[:, None, :]  # batch x 1 x 2
+        if self.gyro is None:
+            return A_f, B_f @ Ky, C_f, D_f @ Ky
+        w, z = self.gyro
+        A_g = torch.zeros(batch, 2, 2, dtype=DTYPE)  # g'' + 2 z w g' + w^2 g = w^2 y_rate
+        A_g[:, 0, 1] = 1.0
+        A_g[:, 1, 0], A_g[:, 1, 1] = -w * w, -2 * z * w
+        B_g = torch.zeros(batch, 2, 2, dtype=DTYPE)
+        B_g[:, 1, 1] = w * w
+        C_g = torch.zeros(batch, 1, 2, dtype=DTYPE)  # u0 = K_p y_att + K_d g
+        C_g[:, 0, 0] = self.Ky[:, 1]
+        D_g = torch.zeros(batch, 1, 2, dtype=DTYPE)
+        D_g[:, 0, 0] = self.Ky[:, 0]
+        nf = A_f.shape[-1]
+        A = torch.zeros(batch, 2 + nf, 2 + nf, dtype=DTYPE)
+        A[:, :2, :2] = A_g
+        A[:, 2:, :2] = B_f @ C_g
+        A[:, 2:, 2:] = A_f
+        return (A, torch.cat([B_g, B_f @ D_g], dim=1), torch.cat([D_f @ C_g, C_f], dim=2),
+                D_f @ D_g)
 
     def chain(self, s: torch.Tensor) -> torch.Tensor:
         """``F(s)`` of the filters and delay at points ``s`` (`batch x m` complex)."""
@@ -156,13 +200,12 @@ class LoopParts:
     def feedback(self) -> Feedback:
         """The loop as a state block (module docstring)."""
         batch = self.Ky.shape[0]
-        A_f, B_f, C_f, D_f = _series(self.sections, batch)
+        A_f, B_f, C_f, D_f = self.law_stage()
         nf = A_f.shape[-1]
         if self.actuator_order == 1:
             return self._first_order_feedback(A_f, B_f, C_f, D_f)
         w2 = (self.omega_a**2)[:, None, None]
         two_zw = (2 * self.zeta_a * self.omega_a)[:, None, None]
-        Ky = self.Ky[:, None, :]  # batch x 1 x 2
         nz = nf + 2
         A = torch.zeros(batch, nz, nz, dtype=DTYPE)
         A[:, :nf, :nf] = A_f
@@ -170,13 +213,13 @@ class LoopParts:
         accel = torch.cat([w2 * C_f, -w2, -two_zw], dim=2)  # delta'' row: batch x 1 x nz
         A[:, nf + 1 : nf + 2, :] = accel
         B = torch.zeros(batch, nz, 2, dtype=DTYPE)
-        B[:, :nf, :] = B_f @ Ky
-        B[:, nf + 1 : nf + 2, :] = w2 * D_f @ Ky
+        B[:, :nf, :] = B_f
+        B[:, nf + 1 : nf + 2, :] = w2 * D_f
         C = torch.zeros(batch, 2, nz, dtype=DTYPE)
         C[:, 0, nf] = 1.0
         C[:, 1:2, :] = accel
         D = torch.zeros(batch, 2, 2, dtype=DTYPE)
-        D[:, 1:2, :] = w2 * D_f @ Ky
+        D[:, 1:2, :] = w2 * D_f
         return Feedback(self.G, self.S_q, self.S_v, A, B, C, D)
 
     def _first_order_feedback(self, A_f, B_f, C_f, D_f) -> Feedback:
@@ -185,13 +228,12 @@ class LoopParts:
         inertia term ``h`` must be zero, :meth:`Loop.law` refuses it otherwise)."""
         batch, nf = A_f.shape[0], A_f.shape[-1]
         w = self.omega_a[:, None, None]
-        Ky = self.Ky[:, None, :]
         A = torch.zeros(batch, nf + 1, nf + 1, dtype=DTYPE)
         A[:, :nf, :nf] = A_f
         A[:, nf : nf + 1, :] = torch.cat([w * C_f, -w], dim=2)
         B = torch.zeros(batch, nf + 1, 2, dtype=DTYPE)
-        B[:, :nf, :] = B_f @ Ky
-        B[:, nf : nf + 1, :] = w * D_f @ Ky
+        B[:, :nf, :] = B_f
+        B[:, nf : nf + 1, :] = w * D_f
         C = torch.zeros(batch, 2, nf + 1, dtype=DTYPE)
         C[:, 0, nf] = 1.0
         D = torch.zeros(batch, 2, 2, dtype=DTYPE)
@@ -352,9 +394,10 @@ def assemble(law: Law, m: Matrices, r: Readings) -> LoopParts:
         omega_c = torch.full_like(rigid["J"], torch.nan)
         gains = t(law.gains)
     Ky = t(law.gain_scale)[:, None] * gains
+    gyro = None if law.gyro is None else tuple(t(x) for x in law.gyro)
     return LoopParts(r.G, S_q, S_v, Ky, _sections(law), t(law.omega_a), t(law.zeta_a),
                      {**rigid, "omega_c": omega_c, "zeta_c": t(law.zeta_c)},
-                     law.actuator_order)
+                     law.actuator_order, gyro)
 
 
 def bilinear(u: torch.Tensor, X: torch.Tensor, v: torch.Tensor) -> torch.Tensor:

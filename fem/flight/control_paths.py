@@ -41,6 +41,9 @@ def block_numbers(c, stations: dict[str, float]) -> dict[str, float]:
         "engine/mass": c.engine.mass, "engine/arm": c.engine.arm,
         "engine/inertia": c.engine.inertia,
     }
+    if c.rate_gyro_dynamics is not None:
+        out["rate_gyro_dynamics/omega"] = c.rate_gyro_dynamics.omega
+        out["rate_gyro_dynamics/zeta"] = c.rate_gyro_dynamics.zeta
     if c.gains != "scheduled" and c.gains.mach is None:
         out["gains/K_p"], out["gains/K_d"] = float(c.gains.K_p), float(c.gains.K_d)
     for i, f in enumerate(c.filters):

@@ -101,7 +101,8 @@ def _scaled(parts: LoopParts, factors: np.ndarray) -> LoopParts:
                    sections=[tuple(np.asarray(a)[np.zeros(n, int)] for a in sec)
                              for sec in parts.sections],
                    omega_a=parts.omega_a[rows], zeta_a=parts.zeta_a[rows],
-                   rigid={k: v[rows] for k, v in parts.rigid.items()})
+                   rigid={k: v[rows] for k, v in parts.rigid.items()},
+                   gyro=None if parts.gyro is None else tuple(x[rows] for x in parts.gyro))
 
 
 def root_locus(m: Matrices, parts: LoopParts, gains: np.ndarray, *, gain_scale: float,

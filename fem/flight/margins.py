@@ -49,9 +49,10 @@ BISECTIONS = 40
 
 @dataclass(frozen=True)
 class Residues:
-    """The loop in modal form at a batch of states: ``L(s) = -F(s) A(s) sum_i (r0_i +
-    s^2 r2_i) / (s - lambda_i)`` (``r0, r2``, ``poles``: `batch x 2n` complex) and the
-    loop parts for ``F`` and ``A``."""
+    """The loop in modal form at a batch of states: ``L(s) = -F(s) A(s) sum_c W_c(s)
+    sum_i (r0_ic + s^2 r2_ic) / (s - lambda_i)`` (``poles``: `batch x 2n`; ``r0, r2``:
+    `batch x 2n x 2`, one column per sensor, complex) with the law's weights ``W``
+    (:meth:`LoopParts.weights`), and the loop parts for ``F``, ``A`` and ``W``."""
 
     poles: torch.Tensor
     r0: torch.Tensor
@@ -63,17 +64,19 @@ class Residues:
         default all in order)."""
         idx = slice(None) if rows is None else rows
         poles, r0, r2 = self.poles[idx], self.r0[idx], self.r2[idx]
-        z = s[..., None]
-        structure = ((r0[:, None] + z * z * r2[:, None]) / (z - poles[:, None])).sum(-1)
+        z = s[..., None, None]  # batch x m x 1 x 1
+        structure = ((r0[:, None] + z * z * r2[:, None])
+                     / (z - poles[:, None, :, None])).sum(-2)  # batch x m x 2
         parts = self.parts if rows is None else _rows(self.parts, rows)
-        return -parts.chain(s) * parts.actuator(s) * structure
+        return -parts.chain(s) * parts.actuator(s) * (parts.weights(s) * structure).sum(-1)
 
 
 def _rows(parts: LoopParts, rows: torch.Tensor) -> LoopParts:
     return LoopParts(parts.G[rows], parts.S_q[rows], parts.S_v[rows], parts.Ky[rows],
                      [tuple(np.asarray(a)[rows.numpy()] for a in sec) for sec in parts.sections],
                      parts.omega_a[rows], parts.zeta_a[rows],
-                     {k: v[rows] for k, v in parts.rigid.items()}, parts.actuator_order)
+                     {k: v[rows] for k, v in parts.rigid.items()}, parts.actuator_order,
+                     None if parts.gyro is None else tuple(x[rows] for x in parts.gyro))
 
 
 def bending_poles(poles: np.ndarray, count: int) -> np.ndarray:
@@ -107,8 +110,11 @@ def mode_terms(r: Residues, n_bending: int = N_BENDING) -> tuple[np.ndarray, np.
     w = np.abs(lam.imag)
     s = torch.as_tensor(1j * w)
     loop = (-r.parts.chain(s) * r.parts.actuator(s)).numpy()
-    r0, r2 = (_taken(x.numpy(), cols) for x in (r.r0, r.r2))
-    return w, loop * (r0 + (1j * w) ** 2 * r2) / (1j * w - lam)
+    weights = r.parts.weights(s).numpy()  # batch x n_bending x 2
+    r0, r2 = (np.stack([_taken(x.numpy()[..., c], cols) for c in range(2)], axis=-1)
+              for x in (r.r0, r.r2))
+    term = (weights * (r0 + ((1j * w) ** 2)[..., None] * r2)).sum(-1)
+    return w, loop * term / (1j * w - lam)
 
 
 def residues(m: Matrices, parts: LoopParts) -> Residues:
@@ -120,8 +126,8 @@ def residues(m: Matrices, parts: LoopParts) -> Residues:
     B = torch.cat([torch.zeros_like(forces), forces], dim=1).to(cplx)
     right = torch.linalg.solve(V, B)  # batch x 2n x 2
     out = torch.cat([parts.S_q, parts.S_v], dim=2).to(cplx)  # batch x 2 x 2n
-    left = torch.einsum("by,byi->bi", parts.Ky.to(cplx), out @ V)  # K_y . (C V): batch x 2n
-    return Residues(poles, left * right[:, :, 0], left * right[:, :, 1], parts)
+    left = (out @ V).transpose(1, 2)  # each sensor's reading of each mode: batch x 2n x 2
+    return Residues(poles, left * right[:, :, :1], left * right[:, :, 1:], parts)
 
 
 @dataclass(frozen=True)
@@ -285,7 +291,8 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     lag = np.radians(_phase_margin(gain_L))
     lag = np.where(lag > 0, lag, lag + 2 * np.pi) / gain_w
     delay = np.full(batch, np.inf)
-    np.minimum.at(delay, gain_rows, lag)
+    known = np.isfinite(lag)  # a crossover bisected onto an undamped mode's pole has none
+    np.minimum.at(delay, gain_rows[known], lag[known])
     return StateMargins(low, high, pm, wc, alpha, disk_db, np.degrees(2 * np.arctan(alpha / 2)),
                         peak, kind, margin, freq[:, :n_bending], unstable, delay,
                         (gain_rows, gain_w, gain_L))

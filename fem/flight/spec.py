@@ -108,6 +108,14 @@ class ActuatorSpec(Strict):
     zeta: float = Field(0.7, gt=0)
 
 
+class GyroSpec(Strict):
+    """The rate gyro's own dynamics: ``omega^2 / (s^2 + 2 zeta omega s + omega^2)`` on
+    the rate it reads (the attitude sensor's reading unfiltered)."""
+
+    omega: float = Field(gt=0)  # rad/s
+    zeta: float = Field(0.7, gt=0)
+
+
 class FilterSpec(Strict):
     """A low-pass ``w^2 / (s^2 + 2 zeta w s + w^2)``, a notch ``(s^2 + 2 zeta_zero w s
     + w^2) / (s^2 + 2 zeta_pole w s + w^2)`` or a first-order lag ``1 / (tau s + 1)``;
@@ -190,6 +198,7 @@ class ControlSpec(Strict):
     actuator: ActuatorSpec = ActuatorSpec()
     attitude_sensor: float | None = Field(None, ge=0)  # None: a quarter of the length
     rate_gyro: float | None = Field(None, ge=0)
+    rate_gyro_dynamics: GyroSpec | None = None  # None: an ideal rate gyro
     delay: float = Field(0.0, ge=0)  # s, by a second-order Pade approximant
     gains: Literal["scheduled"] | GainsSpec = "scheduled"
     design: DesignSpec = DesignSpec()

@@ -18,6 +18,7 @@ from lvstab.errors import InputError
 MU_ALPHA, MU_C, T_C = 2.0, 5.0, 2.0e6
 W, ZETA, MASS, PHI_G, SLOPE = 20.0, 0.01, 8000.0, 0.9, -0.02  # rad/s, -, kg, -, rad/m
 KP, KD, KI, TAU, KC = 1.5, 0.6, 0.3, 0.02, 25.0
+WG, ZG = 60.0, 0.5  # a rate gyro's own dynamics, rad/s
 
 
 def book_data(**control) -> dict:
@@ -38,59 +39,75 @@ def closed_poles(book: DataBook) -> np.ndarray:
     return np.sort_complex(v[np.abs(v) > 1e-9])  # the drift's two poles at the origin
 
 
-def hand_polynomial(integral: bool) -> np.poly1d:
+def hand_polynomial(integral: bool, gyro: bool = False) -> np.poly1d:
     """1 + L = 0 written out: the sensor reads theta - phi'(x_s) q, so per unit delta
     ``-[mu_c / (s^2 - mu_alpha) + c / (s^2 + 2 zeta w s + w^2)]`` with ``c = T_c phi_g
-    phi' / M``; the law ``K_p + K_d s`` (times ``(s + K_I) / s`` and the lag ``1 / (tau s
-    + 1)``), the actuator ``K_c / (s + K_c)``."""
+    phi' / M``; the law ``K_p + K_d s`` (with a gyro ``K_p + K_d s w_g^2 / (s^2 + 2
+    zeta_g w_g s + w_g^2)``; times ``(s + K_I) / s`` and the lag ``1 / (tau s + 1)``), the
+    actuator ``K_c / (s + K_c)``."""
     s2 = np.poly1d([1.0, 0.0, -MU_ALPHA])
     mode = np.poly1d([1.0, 2 * ZETA * W, W * W])
     c = T_C * PHI_G * SLOPE / MASS
     plant_num = MU_C * mode + c * s2  # over s2 * mode, and a minus sign
-    law = np.poly1d([KD, KP]) * (np.poly1d([1.0, KI]) if integral else 1)
-    law_den = (np.poly1d([1.0, 0.0]) if integral else 1) * np.poly1d([TAU, 1.0])
+    g_den = np.poly1d([1.0, 2 * ZG * WG, WG * WG]) if gyro else np.poly1d([1.0])
+    pd = KP * g_den + np.poly1d([KD * (WG * WG if gyro else 1.0), 0.0])
+    law = pd * (np.poly1d([1.0, KI]) if integral else 1)
+    law_den = (np.poly1d([1.0, 0.0]) if integral else 1) * np.poly1d([TAU, 1.0]) * g_den
     act = np.poly1d([KC])
     act_den = np.poly1d([1.0, KC])
     return s2 * mode * law_den * act_den + law * act * plant_num
 
 
-@pytest.mark.parametrize("integral", [False, True])
-def test_one_mode_closed_loop_against_the_hand_polynomial(integral):
+@pytest.mark.parametrize("integral, gyro", [(False, False), (True, False), (True, True)])
+def test_one_mode_closed_loop_against_the_hand_polynomial(integral, gyro):
     """The closed loop's poles (lvstab's state blocks: first-order actuator, lag,
-    integrator) equal the roots of the polynomial multiplied out by hand (1e-8 of their
-    modulus: two eigen-solutions of well-separated roots)."""
+    integrator, the rate gyro's own dynamics) equal the roots of the polynomial
+    multiplied out by hand (1e-8 of their modulus: two eigen-solutions of
+    well-separated roots)."""
     control = {"actuator": {"order": 1, "omega": KC}, "filters": [{"type": "lag", "tau": TAU}]}
     if integral:
         control["integral"] = KI
+    if gyro:
+        control["rate_gyro_dynamics"] = {"omega": WG, "zeta": ZG}
     book = DataBook(databook_spec(book_data(**control)))
     ours = closed_poles(book)
-    hand = np.sort_complex(hand_polynomial(integral).roots)
+    hand = np.sort_complex(hand_polynomial(integral, gyro).roots)
     assert ours.size == hand.size
     for r in hand:
         assert np.abs(ours - r).min() <= 1e-8 * max(1.0, abs(r))
 
 
-def test_margins_against_python_control():
+@pytest.mark.parametrize("gyro", [False, True])
+def test_margins_against_python_control(gyro):
     """The margins engine on the data book against python-control's stability_margins
     on the loop as a transfer function built here from the book's numbers (tf products:
-    nothing of lvstab's), the rigid band's gain and phase margins."""
+    nothing of lvstab's), the rigid band's gain and phase margins; with the rate gyro's
+    own dynamics too."""
     control = {"actuator": {"order": 1, "omega": KC}, "filters": [{"type": "lag", "tau": TAU}],
                "integral": KI}
+    if gyro:
+        control["rate_gyro_dynamics"] = {"omega": WG, "zeta": ZG}
     book = DataBook(databook_spec(book_data(**control)))
     m, parts = book.loop_parts(book.points[:1])
     sm = state_margins(m, parts)
     s = ct.tf("s")
     c = T_C * PHI_G * SLOPE / MASS
     plant = MU_C / (s**2 - MU_ALPHA) + c / (s**2 + 2 * ZETA * W * s + W**2)
-    L = (KP + KD * s) * (s + KI) / s / (TAU * s + 1) * KC / (s + KC) * plant
-    omega = np.geomspace(0.05, 600.0, 40_001)
-    gm, pm, _, wpc, wgc, _ = ct.stability_margins(ct.frd(L, omega), returnall=True)
+    rate = WG**2 / (s**2 + 2 * ZG * WG * s + WG**2) if gyro else 1
+    L = (KP + KD * s * rate) * (s + KI) / s / (TAU * s + 1) * KC / (s + KC) * plant
+    # python-control's frequency-data margins on a grid of relative spacing 1e-3,
+    # smoothly interpolated (its polynomial route loses digits at this order)
+    omega = np.geomspace(0.05, 600.0, 10_001)
+    gm, pm, _, wpc, wgc, _ = ct.stability_margins(ct.frd(L, omega, smooth=True),
+                                                  returnall=True)
     split = 0.5 * W
     gm, wpc, pm, wgc = (np.asarray(x) for x in (gm, wpc, pm, wgc))
     low = gm[(wpc < split) & (gm < 1)].max()
-    assert 20 * np.log10(low) == pytest.approx(sm.rigid_gain_margin_low_db[0], abs=1e-3)
+    # both locate a crossing of an analytic function (ours bisected to 1e-12, its spline
+    # through 1e-3 spacing): 1e-6 dB and degree
+    assert 20 * np.log10(low) == pytest.approx(sm.rigid_gain_margin_low_db[0], abs=1e-6)
     rigid_pm = np.abs(pm[wgc < split]).min()
-    assert rigid_pm == pytest.approx(sm.rigid_phase_margin_deg[0], abs=1e-3)
+    assert rigid_pm == pytest.approx(sm.rigid_phase_margin_deg[0], abs=1e-6)
 
 
 def test_units_us_and_si_give_one_loop():

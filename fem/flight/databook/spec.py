@@ -35,6 +35,7 @@ from fem.flight.spec import (
     EngineSpec,
     FilterSpec,
     GainsSpec,
+    GyroSpec,
     RequirementsSpec,
 )
 from lvstab.errors import InputError
@@ -134,6 +135,7 @@ class BookControlSpec(Strict):
 
     attitude_sensor: str
     rate_gyro: str
+    rate_gyro_dynamics: GyroSpec | None = None
     actuator: ActuatorSpec = ActuatorSpec()
     delay: float = Field(0.0, ge=0)
     gains: Literal["scheduled"] | GainsSpec = "scheduled"
