@@ -227,7 +227,11 @@ def test_campaign_format_examples_validate(block):
     from workflows.campaigns.config import CampaignConfig
 
     config = CampaignConfig.model_validate(yaml.safe_load(block))
-    assert config.bound(default_vehicle_spec().model_dump(mode="json")).names
+    if config.vehicle.startswith("docs/examples/"):  # a data book: bound to its own file
+        vehicle = yaml.safe_load((ROOT / config.vehicle).read_text())
+    else:
+        vehicle = default_vehicle_spec().model_dump(mode="json")
+    assert config.bound(vehicle).names
 
 
 def table_rows(text: str, columns: int) -> dict[str, list[str]]:

@@ -177,3 +177,15 @@ def convergence(onset: np.ndarray, censored: np.ndarray, ok: np.ndarray, m_req: 
                      "p_failure_ci": list(clopper_pearson(k, n)),
                      "onset_mean": float(x[~c].mean()) if (~c).any() else float("nan")})
     return rows
+
+
+def event_probabilities(events: dict, n: int) -> dict:
+    """Each boolean event array's failures over ``n`` runs with the Clopper-Pearson 95 %
+    interval: ``{"events": {name: {failures, n, p, ci95}}}``."""
+    out = {}
+    for name, failed in events.items():
+        k = int(failed.sum())
+        lo, hi = clopper_pearson(k, n)
+        out[name] = {"failures": k, "n": n, "p": k / n if n else float("nan"),
+                     "ci95": [lo, hi]}
+    return {"events": out}

@@ -234,6 +234,11 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
 
     s = torch.complex(torch.zeros_like(torch.as_tensor(omega)), torch.as_tensor(omega))
     L = r(s).numpy()
+    on_pole = ~np.isfinite(L)  # an undamped mode's own frequency (a data book's zeta = 0)
+    if on_pole.any():  # 0/0 there: the frequency moved off the pole by 1e-9
+        omega = np.where(on_pole, omega * (1 + 1e-9), omega)
+        s = torch.complex(torch.zeros_like(torch.as_tensor(omega)), torch.as_tensor(omega))
+        L = r(s).numpy()
     gain = np.log(np.abs(L))
     # the rigid band: below half the first bending frequency (all of it without modes)
     split = np.where(np.isfinite(freq[:, 0]), 0.5 * freq[:, 0], np.inf)

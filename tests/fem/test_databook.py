@@ -227,3 +227,16 @@ def test_zero_frequency_gain_margin_of_a_short_period_plant():
     sm = state_margins(m, parts)
     assert sm.rigid_gain_margin_low_db[0] == pytest.approx(
         20 * np.log10(MU_ALPHA / (KP * MU_C)), abs=1e-6)
+
+
+def test_an_undamped_mode_on_the_frequency_grid():
+    """CR-826's modes are undamped: the margins' grid holds each mode's own frequency,
+    where the loop is 0/0; the margin must still come from its crossovers, whatever
+    the frequency (a campaign varies it)."""
+    from fem.flight.databook.cr826 import example
+
+    for frequency in (34.15, 36.92, 39.74, 41.93, 43.62):
+        book = example("case-d", {"flight_points/0/modes/0/frequency": frequency})
+        m, parts = book.loop_parts(book.points)
+        sm = state_margins(m, parts)
+        assert sm.bending_kind[0, 0] == "phase" and 60 < sm.bending_margin[0, 0] < 100, frequency

@@ -164,3 +164,15 @@ def test_shares_are_of_the_solved_runs_only():
     assert s.shares["divergence"] == pytest.approx(np.sum(kind[ok] == "divergence") / ok.sum(),
                                                    rel=1e-14)
     assert s.shares["censored"] == pytest.approx(censored[ok].sum() / ok.sum(), rel=1e-14)
+
+
+def test_event_probabilities_count_and_bound_each_event():
+    """Each boolean event's failures, share and Clopper-Pearson interval over n runs;
+    an event that never happens has the one-sided upper bound 1 - 0.025^(1/n)."""
+    from uq.estimators import clopper_pearson, event_probabilities
+
+    events = {"a": np.array([True, False, True, False]), "b": np.zeros(4, bool)}
+    out = event_probabilities(events, 4)["events"]
+    assert out["a"]["failures"] == 2 and out["a"]["p"] == 0.5
+    assert out["a"]["ci95"] == list(clopper_pearson(2, 4))
+    assert out["b"]["p"] == 0.0 and out["b"]["ci95"][1] == pytest.approx(1 - 0.025 ** 0.25)

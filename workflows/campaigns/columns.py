@@ -86,10 +86,19 @@ def result_columns(gradients: bool = False, extra: list[str] | tuple = (),
 
 def campaign_columns(config, vehicle: dict) -> list[str]:
     """The result columns of a campaign (its config and vehicle spec dict)."""
+    if vehicle.get("kind") == "databook":
+        return book_columns(config.names)
     article = config.test_article
     return list(result_columns(config.solver.gradients, config.extra_inputs,
                                controlled(vehicle), 0 if article is None else article.modes,
                                config.solver.branches))
+
+
+def book_columns(names: list[str]) -> list[str]:
+    """The result columns of a campaign on a data-book vehicle with the inputs ``names``
+    (workflows.campaigns.databook)."""
+    return ["sample", *names, "closed_loop_stable", "onset_axis", *MARGIN_COLUMNS,
+            "status", "message"]
 
 
 def controlled(vehicle: dict) -> bool:

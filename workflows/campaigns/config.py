@@ -236,6 +236,11 @@ class CampaignConfig(Strict):
         from fem.flight.spec import VehicleSpec
         from fem.flight.variants import resolve
 
+        if vehicle.get("kind") == "databook":  # workflows/campaigns/databook.py
+            from workflows.campaigns.databook import check_book_config
+
+            check_book_config(self, vehicle)
+            return self.model_copy(update={"test_article": None})
         spec = VehicleSpec.model_validate(vehicle)
         if spec.flight.trajectory == "gravity_turn" and "flight/alpha0_deg" in self.paths:
             raise InputError("parameters: flight/alpha0_deg: a trim angle with the vehicle's "

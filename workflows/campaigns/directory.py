@@ -51,6 +51,15 @@ def resolve_vehicle(config: CampaignConfig, base: Path | None) -> dict:
     path = Path(config.vehicle)
     if not path.is_absolute() and base is not None:
         path = base / path
+    from fem.flight.databook.plant import is_databook_file
+
+    if is_databook_file(path):  # kept as written: its paths are in the file's units
+        from fem.flight.databook.spec import databook_spec
+        from lvstab.schema import read_yaml
+
+        data = read_yaml(path)
+        databook_spec(data, f"{path}: ")
+        return data
     return load_vehicle_spec(path).model_dump(mode="json")
 
 
@@ -136,7 +145,12 @@ def read_inputs(path: Path, problem: str) -> tuple[CampaignConfig, dict]:
         config = CampaignConfig.model_validate(stored_form(parse_yaml(
             (path / "config.yaml").read_text(), "config.yaml")))
         vehicle = parse_yaml((path / "vehicle.yaml").read_text(), "vehicle.yaml")
-        VehicleSpec.model_validate(vehicle)
+        if isinstance(vehicle, dict) and vehicle.get("kind") == "databook":
+            from fem.flight.databook.spec import databook_spec
+
+            databook_spec(vehicle)
+        else:
+            VehicleSpec.model_validate(vehicle)
     except (OSError, ValueError) as exc:  # parse_yaml's InputError is a ValueError
         raise StorageError(f"{path}: {problem} ({type(exc).__name__}: "
                            f"{str(exc).splitlines()[0]})") from None

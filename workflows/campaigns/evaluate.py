@@ -41,6 +41,10 @@ def evaluate_chunk(vehicle_spec: dict, settings: TaskSettings, mach: dict,
     """
     import torch
 
+    if vehicle_spec.get("kind") == "databook":
+        from workflows.campaigns.databook import evaluate_book_chunk
+
+        return evaluate_book_chunk(vehicle_spec, settings, samples)
     torch.set_num_threads(1)
     vehicle = Vehicle(VehicleSpec.model_validate(vehicle_spec)).with_model(settings.model)
     variants, extra = _variants(vehicle, settings.variants, samples)

@@ -23,7 +23,7 @@ from lvstab.storage import (
     file_digest,
     write_json,
 )
-from uq.estimators import Summary, clopper_pearson, convergence, failures, summarise
+from uq.estimators import Summary, convergence, event_probabilities, failures, summarise
 from workflows.campaigns.columns import controlled
 from workflows.campaigns.config import CampaignConfig
 from workflows.campaigns.directory import Campaign, new_manifest, open_campaign, resolve_vehicle
@@ -277,6 +277,10 @@ def summary(path: str | Path, *, seed: int = 0) -> CampaignSummary:
     results = campaign.results().sort_values("sample")
     if results.empty:
         raise InputError(f"{path}: no results yet; run or resume the campaign first")
+    if campaign.vehicle.get("kind") == "databook":
+        from workflows.campaigns.databook import book_summary
+
+        return book_summary(campaign, results)
     ok = results["status"].eq("ok").to_numpy()
     s = summarise(results["onset_mach"].to_numpy(), results["onset_type"].to_numpy(),
                   results["censored"].to_numpy(), ok, campaign.config.m_req,
@@ -312,12 +316,5 @@ def margin_events(results: pd.DataFrame, requirements: dict, m_req: float
 
 def margin_probabilities(results: pd.DataFrame, requirements: dict, m_req: float) -> dict:
     """Each failure event's probability with its Clopper-Pearson 95 % interval."""
-    events = margin_events(results, requirements, m_req)
-    n = len(results)
-    out = {}
-    for name, failed in events.items():
-        k = int(failed.sum())
-        lo, hi = clopper_pearson(k, n)
-        out[name] = {"failures": k, "n": n, "p": k / n if n else float("nan"),
-                     "ci95": [lo, hi]}
-    return {"events": out, "requirements": requirements, "m_req": m_req}
+    return {**event_probabilities(margin_events(results, requirements, m_req), len(results)),
+            "requirements": requirements, "m_req": m_req}

@@ -80,6 +80,8 @@ def _interval(ci: list) -> str:
 def format_summary(s: dict, path=None) -> str:
     """The summary's text form (docs/campaign-format.md lists the JSON keys); where a
     number does not exist (no run became unstable, no solve succeeded) it says so."""
+    if s.get("kind") == "databook":
+        return format_book_summary(s, path)
     low, high = s["p_failure_ci"]
     lines = [f"campaign {path}" if path else "campaign",
              f"  samples            {s['n']} computed of {s['samples']}"
@@ -116,6 +118,27 @@ def format_summary(s: dict, path=None) -> str:
         for name, e in s["control"]["events"].items():
             lines.append(f"    {name:<18} {_four(e['p'])}  ({_four(e['ci95'][0])} .. "
                          f"{_four(e['ci95'][1])}; {e['failures']} of {e['n']})")
+    if not s["complete"]:
+        lines.append("  (incomplete: lvstab campaign resume DIR computes the rest)")
+    return "\n".join(lines)
+
+
+def format_book_summary(s: dict, path=None) -> str:
+    """A data-book campaign's summary (workflows.campaigns.databook)."""
+    o = s["closed_loop_onset"]
+    unit = "s" if o["axis"] == "time" else "(Mach)"
+    lines = [f"campaign {path} (a data-book vehicle)" if path else "campaign (a data book)",
+             f"  samples            {s['n']} computed of {s['samples']}"
+             + (f", {s['errors']} failed" if s["errors"] else ""),
+             "  closed-loop onset  " + (
+                 f"{o['runs']} of {s['n']} runs lose stability within the book's "
+                 f"{o['axis']}, the earliest at {_four(o['min'])} {unit}" if o["runs"] else
+                 "none: every run's closed loop is stable at every flight point"),
+             "  flight control     P(event) over the solved samples, 95 % Clopper-Pearson "
+             "(requirements: docs/control.md)"]
+    for name, e in s["control"]["events"].items():
+        lines.append(f"    {name:<20} {_four(e['p'])}  ({_four(e['ci95'][0])} .. "
+                     f"{_four(e['ci95'][1])}; {e['failures']} of {e['n']})")
     if not s["complete"]:
         lines.append("  (incomplete: lvstab campaign resume DIR computes the rest)")
     return "\n".join(lines)

@@ -111,6 +111,10 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
         raise InputError(f"{path}: the campaign is incomplete; resume it before reporting")
     out = campaign.path / "report"
     out.mkdir(exist_ok=True)
+    if campaign.vehicle.get("kind") == "databook":  # a data book: its flight-control page
+        from workflows.reports.control_report import build_book
+
+        return build_book(campaign, out)
     if controlled(campaign.vehicle):  # the vehicle with its autopilot: its own page
         from workflows.reports.control_report import build_control
 

@@ -61,3 +61,43 @@ def build_control(campaign, out: Path) -> Path:
     with atomic_path(out / "index.html") as tmp:
         tmp.write_text(html)
     return out / "index.html"
+
+
+def build_book(campaign, out: Path) -> Path:
+    """The page of a campaign on a data-book vehicle: each event's probability, the
+    worst margins' distributions, the nominal book's margins at its flight points, its
+    Nichols chart at the first, and the frequency rule; ``out/index.html``,
+    ``summary.json`` and the figures."""
+    import torch
+
+    from fem.flight.databook.plant import DataBook
+    from fem.flight.databook.spec import databook_spec
+    from fem.flight.databook.studies import book_frequency_rule, book_margins_dict
+    from fem.flight.margins import GRID, residues
+
+    book = DataBook(databook_spec(campaign.vehicle))
+    s = {"inputs": inputs(campaign), "campaign": summary(campaign.path).as_dict(),
+         "axis": book.axis}
+    nominal = book_margins_dict(book)
+    s["nominal"] = {"minimum": nominal["minimum"], "requirements": nominal["requirements"],
+                    "closed_loop_onset": nominal["closed_loop_onset"]}
+    plots.margins_plot(nominal, out / "margins.png", title="nominal data book")
+    m, parts = book.loop_parts(book.points[:1])
+    w = torch.as_tensor(GRID)[None]
+    L = residues(m, parts)(torch.complex(torch.zeros_like(w), w)).numpy()[0]
+    s["nichols_at"] = float(book.points[0])
+    plots.nichols_bode({"omega": GRID, "L": L, book.axis: float(book.points[0])},
+                       out / "nichols.png", title="nominal data book")
+    rule = book_frequency_rule(book)
+    s["frequency_rule"] = {"meets": rule["meets"], "corners": rule["corners"],
+                           "rule": rule["rule"]}
+    results = campaign.results()
+    ok = results[results["status"] == "ok"]
+    plots.margin_distributions(ok, list(MARGIN_COLUMNS), nominal["requirements"],
+                               out / "margin-distributions.png")
+    write_json(out / "summary.json", s)
+    s = plain(s)
+    html = render(s, "databook.html.j2")
+    with atomic_path(out / "index.html") as tmp:
+        tmp.write_text(html)
+    return out / "index.html"

@@ -1,0 +1,167 @@
+"""Campaigns on a data-book vehicle (docs/campaign-format.md, "Data-book vehicles"): the
+SLS-style frequency-domain Monte Carlo, each sample the book with its uncertain numbers
+(a bending frequency, a slope, ``mu_alpha``, a gain: any path of the file, in its units)
+drawn, its margins at the book's flight points and its closed-loop onset along the
+book's axis.
+
+A book has no Mach sweep of its own and none of the segment model's named parameters,
+stiffness field or test article: a sample's result is the closed loop's stability at
+every point, the first axis value where it is lost (``onset_axis``, time in s or Mach;
+NaN where stable throughout), and each margin's worst value over the points, as a
+segment vehicle's campaign records them (:data:`workflows.campaigns.columns.MARGIN_COLUMNS`).
+"""
+
+import warnings
+
+import numpy as np
+import pandas as pd
+
+from lvstab.errors import InputError
+from workflows.campaigns.columns import MARGIN_COLUMNS, book_columns
+
+
+def is_book(vehicle: dict) -> bool:
+    """Whether a campaign's vehicle (its file as a plain dict) is a data book."""
+    return vehicle.get("kind") == "databook"
+
+
+def check_book_config(config, vehicle: dict) -> None:
+    """Refuse what a data book cannot take, and every path it has no number at (the
+    book validated with each path at its own value, the file's units)."""
+    from fem.flight.databook.plant import DataBook, set_values
+    from fem.flight.databook.spec import databook_spec
+
+    named = [name for name in config.parameters if "/" not in name]
+    if named:
+        raise InputError(f"parameters: {named[0]}: a data book has none of the segment "
+                         "model's named parameters; vary its numbers by path, e.g. "
+                         "flight_points/0/modes/0/frequency")
+    if config.fields is not None:
+        raise InputError("fields: a data book has no mesh for a stiffness field")
+    if config.scaled:
+        raise InputError(f"parameters.{config.scaled[0]}.scale: give a data book's numbers "
+                         "as values (in the file's units)")
+    if vehicle.get("control") is None:
+        raise InputError("vehicle: the data book has no control block (docs/control.md)")
+    paths = [p for p in config.parameters if not p.startswith("control/")]
+    data = set_values(vehicle, {p: _value_at(vehicle, p) for p in paths})
+    book = DataBook(databook_spec(data, "vehicle: "))
+    control = {p: 0.0 for p in config.parameters if p.startswith("control/")}
+    unknown = [p for p in control if p not in book.nominal]
+    if unknown:
+        raise InputError(f"parameters: {unknown[0]}: no such control number; the data "
+                         f"book's: {', '.join(book.nominal)}")
+
+
+def _value_at(data: dict, path: str) -> float:
+    node = data
+    for key in path.split("/"):
+        try:
+            node = node[int(key)] if isinstance(node, list) else node[key]
+        except (KeyError, IndexError, ValueError, TypeError):
+            raise InputError(f"parameters: {path}: no such number in the data book (paths "
+                             "like flight_points/0/modes/0/frequency)") from None
+    if isinstance(node, bool) or not isinstance(node, int | float):
+        raise InputError(f"parameters: {path}: not a number in the data book (got {node!r})")
+    return float(node)
+
+
+def evaluate_book_chunk(vehicle: dict, settings, samples: pd.DataFrame) -> pd.DataFrame:
+    """One row per sample (:func:`book_columns`): the book with the sample's numbers,
+    its margins at its points and its closed-loop onset; a sample whose numbers make no
+    valid book (a negative frequency drawn) is ``failed`` with the reason."""
+    import torch
+
+    from fem.flight.databook.plant import DataBook, set_values
+    from fem.flight.databook.spec import databook_spec
+    from fem.flight.databook.studies import book_margins, closed_loop_onset
+    from fem.flight.margins import MARGINS, WORST, bending_ratio
+
+    torch.set_num_threads(1)
+    names = [c for c in samples.columns if c != "sample"]
+    rows = []
+    for _, sample in samples.iterrows():
+        values = {n: float(sample[n]) for n in names}
+        row = {"sample": int(sample["sample"]), **values, "closed_loop_stable": False,
+               "onset_axis": np.nan, **dict.fromkeys(MARGIN_COLUMNS, np.nan),
+               "status": "ok", "message": ""}
+        try:
+            control = {k: v for k, v in values.items() if k.startswith("control/")}
+            data = set_values(vehicle, {k: v for k, v in values.items() if k not in control})
+            book = DataBook(databook_spec(data), control)
+            result = book_margins(book)
+            onset = closed_loop_onset(book)
+        except (InputError, ValueError) as exc:
+            row.update(status="failed", message=str(exc).splitlines()[0])
+            rows.append(row)
+            continue
+        row["closed_loop_stable"] = bool(result.closed_loop_stable[0].all())
+        row["onset_axis"] = np.nan if onset["censored"] else float(onset[book.axis])
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # no crossover at any point
+            for name in MARGINS:
+                pick = np.nanmax if WORST[name] == "max" else np.nanmin
+                row[name] = float(pick(result.shaped(name)[0]))
+        ratio = bending_ratio(result.shaped("bending_kind")[0],
+                              result.shaped("bending_margin")[0], result.requirements)
+        ratio = np.where(np.isfinite(ratio), ratio, 0.0)  # no crossover: fails
+        for k in range(min(ratio.shape[1], 4)):
+            row[f"bending_{k + 1}_margin_ratio"] = (float(ratio[:, k].min())
+                                                    if k < book.n_modes else np.nan)
+        rows.append(row)
+    return pd.DataFrame(rows, columns=book_columns(names))
+
+
+def book_events(results: pd.DataFrame, requirements: dict) -> dict[str, np.ndarray]:
+    """Per solved sample and failure event (bool arrays): the closed loop unstable at
+    some point of the book, each margin below its requirement at some point (a margin
+    with no crossover cannot fail; a bending mode the book does not have neither), and
+    their union."""
+    r = requirements
+    col = lambda name: results[name].to_numpy(dtype=float)  # noqa: E731
+    with np.errstate(invalid="ignore"):
+        events = {
+            "closed_loop_unstable": ~results["closed_loop_stable"].to_numpy(dtype=bool),
+            "rigid_gain_low": col("rigid_gain_margin_low_db") > -r["rigid_gain_db"],
+            "rigid_gain_high": col("rigid_gain_margin_high_db") < r["rigid_gain_db"],
+            "rigid_phase": col("rigid_phase_margin_deg") < r["rigid_phase_deg"],
+            **{f"bending_{k}": col(f"bending_{k}_margin_ratio") < 1 for k in range(1, 5)},
+        }
+    events = {k: np.asarray(v, dtype=bool) for k, v in events.items()}
+    events["any"] = np.logical_or.reduce(list(events.values()))
+    return events
+
+
+def book_summary(campaign, results: pd.DataFrame) -> "BookSummary":
+    """A data-book campaign's summary: how many runs were solved, each event's
+    probability with its Clopper-Pearson interval, and the closed-loop onset's
+    statistics over the runs that lose stability."""
+    from fem.flight.databook.spec import databook_spec
+    from uq.estimators import event_probabilities
+
+    ok = results["status"].eq("ok").to_numpy()
+    solved = results[ok]
+    spec = databook_spec(campaign.vehicle)
+    requirements = spec.control.requirements.model_dump()
+    control = {**event_probabilities(book_events(solved, requirements), len(solved)),
+               "requirements": requirements, "axis": spec.axis}
+    onset = solved["onset_axis"].to_numpy(dtype=float)
+    lost = onset[np.isfinite(onset)]
+    return BookSummary(int(ok.sum()), int((~ok).sum()), not campaign.missing(),
+                       int(campaign.manifest["n_samples"]), control,
+                       {"axis": spec.axis, "runs": int(lost.size),
+                        "min": float(lost.min()) if lost.size else None,
+                        "median": float(np.median(lost)) if lost.size else None})
+
+
+class BookSummary:
+    """:func:`book_summary`'s result (``as_dict``: the JSON of ``campaign summary``)."""
+
+    def __init__(self, n, errors, complete, samples, control, onset):
+        self.n, self.errors, self.complete, self.samples = n, errors, complete, samples
+        self.control, self.onset = control, onset
+
+    def as_dict(self) -> dict:
+        return {"kind": "databook", "n": self.n, "errors": self.errors,
+                "complete": self.complete, "samples": self.samples,
+                "closed_loop_onset": self.onset, "control": self.control}
