@@ -180,8 +180,10 @@ def convergence(onset: np.ndarray, censored: np.ndarray, ok: np.ndarray, m_req: 
 
 
 def event_probabilities(events: dict, n: int) -> dict:
-    """Each boolean event array's failures over ``n`` runs with the Clopper-Pearson 95 %
-    interval: ``{"events": {name: {failures, n, p, ci95}}}``.
+    """Each event's failures and probability with its Clopper-Pearson 95 % interval.
+
+    ``events``: boolean arrays over ``n`` runs, by name. Returns ``{"events": {name:
+    {failures, n, p, ci95}}}``.
     """
     out = {}
     for name, failed in events.items():
