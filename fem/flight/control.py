@@ -2,12 +2,14 @@
 
 At each flight state the vehicle's ``control`` block becomes a
 :class:`fem.feedback.Feedback`: the engine gimbal acts on the structure, the attitude
-sensor and the rate gyro read it at their stations, and between them a PD law, the
-filter chain, an optional Pade delay and the second-order actuator::
+sensor and the rate gyro read it at their stations, and between them a PD law (the
+gyro optionally with its own second-order dynamics ``G_g``), an optional integral term,
+the filter chain, an optional Pade delay and the actuator::
 
-    u0 = gain_scale (K_p theta(x_s) + K_d theta'(x_r)),    theta(x) = -w_x(x)
-    delta_c = F(s) u0                                     (filters, then the delay)
+    u0 = gain_scale (K_p theta(x_s) + K_d G_g(s) theta'(x_r)),    theta(x) = -w_x(x)
+    delta_c = F(s) u0          ((s + K_I) / s, the filters and lags, then the delay)
     delta'' + 2 zeta_a omega_a delta' + omega_a^2 delta = omega_a^2 delta_c
+          (or first order: delta' = omega_a (delta_c - delta))
     f = b delta + h delta''                               (force on the structure)
 
 with ``b = f_t e_w(x_g)`` (the thrust turned by ``delta``: positive pitches the nose
@@ -17,8 +19,10 @@ part of the segments'), ``h = m_e l_e e_w(x_g) + (m_e l_e^2 + I_e) e_s(x_g)``: t
 Lagrange equations of the nozzle with its angle prescribed. The lateral force at the
 gimbal is ``(f_t + m_e l_e s^2) delta``, zero at ``s = +-i sqrt(f_t / (m_e l_e))``.
 
-The block's states are ``z = [filter and delay states, delta, delta']``, its outputs
-``u = [delta, delta'']``. The gains are given (constants or tables against Mach) or
+The block's states are ``z = [gyro, integral, filter and delay states, delta,
+delta']`` (``delta'`` not with a first-order actuator), its outputs ``u = [delta,
+delta'']``. Whatever the plant (a beam's mesh or modes, a data book's coordinates), it
+hands the loop its :class:`Readings` and :func:`assemble` builds the same parts. The gains are given (constants or tables against Mach) or
 scheduled by the rigid-body rule of the spec: project the state's ``M, C, K`` on the
 rigid rotation about the instantaneous centre of mass ``phi_theta``
 (``theta = 1`` at every station) and place the rigid pitch poles at ``omega_c``,
