@@ -22,12 +22,13 @@ gimbal is ``(f_t + m_e l_e s^2) delta``, zero at ``s = +-i sqrt(f_t / (m_e l_e))
 The block's states are ``z = [gyro, integral, filter and delay states, delta,
 delta']`` (``delta'`` not with a first-order actuator), its outputs ``u = [delta,
 delta'']``. Whatever the plant (a beam's mesh or modes, a data book's coordinates), it
-hands the loop its :class:`Readings` and :func:`assemble` builds the same parts. The gains are given (constants or tables against Mach) or
-scheduled by the rigid-body rule of the spec: project the state's ``M, C, K`` on the
-rigid rotation about the instantaneous centre of mass ``phi_theta``
-(``theta = 1`` at every station) and place the rigid pitch poles at ``omega_c``,
-``zeta_c``. Every number of the block is a vehicle path ``control/...``
-(:func:`control_numbers`), so a campaign may vary it sample by sample.
+hands the loop its :class:`Readings` and :func:`assemble` builds the same parts.
+The gains are given (constants or tables against Mach) or scheduled by the
+rigid-body rule of the spec: project the state's ``M, C, K`` on the rigid rotation
+about the instantaneous centre of mass ``phi_theta`` (``theta = 1`` at every station)
+and place the rigid pitch poles at ``omega_c``, ``zeta_c``. Every number of the block
+is a vehicle path ``control/...`` (:func:`control_numbers`), so a campaign may vary it
+sample by sample.
 """
 
 from dataclasses import dataclass
@@ -120,6 +121,7 @@ class Readings:
     sensors: torch.Tensor
     phi: torch.Tensor
     trans: torch.Tensor | None
+    coordinates: tuple[str, ...] | None = None  # each coordinate's kind; None: by modulus
 
 
 @dataclass(frozen=True)
@@ -143,6 +145,7 @@ class LoopParts:
 
     actuator_order: int = 2
     gyro: tuple | None = None
+    coordinates: tuple[str, ...] | None = None  # ``rigid``, ``bending``, ``slosh`` per dof
 
     def weights(self, s: torch.Tensor) -> torch.Tensor:
         """The law's weight of each sensor at ``s``: ``[K_y0, K_y1 G_g(s)]`` with the rate
@@ -401,7 +404,7 @@ def assemble(law: Law, m: Matrices, r: Readings) -> LoopParts:
     gyro = None if law.gyro is None else tuple(t(x) for x in law.gyro)
     return LoopParts(r.G, S_q, S_v, Ky, _sections(law), t(law.omega_a), t(law.zeta_a),
                      {**rigid, "omega_c": omega_c, "zeta_c": t(law.zeta_c)},
-                     law.actuator_order, gyro)
+                     law.actuator_order, gyro, r.coordinates)
 
 
 def bilinear(u: torch.Tensor, X: torch.Tensor, v: torch.Tensor) -> torch.Tensor:

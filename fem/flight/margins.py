@@ -42,6 +42,8 @@ from fem.modes import cholesky
 from lvstab.jsonout import plain
 
 N_BENDING = 4  # bending modes whose margins are reported
+N_SLOSH = 4  # slosh modes whose margins are reported (at most)
+SLOSH_BAND = 0.2  # a slosh mode's band: at least its frequency x exp(+-0.2), +-20 %
 GRID = np.geomspace(0.05, 600.0, 700)  # rad/s, the base frequency grid
 LOCAL = np.linspace(-6.0, 6.0, 49)  # each bending mode: omega_i exp(zeta_i LOCAL)
 BISECTIONS = 40
@@ -58,6 +60,7 @@ class Residues:
     r0: torch.Tensor
     r2: torch.Tensor
     parts: LoopParts
+    kinds: np.ndarray | None = None  # batch x 2n: each pole's coordinates' kind, or None
 
     def __call__(self, s: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
         """``L(s)`` at points ``s`` (`batch x m` complex; ``rows``: which states, by
@@ -76,17 +79,25 @@ def _rows(parts: LoopParts, rows: torch.Tensor) -> LoopParts:
                      [tuple(np.asarray(a)[rows.numpy()] for a in sec) for sec in parts.sections],
                      parts.omega_a[rows], parts.zeta_a[rows],
                      {k: v[rows] for k, v in parts.rigid.items()}, parts.actuator_order,
-                     None if parts.gyro is None else tuple(x[rows] for x in parts.gyro))
+                     None if parts.gyro is None else tuple(x[rows] for x in parts.gyro),
+                     parts.coordinates)
 
 
-def bending_poles(poles: np.ndarray, count: int) -> np.ndarray:
+def bending_poles(poles: np.ndarray, count: int, kinds: np.ndarray | None = None,
+                  kind: str = "bending") -> np.ndarray:
     """Per state the columns of the first ``count`` bending modes' open-loop poles with
     ``Im > 0``: past the four rigid-body ones, by modulus (`batch x count` int, -1 where
-    a state has fewer)."""
-    by_modulus = np.argsort(np.abs(poles), axis=1, kind="stable")[:, 4:]
+    a state has fewer); where the plant names its poles (``kinds``, `batch x 2n`), those
+    of ``kind`` by modulus."""
+    by_modulus = np.argsort(np.abs(poles), axis=1, kind="stable")
+    if kinds is None:
+        by_modulus = by_modulus[:, 4:]
     out = np.full((poles.shape[0], count), -1)
     for i, order in enumerate(by_modulus):
-        upper = order[poles[i, order].imag > 0][:count]
+        keep = poles[i, order].imag > 0
+        if kinds is not None:
+            keep &= kinds[i, order] == kind
+        upper = order[keep][:count]
         out[i, : upper.size] = upper
     return out
 
@@ -117,17 +128,50 @@ def mode_terms(r: Residues, n_bending: int = N_BENDING) -> tuple[np.ndarray, np.
     return w, loop * term / (1j * w - lam)
 
 
+DEFECTIVE = 1e10  # condition number of the eigenvectors above which a state is regularised
+NUDGE = 1e-12  # the stiffness (relative to the state's largest) a free coordinate is given
+
+
+def _modal(m: Matrices) -> tuple[torch.Tensor, torch.Tensor]:
+    """Poles and eigenvectors of the structure's state matrix. A coordinate with no
+    stiffness and no damping (a data book's drift, its pitch where ``mu_alpha = 0``)
+    makes a Jordan block at the origin, which has no modal form: such a state's
+    zero diagonal stiffnesses get ``NUDGE`` times its largest, a pole pair at about
+    ``1e-6`` of the structure's frequencies, far below the margins' grid (0.05 rad/s),
+    and the residues are those of that neighbouring diagonalisable plant."""
+    poles, V = torch.linalg.eig(state_matrix(m))
+    bad = torch.linalg.cond(V) > DEFECTIVE
+    if bool(bad.any()):
+        K = m.K.clone()
+        scale = K[bad].abs().amax(dim=(-1, -2), keepdim=True)
+        diag = torch.diagonal(K[bad], dim1=-2, dim2=-1)
+        free = diag.abs() <= 1e-14 * scale[..., 0]
+        nudged = K[bad] + torch.diag_embed(free * NUDGE * scale[..., 0])
+        K[bad] = nudged
+        p2, V2 = torch.linalg.eig(state_matrix(Matrices(m.M, m.C, K)))
+        poles, V = torch.where(bad[:, None], p2, poles), torch.where(bad[:, None, None], V2, V)
+    return poles, V
+
+
 def residues(m: Matrices, parts: LoopParts) -> Residues:
     """The structure's modal form and the loop's residues at every state."""
     cplx = torch.complex128
-    A = state_matrix(m)
-    poles, V = torch.linalg.eig(A)
+    poles, V = _modal(m)
     forces = torch.cholesky_solve(parts.G, cholesky(m.M))  # M^-1 [b, h]: batch x n x 2
     B = torch.cat([torch.zeros_like(forces), forces], dim=1).to(cplx)
     right = torch.linalg.solve(V, B)  # batch x 2n x 2
     out = torch.cat([parts.S_q, parts.S_v], dim=2).to(cplx)  # batch x 2 x 2n
     left = (out @ V).transpose(1, 2)  # each sensor's reading of each mode: batch x 2n x 2
-    return Residues(poles, left * right[:, :, :1], left * right[:, :, 1:], parts)
+    kinds = None
+    if parts.coordinates is not None:  # the plant names its coordinates: each pole by the
+        # kind holding the largest share of its eigenvector's displacement part
+        n = m.M.shape[-1]
+        share = V[:, :n].abs().numpy() ** 2  # batch x n x 2n
+        names = np.asarray(parts.coordinates)
+        groups = sorted(set(parts.coordinates))
+        totals = np.stack([share[:, names == g].sum(axis=1) for g in groups], axis=-1)
+        kinds = np.asarray(groups)[totals.argmax(axis=-1)]
+    return Residues(poles, left * right[:, :, :1], left * right[:, :, 1:], parts, kinds)
 
 
 @dataclass(frozen=True)
@@ -152,6 +196,11 @@ class StateMargins:
     open_loop_unstable: np.ndarray
     delay_margin: np.ndarray
     crossovers: tuple = ()  # (state, omega, L) of every gain crossover (|L| = 1)
+    # the slosh modes (`batch x n_slosh`; none unless the plant names its coordinates)
+    slosh_peak_db: np.ndarray | None = None
+    slosh_kind: np.ndarray | None = None
+    slosh_margin: np.ndarray | None = None
+    slosh_frequency: np.ndarray | None = None
 
 
 def gain_margins(critical: np.ndarray) -> tuple[float, float]:
@@ -210,22 +259,31 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     r = residues(m, parts)
     batch = r.poles.shape[0]
     poles = r.poles.numpy()
-    cols = bending_poles(poles, n_bending + 1)
+    cols = bending_poles(poles, n_bending + 1, r.kinds)
     if frequency_factors is not None:
         poles = poles.copy()
         for i, j in zip(*np.nonzero(cols[:, :n_bending] >= 0), strict=True):
             col = cols[i, j]
             twin = np.argmin(np.abs(poles[i] - poles[i, col].conj()))  # its conjugate
             poles[i, [col, twin]] *= frequency_factors[i, j]
-        r = Residues(torch.as_tensor(poles), r.r0, r.r2, r.parts)
+        r = Residues(torch.as_tensor(poles), r.r0, r.r2, r.parts, r.kinds)
     upper = _taken(poles, cols)
     freq = np.abs(upper.imag)
     zeta = np.clip(-upper.real / np.abs(upper), 1e-4, 0.5)
     # omega_i exp(zeta_i LOCAL): +-6 half-power widths, positive however damped the mode
     local = (freq[:, :n_bending, None] * np.exp(zeta[:, :n_bending, None] * LOCAL)
              ).reshape(batch, -1)
+    # the slosh modes (a plant that names them): their own bands, kept out of the rigid's
+    scols = (bending_poles(poles, N_SLOSH, r.kinds, "slosh") if r.kinds is not None
+             else np.full((batch, N_SLOSH), -1))
+    slosh = _taken(poles, scols)
+    s_freq = np.abs(slosh.imag)
+    s_zeta = np.clip(-slosh.real / np.abs(slosh), 1e-4, 0.5)
+    s_width = np.maximum(6 * s_zeta, SLOSH_BAND)  # log half-width of a slosh mode's band
+    s_local = (s_freq[:, :, None] * np.exp(s_width[:, :, None] * LOCAL / 6)).reshape(batch, -1)
     omega = np.sort(np.concatenate([np.broadcast_to(GRID, (batch, GRID.size)),
-                                    np.nan_to_num(local, nan=GRID[-1])], axis=1), axis=1)
+                                    np.nan_to_num(local, nan=GRID[-1]),
+                                    np.nan_to_num(s_local, nan=GRID[-1])], axis=1), axis=1)
 
     def L_at(rows: np.ndarray, w: np.ndarray) -> np.ndarray:
         s = torch.complex(torch.zeros(len(rows), 1, dtype=torch.float64),
@@ -256,18 +314,44 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     phase_rows, phase_w, phase_L = crossings(L.imag, negative,
                                              lambda rows, w: L_at(rows, w).imag)
     dc = _dc_crossing(r)
+    s_lo, s_hi = s_freq * np.exp(-s_width), s_freq * np.exp(s_width)  # batch x N_SLOSH
+    with np.errstate(invalid="ignore"):  # neighbouring slosh modes split at their means
+        mid = np.sqrt(s_freq[:, 1:] * s_freq[:, :-1])
+        s_lo[:, 1:] = np.where(np.isfinite(mid), np.maximum(s_lo[:, 1:], mid), s_lo[:, 1:])
+        s_hi[:, :-1] = np.where(np.isfinite(mid), np.minimum(s_hi[:, :-1], mid), s_hi[:, :-1])
+
+    def in_slosh(rows: np.ndarray, w: np.ndarray) -> np.ndarray:
+        inside = (w[:, None] >= s_lo[rows]) & (w[:, None] <= s_hi[rows])
+        return inside.any(axis=1)
+
     nan = np.full(batch, np.nan)
     low, high, pm, wc = nan.copy(), nan.copy(), nan.copy(), nan.copy()
     for i in range(batch):
-        at = (phase_rows == i) & (phase_w < split[i])
+        at = (phase_rows == i) & (phase_w < split[i]) & ~in_slosh(phase_rows, phase_w)
         critical = 1.0 / np.abs(phase_L[at])
         if np.isfinite(dc[i]):
             critical = np.append(critical, dc[i])
         low[i], high[i] = gain_margins(critical)
-        at = (gain_rows == i) & (gain_w < split[i])
+        at = (gain_rows == i) & (gain_w < split[i]) & ~in_slosh(gain_rows, gain_w)
         if np.any(at):
             margins = np.abs(_phase_margin(gain_L[at]))
             pm[i], wc[i] = margins.min(), gain_w[at][np.argmin(margins)]
+    def band_margins(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Each state's peak |L| (dB) in ``[lo, hi]`` (`batch`), the mode's kind and
+        margin: gain stabilised (-peak) below 0 dB, else the phase margin at its
+        crossovers in the band."""
+        peak, kind, margin = np.full(batch, np.nan), np.full(batch, None, object), nan.copy()
+        band = (omega >= lo[:, None]) & (omega <= hi[:, None])
+        for i in np.flatnonzero(band.any(axis=1)):
+            peak[i] = 20 * np.log10(np.abs(L[i, band[i]]).max())
+            if peak[i] < 0:
+                kind[i], margin[i] = "gain", -peak[i]
+            else:
+                at = (gain_rows == i) & (gain_w >= lo[i]) & (gain_w <= hi[i])
+                kind[i] = "phase"
+                margin[i] = np.abs(_phase_margin(gain_L[at])).min() if np.any(at) else np.nan
+        return peak, kind, margin
+
     peak = np.full((batch, n_bending), np.nan)
     kind = np.full((batch, n_bending), None, dtype=object)
     margin = np.full((batch, n_bending), np.nan)
@@ -275,15 +359,13 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
         lo = split if j == 0 else np.sqrt(freq[:, j - 1] * freq[:, j])
         hi = np.where(np.isfinite(freq[:, j + 1]), np.sqrt(freq[:, j] * freq[:, j + 1]),
                       1.5 * freq[:, j])
-        band = (omega >= lo[:, None]) & (omega <= hi[:, None])
-        for i in np.flatnonzero(band.any(axis=1)):
-            peak[i, j] = 20 * np.log10(np.abs(L[i, band[i]]).max())
-            if peak[i, j] < 0:
-                kind[i, j], margin[i, j] = "gain", -peak[i, j]
-            else:
-                at = (gain_rows == i) & (gain_w >= lo[i]) & (gain_w <= hi[i])
-                kind[i, j] = "phase"
-                margin[i, j] = np.abs(_phase_margin(gain_L[at])).min() if np.any(at) else np.nan
+        peak[:, j], kind[:, j], margin[:, j] = band_margins(lo, hi)
+    n_slosh = int((scols >= 0).any(axis=0).sum())
+    s_peak = np.full((batch, n_slosh), np.nan)
+    s_kind = np.full((batch, n_slosh), None, dtype=object)
+    s_margin = np.full((batch, n_slosh), np.nan)
+    for j in range(n_slosh):
+        s_peak[:, j], s_kind[:, j], s_margin[:, j] = band_margins(s_lo[:, j], s_hi[:, j])
     # the disk margin over the grid and every crossover
     worst = _disk_ratio(L).max(axis=1)
     for rows, values in ((gain_rows, gain_L), (phase_rows, phase_L)):
@@ -300,7 +382,8 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     np.minimum.at(delay, gain_rows[known], lag[known])
     return StateMargins(low, high, pm, wc, alpha, disk_db, np.degrees(2 * np.arctan(alpha / 2)),
                         peak, kind, margin, freq[:, :n_bending], unstable, delay,
-                        (gain_rows, gain_w, gain_L))
+                        (gain_rows, gain_w, gain_L), s_peak, s_kind, s_margin,
+                        s_freq[:, :n_slosh])
 
 
 def _disk_ratio(L: np.ndarray) -> np.ndarray:
@@ -370,7 +453,23 @@ class TrajectoryMargins:
             j = int(np.argmin(ratio[:, k]))
             out[f"bending_{k + 1}"] = {"value": plain(margin[j, k]), "kind": kind[j, k],
                                        self.axis: float(self.mach[i, j])}
+        if self.n_slosh:
+            margin, kind = self.shaped("slosh_margin")[i], self.shaped("slosh_kind")[i]
+            need = {"bending_gain_db": r.get("slosh_gain_db", 6.0),
+                    "bending_phase_deg": r.get("slosh_phase_deg", 30.0)}
+            ratio = bending_ratio(kind, margin, need)
+            ratio = np.where(np.isfinite(ratio), ratio, np.inf)
+            for k in range(margin.shape[1]):
+                j = int(np.argmin(ratio[:, k]))
+                out[f"slosh_{k + 1}"] = {"value": plain(margin[j, k]), "kind": kind[j, k],
+                                         self.axis: float(self.mach[i, j])}
         return out
+
+    @property
+    def n_slosh(self) -> int:
+        """The slosh modes reported (0 unless the plant names them)."""
+        m = self.margins.slosh_margin
+        return 0 if m is None else int(m.shape[1])
 
     def as_dict(self, i: int = 0) -> dict:
         """Sample ``i`` as the JSON of ``lvstab margins``."""
@@ -382,12 +481,19 @@ class TrajectoryMargins:
                     "kind": list(self.shaped("bending_kind")[i][:, k]),
                     "margin": [plain(v) for v in self.shaped("bending_margin")[i][:, k]]}
                    for k in range(m.bending_margin.shape[1])]
+        slosh = {} if not self.n_slosh else {"slosh": [
+            {"mode": k + 1,
+             "frequency": [plain(v) for v in self.shaped("slosh_frequency")[i][:, k]],
+             "peak_db": [plain(v) for v in self.shaped("slosh_peak_db")[i][:, k]],
+             "kind": list(self.shaped("slosh_kind")[i][:, k]),
+             "margin": [plain(v) for v in self.shaped("slosh_margin")[i][:, k]]}
+            for k in range(self.n_slosh)]}
         return {self.axis: [float(x) for x in self.mach[i]],
                 **{name: at(name) for name in MARGINS},
                 "rigid_crossover": at("rigid_crossover"),
                 "disk_phase_margin_deg": at("disk_phase_margin_deg"),
                 "delay_margin_s": at("delay_margin"),
-                "bending": bending,
+                "bending": bending, **slosh,
                 "rigid_poles": [[float(p.real), float(p.imag)] for p in self.rigid_poles[i]],
                 "closed_loop_stable": [bool(b) for b in self.closed_loop_stable[i]],
                 "requirements": self.requirements,

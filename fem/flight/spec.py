@@ -189,6 +189,8 @@ class RequirementsSpec(Strict):
     rigid_phase_deg: float = Field(30.0, gt=0, lt=180)
     bending_gain_db: float = Field(6.0, gt=0)
     bending_phase_deg: float = Field(30.0, gt=0, lt=180)
+    slosh_gain_db: float = Field(6.0, gt=0)  # a slosh mode's, like a bending mode's
+    slosh_phase_deg: float = Field(30.0, gt=0, lt=180)
 
 
 class ControlSpec(Strict):

@@ -100,3 +100,22 @@ def test_refusals_before_anything_is_written(tmp_path, parameters, message):
     with pytest.raises(InputError, match=message):
         create(config, tmp_path / "c")
     assert not (tmp_path / "c").exists()
+
+
+def test_a_chunk_records_the_slosh_margins():
+    """A book with slosh: each pendulum's margin over its requirement in its own column
+    (the margins' slosh margin over 30 degrees, phase stabilised here), and its event."""
+    vehicle = yaml.safe_load((EXAMPLES / "cr826-slosh.yaml").read_text())
+    path = "flight_points/0/slosh/0/length"
+    frame = evaluate_book_chunk(vehicle, None, pd.DataFrame({"sample": [0, 1],
+                                                             path: [2.73, 2.2]}))
+    for i, length in enumerate((2.73, 2.2)):
+        book = load_book(EXAMPLES / "cr826-slosh.yaml", {path: length})
+        r = book_margins(book)
+        assert list(r.shaped("slosh_kind")[0][0]) == ["phase", "phase"]
+        for k in range(2):
+            assert frame[f"slosh_{k + 1}_margin_ratio"][i] == pytest.approx(
+                r.shaped("slosh_margin")[0][0, k] / 30.0, rel=1e-12)
+    events = book_events(frame, {"rigid_gain_db": 6, "rigid_phase_deg": 30,
+                                 "bending_gain_db": 6, "bending_phase_deg": 30})
+    assert set(events) >= {"slosh_1", "slosh_2"}

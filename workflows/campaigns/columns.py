@@ -87,18 +87,24 @@ def result_columns(gradients: bool = False, extra: list[str] | tuple = (),
 def campaign_columns(config, vehicle: dict) -> list[str]:
     """The result columns of a campaign (its config and vehicle spec dict)."""
     if vehicle.get("kind") == "databook":
-        return book_columns(config.names)
+        return book_columns(config.names, book_slosh(vehicle))
     article = config.test_article
     return list(result_columns(config.solver.gradients, config.extra_inputs,
                                controlled(vehicle), 0 if article is None else article.modes,
                                config.solver.branches))
 
 
-def book_columns(names: list[str]) -> list[str]:
+def book_columns(names: list[str], slosh: int = 0) -> list[str]:
     """The result columns of a campaign on a data-book vehicle with the inputs ``names``
-    (workflows.campaigns.databook)."""
+    and ``slosh`` slosh modes (workflows.campaigns.databook)."""
     return ["sample", *names, "closed_loop_stable", "onset_axis", *MARGIN_COLUMNS,
-            "status", "message"]
+            *(f"slosh_{k}_margin_ratio" for k in range(1, slosh + 1)), "status", "message"]
+
+
+def book_slosh(vehicle: dict) -> int:
+    """How many slosh modes a data book's flight points list."""
+    points = vehicle.get("flight_points") or [{}]
+    return len(points[0].get("slosh") or [])
 
 
 def controlled(vehicle: dict) -> bool:

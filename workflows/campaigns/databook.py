@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from lvstab.errors import InputError
-from workflows.campaigns.columns import MARGIN_COLUMNS, book_columns
+from workflows.campaigns.columns import MARGIN_COLUMNS, book_columns, book_slosh
 
 
 def is_book(vehicle: dict) -> bool:
@@ -79,11 +79,12 @@ def evaluate_book_chunk(vehicle: dict, settings, samples: pd.DataFrame) -> pd.Da
 
     torch.set_num_threads(1)
     names = [c for c in samples.columns if c != "sample"]
+    slosh = [f"slosh_{k}_margin_ratio" for k in range(1, book_slosh(vehicle) + 1)]
     rows = []
     for _, sample in samples.iterrows():
         values = {n: float(sample[n]) for n in names}
         row = {"sample": int(sample["sample"]), **values, "closed_loop_stable": False,
-               "onset_axis": np.nan, **dict.fromkeys(MARGIN_COLUMNS, np.nan),
+               "onset_axis": np.nan, **dict.fromkeys([*MARGIN_COLUMNS, *slosh], np.nan),
                "status": "ok", "message": ""}
         try:
             control = {k: v for k, v in values.items() if k.startswith("control/")}
@@ -108,8 +109,16 @@ def evaluate_book_chunk(vehicle: dict, settings, samples: pd.DataFrame) -> pd.Da
         for k in range(min(ratio.shape[1], 4)):
             row[f"bending_{k + 1}_margin_ratio"] = (float(ratio[:, k].min())
                                                     if k < book.n_modes else np.nan)
+        if slosh:
+            r = result.requirements
+            ratio = bending_ratio(result.shaped("slosh_kind")[0], result.shaped("slosh_margin")[0],
+                                  {"bending_gain_db": r["slosh_gain_db"],
+                                   "bending_phase_deg": r["slosh_phase_deg"]})
+            ratio = np.where(np.isfinite(ratio), ratio, 0.0)
+            for k, name in enumerate(slosh):
+                row[name] = float(ratio[:, k].min()) if k < ratio.shape[1] else np.nan
         rows.append(row)
-    return pd.DataFrame(rows, columns=book_columns(names))
+    return pd.DataFrame(rows, columns=book_columns(names, len(slosh)))
 
 
 def book_events(results: pd.DataFrame, requirements: dict) -> dict[str, np.ndarray]:
@@ -126,6 +135,8 @@ def book_events(results: pd.DataFrame, requirements: dict) -> dict[str, np.ndarr
             "rigid_gain_high": col("rigid_gain_margin_high_db") < r["rigid_gain_db"],
             "rigid_phase": col("rigid_phase_margin_deg") < r["rigid_phase_deg"],
             **{f"bending_{k}": col(f"bending_{k}_margin_ratio") < 1 for k in range(1, 5)},
+            **{name[:-len("_margin_ratio")]: col(name) < 1 for name in results.columns
+               if name.startswith("slosh_") and name.endswith("_margin_ratio")},
         }
     events = {k: np.asarray(v, dtype=bool) for k, v in events.items()}
     events["any"] = np.logical_or.reduce(list(events.values()))

@@ -240,8 +240,9 @@ def print_margins(result: dict) -> None:
     for name, m in result["minimum"].items():
         unit = ("deg" if name.endswith("deg") or m.get("kind") == "phase" else
                 "s" if name.endswith("_s") else "dB")
-        req = reqs.get(name) or (f">= {r['bending_gain_db']:g} dB" if m.get("kind") == "gain"
-                                 else f">= {r['bending_phase_deg']:g} deg")
+        group = "slosh" if name.startswith("slosh") else "bending"
+        req = reqs.get(name) or (f">= {r[group + '_gain_db']:g} dB" if m.get("kind") == "gain"
+                                 else f">= {r[group + '_phase_deg']:g} deg")
         kind = f" ({m['kind']})" if m.get("kind") else ""
         mach = "" if m[axis] is None else f"{m[axis]:.3f}"
         print(f"{name + kind:<28} {_fmt(m['value'], unit):>12} {mach:>8}  {req}")

@@ -50,6 +50,13 @@ class DataBook:
         table["gimbal"] = c.displacement_sign * np.array(
             [[m.gimbal_displacement for m in p.modes] for p in points],
             dtype=float).reshape(len(points), self.n_modes)
+        self.n_slosh = len(points[0].slosh)
+        if self.n_slosh:
+            for name in ("mass", "inertia", "normal_force_slope", "axial_acceleration"):
+                table[name] = np.array([getattr(p, name) for p in points], dtype=float)
+            for name in ("mass", "length", "hinge", "damping"):
+                table[f"slosh_{name}"] = np.array(
+                    [[getattr(m, name) for m in p.slosh] for p in points], dtype=float)
         self.table = table
         self.control = spec.control
         if self.control is not None:
@@ -72,8 +79,10 @@ class DataBook:
     @property
     def requirements(self) -> dict[str, float]:
         r = self.control.requirements
-        return {n: float(getattr(r, n)) for n in ("rigid_gain_db", "rigid_phase_deg",
-                                                   "bending_gain_db", "bending_phase_deg")}
+        names = ["rigid_gain_db", "rigid_phase_deg", "bending_gain_db", "bending_phase_deg"]
+        if self.n_slosh:
+            names += ["slosh_gain_db", "slosh_phase_deg"]
+        return {n: float(getattr(r, n)) for n in names}
 
     def numbers(self, at: np.ndarray) -> dict[str, np.ndarray]:
         """Every number at axis values ``at`` (`batch`; within the book's points):
@@ -92,36 +101,71 @@ class DataBook:
                                    at.size, *v.shape[1:])
         return out
 
+    @property
+    def size(self) -> int:
+        """Coordinates: drift, pitch, the bending modes, the slosh pendulums."""
+        return RIGID + self.n_modes + self.n_slosh
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """What each coordinate is: ``rigid``, ``bending``, ``slosh`` (the margins
+        name the poles by it)."""
+        return ("rigid",) * RIGID + ("bending",) * self.n_modes + ("slosh",) * self.n_slosh
+
     def matrices(self, n: dict) -> Matrices:
         """``M = I``, ``C``, ``K`` (module docstring) at states ``n`` (:meth:`numbers`):
-        `batch x (2 + n_modes) x (2 + n_modes)`."""
-        batch = n["mu_alpha"].shape[0]
-        size = RIGID + self.n_modes
+        `batch x size x size`."""
+        batch, size, e = n["mu_alpha"].shape[0], self.size, RIGID + self.n_modes
         M = torch.eye(size, dtype=DTYPE).expand(batch, size, size).clone()
-        c = np.zeros((batch, size))
-        k = np.zeros((batch, size))
-        k[:, 1] = -n["mu_alpha"]
-        c[:, RIGID:] = 2 * n["damping"] * n["frequency"]
-        k[:, RIGID:] = n["frequency"] ** 2
-        diag = lambda a: torch.diag_embed(torch.as_tensor(a, dtype=DTYPE))  # noqa: E731
-        return Matrices(M, diag(c), diag(k))
+        C, K = np.zeros((batch, size, size)), np.zeros((batch, size, size))
+        K[:, 1, 1] = -n["mu_alpha"]
+        j = np.arange(RIGID, e)
+        C[:, j, j] = 2 * n["damping"] * n["frequency"]
+        K[:, j, j] = n["frequency"] ** 2
+        if self.n_slosh:
+            K[:, 1, e:], K[:, e:, 1], K[:, e:, e:], C[:, e:, e:] = self._slosh(n)
+        t = lambda a: torch.as_tensor(a, dtype=DTYPE)  # noqa: E731
+        return Matrices(M, t(C), t(K))
+
+    def _slosh(self, n: dict) -> tuple[np.ndarray, ...]:
+        """The pendulums' terms (CR-826 Eqs. 74-76, ``alpha = theta``): the pitch's
+        ``K[theta, Gamma_j] = mu_pj``, the pendulums' ``K[Gamma_i, theta]`` and
+        ``K[Gamma_i, Gamma_j]`` and their damping ``2 zeta_i omega_i`` at ``omega_i^2 =
+        K[Gamma_i, Gamma_i]``, with ``mu_pj = m_pj l_pj U0_dot / I``."""
+        m_p, length, hinge = n["slosh_mass"], n["slosh_length"], n["slosh_hinge"]
+        a, m0 = n["axial_acceleration"][:, None], n["mass"][:, None]
+        mu_p = m_p * hinge * a / n["inertia"][:, None]  # batch x p
+        arm = (hinge - length) / length  # (l_i - L_i) / L_i
+        L_alpha = n["normal_force_slope"][:, None]
+        theta_row = mu_p
+        gamma_theta = -(L_alpha / m0 / length + arm * n["mu_alpha"][:, None])
+        gamma_gamma = ((m_p * a / m0)[:, None, :] / length[:, :, None]
+                       + arm[:, :, None] * mu_p[:, None, :])
+        p = m_p.shape[1]
+        gamma_gamma = gamma_gamma + np.eye(p)[None] * (a / length)[:, :, None]
+        omega = np.sqrt(np.clip(np.diagonal(gamma_gamma, axis1=1, axis2=2), 0.0, None))
+        damping = np.eye(p)[None] * (2 * n["slosh_damping"] * omega)[:, :, None]
+        return theta_row, gamma_theta, gamma_gamma, damping
 
     def readings(self, n: dict) -> Readings:
         """The gimbal's force and the sensors' readings (module docstring)."""
-        batch = n["mu_alpha"].shape[0]
-        size = RIGID + self.n_modes
+        batch, size, e = n["mu_alpha"].shape[0], self.size, RIGID + self.n_modes
         root = np.sqrt(n["generalised_mass"])
         G = np.zeros((batch, size, 2))
         G[:, 1, 0] = -n["mu_c"]
-        G[:, RIGID:, 0] = n["thrust"][:, None] * n["gimbal"] / root
+        G[:, RIGID:e, 0] = n["thrust"][:, None] * n["gimbal"] / root
+        if self.n_slosh:  # Eq. 75's delta terms, lvstab's delta = -CR-826's
+            length, hinge = n["slosh_length"], n["slosh_hinge"]
+            G[:, e:, 0] = -(-n["thrust"][:, None] / n["mass"][:, None]
+                            + (hinge - length) * n["mu_c"][:, None]) / length
         sensors = np.zeros((batch, 2, size))
         sensors[:, :, 1] = 1.0
         for row, which in enumerate(("attitude_sensor", "rate_gyro")):
-            sensors[:, row, RIGID:] = -n[which] / root
+            sensors[:, row, RIGID:e] = -n[which] / root
         phi = np.zeros((batch, size))
         phi[:, 1] = 1.0
         t = lambda a: torch.as_tensor(a, dtype=DTYPE)  # noqa: E731
-        return Readings(t(np.nan_to_num(G)), t(sensors), t(phi), None)
+        return Readings(t(np.nan_to_num(G)), t(sensors), t(phi), None, self.coordinates)
 
     def law(self, batch: int, overrides: dict[str, np.ndarray] | None = None) -> Law:
         """The control block's :class:`Law` at `batch` states (``overrides``: arrays by

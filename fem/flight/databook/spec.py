@@ -44,7 +44,9 @@ from lvstab.schema import Strict, read_yaml, validate
 #: each number's dimension (fem.flight.databook.units): converted to SI on reading
 POINT_UNITS = {"time": "s", "mach": "-", "dynamic_pressure": "pressure", "mu_alpha": "1/s^2",
                "mu_c": "1/s^2", "thrust": "force", "inertia": "inertia",
-               "arm_control": "length", "normal_force_slope": "force", "arm_alpha": "length"}
+               "arm_control": "length", "normal_force_slope": "force", "arm_alpha": "length",
+               "mass": "mass", "axial_acceleration": "acceleration"}
+SLOSH_UNITS = {"mass": "mass", "length": "length", "hinge": "length", "damping": "-"}
 MODE_UNITS = {"frequency": "rad/s", "damping": "-", "generalised_mass": "mass",
               "gimbal_displacement": "-"}
 PHYSICAL = ("inertia", "arm_control", "normal_force_slope", "arm_alpha")
@@ -78,6 +80,18 @@ class ModeSpec(Strict):
     slopes: dict[str, float] = Field(min_length=1)  # rad/m per unit shape, by station
 
 
+class SloshSpec(Strict):
+    """A propellant's first slosh mode as a pendulum (CR-826 Sec. 3.3.1.2, Appendix A.2):
+    its ``mass`` ``m_p``, ``length`` ``L_p``, the ``hinge`` distance ``l_p`` from the
+    centre of mass forward to the hinge (the mass hangs ``L_p`` aft of it under the
+    thrust's acceleration), and its damping ratio."""
+
+    mass: float = Field(gt=0)  # kg
+    length: float = Field(gt=0)  # m
+    hinge: float  # m, forward of the centre of mass positive
+    damping: float = Field(0.0, ge=0, lt=1)
+
+
 class FlightPointSpec(Strict):
     """One flight point: where it is (``time`` in s and/or ``mach``, optionally
     ``dynamic_pressure``; the book's axis is time when its first point has one), the
@@ -98,7 +112,10 @@ class FlightPointSpec(Strict):
     arm_control: float | None = Field(None, gt=0)
     normal_force_slope: float | None = Field(None, ge=0)
     arm_alpha: float | None = None
+    mass: float | None = Field(None, gt=0)  # m_0, the vehicle's (slosh masses included)
+    axial_acceleration: float | None = Field(None, gt=0)  # U0_dot, m/s^2
     modes: list[ModeSpec] = Field(default_factory=list)
+    slosh: list[SloshSpec] = Field(default_factory=list)
 
     @model_validator(mode="after")
     def _rigid(self) -> "FlightPointSpec":
@@ -117,6 +134,13 @@ class FlightPointSpec(Strict):
         if self.modes and self.thrust is None:
             raise ValueError("thrust: the bending modes' gimbal force T_c phi(x_g) delta "
                              "needs the control thrust T_c")
+        if self.slosh:
+            need = ["inertia", "arm_control", "normal_force_slope", "arm_alpha", "thrust",
+                    "mass", "axial_acceleration"]
+            missing = [n for n in need if getattr(self, n) is None]
+            if missing:
+                raise ValueError(f"slosh: a pendulum's equations (CR-826 Eqs. 74-75) need "
+                                 f"{', '.join(need)} (missing: {', '.join(missing)})")
         return self
 
     @property
@@ -182,6 +206,10 @@ class DataBookSpec(Strict):
         if len(counts) > 1:
             raise ValueError("flight_points: every point must give the same number of "
                              f"bending modes (got {sorted(counts)})")
+        counts = {len(p.slosh) for p in points}
+        if len(counts) > 1:
+            raise ValueError("flight_points: every point must give the same number of "
+                             f"slosh modes (got {sorted(counts)})")
         if self.control is not None:
             for i, p in enumerate(points):
                 for j, m in enumerate(p.modes):
@@ -230,6 +258,12 @@ def to_si_data(data: dict, where: str = "") -> dict:
                                        for k, v in m["slopes"].items()}
                 modes.append(m)
             q["modes"] = modes
+        if isinstance(q.get("slosh"), list):
+            q["slosh"] = [{k: (to_si(v, SLOSH_UNITS[k], units,
+                                     f"{where}flight_points.{i}.slosh.{j}.{k}")
+                               if k in SLOSH_UNITS and v is not None else v)
+                           for k, v in m.items()} if isinstance(m, dict) else m
+                          for j, m in enumerate(q["slosh"])]
         points.append(q)
     out["flight_points"] = points
     return out

@@ -13,13 +13,14 @@ from lvstab.errors import InputError
 SYSTEMS = {
     "SI": {"mass": (("kg",), 1.0), "length": (("m",), 1.0), "force": (("N",), 1.0),
            "inertia": (("kg*m^2", "kg m^2"), 1.0), "slope": (("rad/m", "1/m"), 1.0),
-           "pressure": (("Pa",), 1.0), "speed": (("m/s",), 1.0)},
+           "pressure": (("Pa",), 1.0), "speed": (("m/s",), 1.0),
+           "acceleration": (("m/s^2",), 1.0)},
     "US": {"mass": (("slug",), 14.593902937206364), "length": (("ft",), 0.3048),
            "force": (("lbf", "lb"), 4.4482216152605),
            "inertia": (("slug*ft^2", "slug ft^2"), 14.593902937206364 * 0.3048**2),
            "slope": (("rad/ft", "1/ft"), 1 / 0.3048),
            "pressure": (("lbf/ft^2", "psf"), 4.4482216152605 / 0.3048**2),
-           "speed": (("ft/s",), 0.3048)},
+           "speed": (("ft/s",), 0.3048), "acceleration": (("ft/s^2",), 0.3048)},
 }
 #: dimensionless or the same in both systems (rad/s, 1/s^2, s)
 FIXED = {"1/s^2", "rad/s", "s", "-"}

@@ -1,0 +1,121 @@
+"""Slosh pendulums in a data book (CR-826 Sec. 3.3.1.2, Eqs. 74-82): the plant against
+the book's own elimination (Eqs. 79-81: the open loop's slosh pole and zero), the
+closed loop against the characteristic polynomial of Eq. (79) with Fig. 10's loop
+multiplied out by hand, the slosh mode's margin against python-control, and the input
+checks. The numbers: Appendix A.1-A.2 at 72 s (docs/examples/cr826-slosh.yaml)."""
+
+import control as ct
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from fem.feedback import closed_loop
+from fem.flight.databook.cr826 import EXAMPLES
+from fem.flight.databook.plant import DataBook
+from fem.flight.databook.spec import databook_spec
+from fem.flight.margins import residues, state_margins
+from lvstab.errors import InputError
+
+# A.1-A.2 at 72 s, US units (the formulas are unit-consistent: 1/s^2)
+INERTIA, T_C, L_C, M0, U0DOT = 2.42e6, 342000.0, 32.3, 5058.0, 66.3
+M_P, L_P, L_HINGE = 388.0, 2.73, 5.56
+K_A, K_R, K_C = 2.0, 0.4, 15.0
+
+
+def one_pendulum(aero: bool = False) -> DataBook:
+    """The 72 s example with its first pendulum only; without aerodynamics (Eq. 77's
+    assumption) unless ``aero``."""
+    data = yaml.safe_load((EXAMPLES / "cr826-slosh.yaml").read_text())
+    point = data["flight_points"][0]
+    point["slosh"] = point["slosh"][:1]
+    if not aero:
+        point["normal_force_slope"] = 0.0
+    return DataBook(databook_spec(data))
+
+
+def eq80_81() -> tuple[float, float]:
+    """omega_p^2 and omega_r^2 of Eqs. (80)-(82) from the tabulated numbers."""
+    mu_p, r2 = M_P * L_HINGE * U0DOT / INERTIA, INERTIA / M0
+    wp2 = ((1 + M_P / M0) * U0DOT + (L_HINGE - L_P) * mu_p) / L_P
+    wr2 = wp2 - mu_p / L_P * (L_HINGE - L_P - r2 / L_C)
+    assert mu_p == pytest.approx(0.0591, abs=5e-5)  # A.2's mu_P1 at 72 s, as printed
+    return wp2, wr2
+
+
+def plant(book: DataBook, s: np.ndarray) -> np.ndarray:
+    """The attitude sensor's reading per unit delta at ``s``: the margins' residue form
+    with the law reduced to a unit attitude gain, no sections and an actuator of
+    bandwidth 1e12 (1 to 1e-11 at these frequencies)."""
+    from dataclasses import replace
+
+    m, parts = book.loop_parts(book.points)
+    r = residues(m, parts)
+    unit = replace(parts, Ky=torch.tensor([[1.0, 0.0]], dtype=torch.float64), sections=[],
+                   actuator_order=1, omega_a=torch.tensor([1e12], dtype=torch.float64))
+    r = type(r)(r.poles, r.r0, r.r2, unit, r.kinds)
+    return -r(torch.as_tensor(s, dtype=torch.complex128)[None]).numpy()[0]
+
+
+def test_the_slosh_pole_and_zero_are_eqs_80_and_81():
+    """Eq. (79): theta / delta = mu_c (s^2 + omega_r^2) / (s^2 (s^2 + omega_p^2)) without
+    aerodynamics: lvstab's open-loop structure has the pole +-i omega_p (1e-10) and its
+    sensor reading the zero +-i omega_r (the reading there 1e-8 of its size a tenth
+    away)."""
+    wp2, wr2 = eq80_81()
+    book = one_pendulum()
+    m, parts = book.loop_parts(book.points)
+    poles = residues(m, parts).poles.numpy()[0]
+    assert np.abs(poles - 1j * np.sqrt(wp2)).min() < 1e-10 * np.sqrt(wp2)
+    at = plant(book, np.array([1j * np.sqrt(wr2), 1.1j * np.sqrt(wr2)]))
+    assert abs(at[0]) < 1e-8 * abs(at[1])
+
+
+def test_the_closed_loop_is_eq_79s_with_fig_10s_loop():
+    """1 + K_A K_c mu_c (K_R s + 1)(s^2 + omega_r^2) / ((s + K_c) s^2 (s^2 + omega_p^2))
+    = 0, multiplied out by hand: lvstab's closed-loop poles (the drift's two at the
+    origin aside) are its roots, to 1e-8."""
+    wp2, wr2 = eq80_81()
+    mu_c = T_C * L_C / INERTIA
+    book = one_pendulum()
+    book = type(book)(book.spec.model_copy(update={"control": book.spec.control.model_copy(
+        update={"gains": type(book.spec.control.gains)(K_p=1.0, K_d=K_R)})}))
+    m, parts = book.loop_parts(book.points)
+    values = torch.linalg.eigvals(closed_loop(m, parts.feedback()))[0].numpy()
+    ours = values[np.abs(values) > 1e-9]
+    hand = (np.polymul(np.polymul([1.0, K_C], [1.0, 0.0, 0.0]), [1.0, 0.0, wp2])
+            + np.concatenate([[0.0, 0.0], K_A * K_C * mu_c * np.polymul([K_R, 1.0],
+                                                                         [1.0, 0.0, wr2])]))
+    for root in np.roots(hand):
+        assert np.abs(ours - root).min() < 1e-8 * max(1.0, abs(root))
+
+
+def test_the_slosh_modes_margin_against_python_control():
+    """With aerodynamics and both pendulums (the example file): the slosh modes are
+    named from their eigenvectors, each phase stabilised; the first one's phase margin
+    is python-control's at the gain crossovers in its band, the loop built here from
+    lvstab's own residues by the frequency-data route (independent crossover search,
+    1e-5 degree)."""
+    book = DataBook(databook_spec(yaml.safe_load((EXAMPLES / "cr826-slosh.yaml").read_text())))
+    m, parts = book.loop_parts(book.points)
+    sm = state_margins(m, parts)
+    assert sm.slosh_margin.shape == (1, 2) and list(sm.slosh_kind[0]) == ["phase", "phase"]
+    r = residues(m, parts)
+    omega = np.geomspace(0.5, 60.0, 60_001)
+    L = r(torch.as_tensor(1j * omega)[None]).numpy()[0]
+    _, pm, _, _, wgc, _ = ct.stability_margins(ct.frd(L, omega, smooth=True), returnall=True)
+    f = sm.slosh_frequency[0]
+    lo, hi = f[0] * np.exp(-0.2), np.sqrt(f[0] * f[1])
+    near = np.abs(np.asarray(pm)[(np.asarray(wgc) >= lo) & (np.asarray(wgc) <= hi)])
+    assert near.size and near.min() == pytest.approx(sm.slosh_margin[0, 0], abs=1e-5)
+
+
+def test_slosh_needs_the_physical_quantities():
+    data = yaml.safe_load((EXAMPLES / "cr826-slosh.yaml").read_text())
+    data["flight_points"][0].pop("axial_acceleration")
+    with pytest.raises(InputError, match="missing: axial_acceleration"):
+        databook_spec(data)
+    data = yaml.safe_load((EXAMPLES / "cr826-slosh.yaml").read_text())
+    data["flight_points"][0]["slosh"][0]["length"] = -1
+    with pytest.raises(InputError, match=r"flight_points\.0\.slosh\.0\.length"):
+        databook_spec(data)
