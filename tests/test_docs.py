@@ -158,6 +158,12 @@ def test_vehicle_format_examples_are_the_built_in_vehicles(block):
     from fem.flight.vehicle import VehicleSpec, default_vehicle
 
     data = yaml.safe_load(block)
+    if "slosh" in data:  # a flight point's slosh keys: those of docs/examples/cr826-slosh.yaml
+        point = yaml.safe_load((ROOT / "docs/examples/cr826-slosh.yaml").read_text())[
+            "flight_points"][0]
+        assert all(point[k] == data[k] for k in ("mass", "axial_acceleration"))
+        assert {**point["slosh"][0], "damping": 0.0} == data["slosh"][0]
+        return
     if data.get("kind") == "databook":
         from fem.flight.databook.spec import databook_spec, load_databook
 

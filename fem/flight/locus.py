@@ -121,18 +121,44 @@ def root_locus(m: Matrices, parts: LoopParts, gains: np.ndarray, *, gain_scale: 
     sweep = track(evaluate, gains, n_rigid=0)
     structure = sort_by_modulus(torch.linalg.eigvals(state_matrix(m)))[0].numpy()
     block = parts.block_poles()[0].numpy()
-    labels = [_label(v, structure, block) for v in sweep.values[0]]
+    names = _named(m, parts)
+    labels = [_label(v, structure, block, names) for v in sweep.values[0]]
     tol = SIGMA_TOL * scale
     return Locus(sweep.params, sweep.values, labels, (structure, block),
                  crossings(evaluate, sweep.params, sweep.values, labels, tol), tol)
 
 
-def _label(value: complex, structure: np.ndarray, block: np.ndarray) -> str:
-    """What the branch starting at ``value`` leaves: the nearest open-loop pole."""
+def _named(m: Matrices, parts: LoopParts) -> tuple[np.ndarray, list[str]] | None:
+    """The structure's poles with their names (``rigid``, ``bending k``, ``slosh k``,
+    numbered by modulus within their kind) where the plant names its coordinates
+    (:func:`fem.flight.margins.residues`' kinds); None otherwise."""
+    from fem.flight.margins import residues
+
+    r = residues(m, parts)
+    if r.kinds is None:
+        return None
+    poles, kinds = r.poles[0].numpy(), r.kinds[0]
+    names = [""] * poles.size
+    for kind in set(kinds):
+        cols = np.flatnonzero(kinds == kind)
+        cols = cols[np.argsort(np.abs(poles[cols]), kind="stable")]
+        for rank, j in enumerate(cols):
+            names[j] = "rigid" if kind == "rigid" else f"{kind} {rank // 2 + 1}"
+    return poles, names
+
+
+def _label(value: complex, structure: np.ndarray, block: np.ndarray,
+           named: tuple[np.ndarray, list[str]] | None = None) -> str:
+    """What the branch starting at ``value`` leaves: the nearest open-loop pole (by the
+    plant's names where it has them, else the four smallest rigid and the rest bending
+    pairs by modulus)."""
     d_s = np.abs(structure - value)
     d_b = np.abs(block - value) if block.size else np.array([np.inf])
     if d_b.min() < d_s.min():
         return "block"
+    if named is not None:
+        poles, names = named
+        return names[int(np.argmin(np.abs(poles - value)))]
     j = int(np.argmin(d_s))
     return "rigid" if j < N_RIGID else f"bending {(j - N_RIGID) // 2 + 1}"
 

@@ -129,16 +129,16 @@ def mode_terms(r: Residues, n_bending: int = N_BENDING) -> tuple[np.ndarray, np.
 
 
 DEFECTIVE = 1e10  # condition number of the eigenvectors above which a state is regularised
-NUDGE = 1e-12  # the stiffness (relative to the state's largest) a free coordinate is given
+NUDGE = 1e-4  # a free coordinate's nudged poles, relative to the grid's lowest frequency
 
 
 def _modal(m: Matrices) -> tuple[torch.Tensor, torch.Tensor]:
     """Poles and eigenvectors of the structure's state matrix. A coordinate with no
     stiffness and no damping (a data book's drift, its pitch where ``mu_alpha = 0``)
-    makes a Jordan block at the origin, which has no modal form: such a state's
-    zero diagonal stiffnesses get ``NUDGE`` times its largest, a pole pair at about
-    ``1e-6`` of the structure's frequencies, far below the margins' grid (0.05 rad/s),
-    and the residues are those of that neighbouring diagonalisable plant."""
+    makes a Jordan block at the origin, which has no modal form: in such a state a
+    zero diagonal stiffness becomes ``(NUDGE GRID[0])^2`` (poles at ``+-5e-6 i`` rad/s),
+    which changes ``L`` on the margins' grid by at most ``NUDGE^2 = 1e-8`` of itself, and
+    the residues are those of that neighbouring diagonalisable plant."""
     poles, V = torch.linalg.eig(state_matrix(m))
     bad = torch.linalg.cond(V) > DEFECTIVE
     if bool(bad.any()):
@@ -146,7 +146,7 @@ def _modal(m: Matrices) -> tuple[torch.Tensor, torch.Tensor]:
         scale = K[bad].abs().amax(dim=(-1, -2), keepdim=True)
         diag = torch.diagonal(K[bad], dim1=-2, dim2=-1)
         free = diag.abs() <= 1e-14 * scale[..., 0]
-        nudged = K[bad] + torch.diag_embed(free * NUDGE * scale[..., 0])
+        nudged = K[bad] + torch.diag_embed(free * (NUDGE * GRID[0]) ** 2)
         K[bad] = nudged
         p2, V2 = torch.linalg.eig(state_matrix(Matrices(m.M, m.C, K)))
         poles, V = torch.where(bad[:, None], p2, poles), torch.where(bad[:, None, None], V2, V)

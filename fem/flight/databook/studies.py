@@ -72,7 +72,9 @@ def _branch(book: DataBook, at: float, value: complex) -> str:
 
     m, parts = book.loop_parts(np.array([at]))
     structure = sort_by_modulus(torch.linalg.eigvals(state_matrix(m)))[0].numpy()
-    return _label(value, structure, parts.block_poles()[0].numpy())
+    from fem.flight.locus import _named
+
+    return _label(value, structure, parts.block_poles()[0].numpy(), _named(m, parts))
 
 
 def book_margins_dict(book: DataBook, points: int | None = None) -> dict:
