@@ -48,16 +48,23 @@ def build_control(campaign, out: Path) -> Path:
     sweep = station_sweep(vehicle, "rate_gyro", stations, points=10, **common)
     plots.placement_plot(sweep, out / "placement.png", title="nominal vehicle")
     s["slope_sign_changes"] = sweep["slope_sign_changes"]
-    rule = frequency_rule(vehicle, points=POINTS, **common)
+    return _finish(campaign, out, s, frequency_rule(vehicle, points=POINTS, **common),
+                   nominal["requirements"], "control.html.j2")
+
+
+def _finish(campaign, out: Path, s: dict, rule: dict, requirements: dict,
+            template: str) -> Path:
+    """What both pages end with: the frequency rule's verdicts, the margins'
+    distributions over the runs, ``summary.json`` and the page rendered from it."""
     s["frequency_rule"] = {"meets": rule["meets"], "corners": rule["corners"],
                            "rule": rule["rule"]}
     results = campaign.results()
     ok = results[results["status"] == "ok"]
-    plots.margin_distributions(ok, list(MARGIN_COLUMNS), nominal["requirements"],
+    plots.margin_distributions(ok, list(MARGIN_COLUMNS), requirements,
                                out / "margin-distributions.png")
     write_json(out / "summary.json", s)  # strict: it names a value with no JSON form
     s = plain(s)  # the page shows what summary.json holds: undefined numbers null
-    html = render(s, "control.html.j2")
+    html = render(s, template)
     with atomic_path(out / "index.html") as tmp:
         tmp.write_text(html)
     return out / "index.html"
@@ -88,16 +95,5 @@ def build_book(campaign, out: Path) -> Path:
     s["nichols_at"] = float(book.points[0])
     plots.nichols_bode({"omega": GRID, "L": L, book.axis: float(book.points[0])},
                        out / "nichols.png", title="nominal data book")
-    rule = book_frequency_rule(book)
-    s["frequency_rule"] = {"meets": rule["meets"], "corners": rule["corners"],
-                           "rule": rule["rule"]}
-    results = campaign.results()
-    ok = results[results["status"] == "ok"]
-    plots.margin_distributions(ok, list(MARGIN_COLUMNS), nominal["requirements"],
-                               out / "margin-distributions.png")
-    write_json(out / "summary.json", s)
-    s = plain(s)
-    html = render(s, "databook.html.j2")
-    with atomic_path(out / "index.html") as tmp:
-        tmp.write_text(html)
-    return out / "index.html"
+    return _finish(campaign, out, s, book_frequency_rule(book), nominal["requirements"],
+                   "databook.html.j2")
