@@ -1,14 +1,16 @@
 """A data book's plant at flight states: the modal form the loop reads.
 
-Coordinates ``[z, theta, eta_1 .. eta_n]``: the drift ``z``, the rigid pitch ``theta``
-and the bending modes scaled to unit generalised mass (``eta_j = sqrt(M_j) q_j``), so
-``M = I`` and::
+Coordinates ``[z, theta, eta_1 .. eta_n, Gamma_1 .. Gamma_p]``: the drift ``z``, the
+rigid pitch ``theta``, the bending modes scaled to unit generalised mass (``eta_j =
+sqrt(M_j) q_j``) and the slosh pendulums' angles, so ``M = I`` and::
 
     z''     = 0                                   (the book's alpha = theta: decoupled)
-    theta'' = mu_alpha theta - mu_c delta
+    theta'' = mu_alpha theta - mu_c delta - sum_j mu_pj Gamma_j
     eta_j'' + 2 zeta_j omega_j eta_j' + omega_j^2 eta_j = T_c phi_j(x_g) / sqrt(M_j) delta
+    Gamma_i'' + ... = CR-826's Eq. (75), its delta taken as -delta (:meth:`DataBook._slosh`)
 
-and a sensor at ``x_s`` reads ``theta - sum_j phi_j'(x_s) / sqrt(M_j) eta_j``. The drift
+and a sensor at ``x_s`` reads ``theta - sum_j phi_j'(x_s) / sqrt(M_j) eta_j`` (the
+pendulums and the bending modes do not couple: CR-826 p. 55). The drift
 is carried so that the rigid body has its four poles as a beam's has (two at the origin
 here, unobserved and unforced: the classical short-period model), and the margins, the
 locus and the closed loop read a data book exactly as they read a beam
