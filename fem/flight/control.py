@@ -31,7 +31,7 @@ is a vehicle path ``control/...`` (:func:`control_numbers`), so a campaign may v
 sample by sample.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -146,6 +146,16 @@ class LoopParts:
     actuator_order: int = 2
     gyro: tuple | None = None
     coordinates: tuple[str, ...] | None = None  # ``rigid``, ``bending``, ``slosh`` per dof
+
+    def rows(self, rows: torch.Tensor) -> "LoopParts":
+        """The parts of the states ``rows`` (`k` indices, repeats allowed)."""
+        idx = rows.numpy()
+        return replace(self, G=self.G[rows], S_q=self.S_q[rows], S_v=self.S_v[rows],
+                       Ky=self.Ky[rows],
+                       sections=[tuple(np.asarray(a)[idx] for a in sec) for sec in self.sections],
+                       omega_a=self.omega_a[rows], zeta_a=self.zeta_a[rows],
+                       rigid={k: v[rows] for k, v in self.rigid.items()},
+                       gyro=None if self.gyro is None else tuple(x[rows] for x in self.gyro))
 
     def weights(self, s: torch.Tensor) -> torch.Tensor:
         """The law's weight of each sensor at ``s``: ``[K_y0, K_y1 G_g(s)]`` with the rate

@@ -93,16 +93,9 @@ class Locus:
 
 def _scaled(parts: LoopParts, factors: np.ndarray) -> LoopParts:
     """One state's parts repeated with ``K_y`` times each factor (`n`)."""
-    n = len(factors)
-    rows = torch.zeros(n, dtype=torch.long)
+    repeated = parts.rows(torch.zeros(len(factors), dtype=torch.long))
     f = torch.as_tensor(np.asarray(factors, dtype=float))[:, None]
-    return replace(parts, G=parts.G[rows], S_q=parts.S_q[rows], S_v=parts.S_v[rows],
-                   Ky=parts.Ky[rows] * f,
-                   sections=[tuple(np.asarray(a)[np.zeros(n, int)] for a in sec)
-                             for sec in parts.sections],
-                   omega_a=parts.omega_a[rows], zeta_a=parts.zeta_a[rows],
-                   rigid={k: v[rows] for k, v in parts.rigid.items()},
-                   gyro=None if parts.gyro is None else tuple(x[rows] for x in parts.gyro))
+    return replace(repeated, Ky=repeated.Ky * f)
 
 
 def root_locus(m: Matrices, parts: LoopParts, gains: np.ndarray, *, gain_scale: float,
