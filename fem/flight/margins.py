@@ -30,6 +30,7 @@ imaginary axis (the nominal closed loop being stable, ``closed_loop_stable``):
 Crossovers are bracketed on the grid and bisected on ``L`` itself.
 """
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,17 +71,8 @@ class Residues:
         z = s[..., None, None]  # batch x m x 1 x 1
         structure = ((r0[:, None] + z * z * r2[:, None])
                      / (z - poles[:, None, :, None])).sum(-2)  # batch x m x 2
-        parts = self.parts if rows is None else _rows(self.parts, rows)
+        parts = self.parts if rows is None else self.parts.rows(rows)
         return -parts.chain(s) * parts.actuator(s) * (parts.weights(s) * structure).sum(-1)
-
-
-def _rows(parts: LoopParts, rows: torch.Tensor) -> LoopParts:
-    return LoopParts(parts.G[rows], parts.S_q[rows], parts.S_v[rows], parts.Ky[rows],
-                     [tuple(np.asarray(a)[rows.numpy()] for a in sec) for sec in parts.sections],
-                     parts.omega_a[rows], parts.zeta_a[rows],
-                     {k: v[rows] for k, v in parts.rigid.items()}, parts.actuator_order,
-                     None if parts.gyro is None else tuple(x[rows] for x in parts.gyro),
-                     parts.coordinates)
 
 
 def bending_poles(poles: np.ndarray, count: int, kinds: np.ndarray | None = None,
@@ -463,6 +455,30 @@ class TrajectoryMargins:
                 j = int(np.argmin(ratio[:, k]))
                 out[f"slosh_{k + 1}"] = {"value": plain(margin[j, k]), "kind": kind[j, k],
                                          self.axis: float(self.mach[i, j])}
+        return out
+
+    def worst(self) -> dict[str, np.ndarray]:
+        """Each sample's worst value of every margin over its states (`n_samples` each:
+        NaN where it has no crossover anywhere), the bending modes' and the slosh modes'
+        as the ratio to their requirement (``bending_k_margin_ratio``,
+        ``slosh_k_margin_ratio``; a mode with no crossover at a state counts 0 there)."""
+        out = {}
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN: no crossover anywhere
+            for name in MARGINS:
+                pick = np.nanmax if WORST[name] == "max" else np.nanmin
+                out[name] = pick(self.shaped(name), axis=1)
+        r = self.requirements
+        groups = [("bending", r)]
+        if self.n_slosh:
+            groups.append(("slosh", {"bending_gain_db": r["slosh_gain_db"],
+                                     "bending_phase_deg": r["slosh_phase_deg"]}))
+        for group, need in groups:
+            ratio = bending_ratio(self.shaped(f"{group}_kind"), self.shaped(f"{group}_margin"),
+                                  need)
+            ratio = np.where(np.isfinite(ratio), ratio, 0.0)  # no crossover: fails
+            for k in range(ratio.shape[2]):
+                out[f"{group}_{k + 1}_margin_ratio"] = ratio[:, :, k].min(axis=1)
         return out
 
     @property

@@ -11,8 +11,6 @@ NaN where stable throughout), and each margin's worst value over the points, as 
 segment vehicle's campaign records them (:data:`workflows.campaigns.columns.MARGIN_COLUMNS`).
 """
 
-import warnings
-
 import numpy as np
 import pandas as pd
 
@@ -75,7 +73,6 @@ def evaluate_book_chunk(vehicle: dict, settings, samples: pd.DataFrame) -> pd.Da
     from fem.flight.databook.plant import DataBook, set_values
     from fem.flight.databook.spec import databook_spec
     from fem.flight.databook.studies import book_margins, closed_loop_onset
-    from fem.flight.margins import MARGINS, WORST, bending_ratio
 
     torch.set_num_threads(1)
     names = [c for c in samples.columns if c != "sample"]
@@ -98,25 +95,10 @@ def evaluate_book_chunk(vehicle: dict, settings, samples: pd.DataFrame) -> pd.Da
             continue
         row["closed_loop_stable"] = bool(result.closed_loop_stable[0].all())
         row["onset_axis"] = np.nan if onset["censored"] else float(onset[book.axis])
-        with np.errstate(invalid="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # no crossover at any point
-            for name in MARGINS:
-                pick = np.nanmax if WORST[name] == "max" else np.nanmin
-                row[name] = float(pick(result.shaped(name)[0]))
-        ratio = bending_ratio(result.shaped("bending_kind")[0],
-                              result.shaped("bending_margin")[0], result.requirements)
-        ratio = np.where(np.isfinite(ratio), ratio, 0.0)  # no crossover: fails
-        for k in range(min(ratio.shape[1], 4)):
-            row[f"bending_{k + 1}_margin_ratio"] = (float(ratio[:, k].min())
-                                                    if k < book.n_modes else np.nan)
-        if slosh:
-            r = result.requirements
-            ratio = bending_ratio(result.shaped("slosh_kind")[0], result.shaped("slosh_margin")[0],
-                                  {"bending_gain_db": r["slosh_gain_db"],
-                                   "bending_phase_deg": r["slosh_phase_deg"]})
-            ratio = np.where(np.isfinite(ratio), ratio, 0.0)
-            for k, name in enumerate(slosh):
-                row[name] = float(ratio[:, k].min()) if k < ratio.shape[1] else np.nan
+        for name, values in result.worst().items():
+            if name in row and not (name.startswith("bending_")  # modes the book lacks
+                                    and int(name.split("_")[1]) > book.n_modes):
+                row[name] = float(values[0])
         rows.append(row)
     return pd.DataFrame(rows, columns=book_columns(names, len(slosh)))
 

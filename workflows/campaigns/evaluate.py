@@ -6,7 +6,6 @@ worker runs it, when, or how often.
 """
 
 import json
-import warnings
 
 import numpy as np
 import pandas as pd
@@ -134,7 +133,7 @@ def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: di
     flight states, default 30): :data:`workflows.campaigns.columns.MARGIN_COLUMNS`, NaN for a
     failed sample or a margin with no crossover anywhere."""
     from fem.flight.margin_studies import mach_grid
-    from fem.flight.margins import MARGINS, WORST, bending_ratio, trajectory_margins
+    from fem.flight.margins import trajectory_margins
     from fem.flight.solver import Solver
     from fem.flight.variants import build_fleet
 
@@ -148,17 +147,8 @@ def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: di
     p = p.with_fleet(fleet).take(rows)
     kernel = Solver(vehicle, settings.method, settings.modes, fleet=p.fleet, loop=True)
     grid = mach_grid(vehicle, p, mach["min"], mach["max"], settings.margin_points)
-    result = trajectory_margins(kernel, p, grid)
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN: no crossover anywhere
-        for name in MARGINS:
-            pick = np.nanmax if WORST[name] == "max" else np.nanmin
-            out[name][rows] = pick(result.shaped(name), axis=1)
-    ratio = bending_ratio(result.shaped("bending_kind"), result.shaped("bending_margin"),
-                          result.requirements)
-    ratio = np.where(np.isfinite(ratio), ratio, 0.0)  # no crossover: fails
-    for k in range(ratio.shape[2]):
-        out[f"bending_{k + 1}_margin_ratio"][rows] = ratio[:, :, k].min(axis=1)
+    for name, values in trajectory_margins(kernel, p, grid).worst().items():
+        out[name][rows] = values
     return out
 
 
