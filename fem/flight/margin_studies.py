@@ -140,12 +140,17 @@ def frequency_rule(vehicle: Vehicle, params: Parameters | None = None, *,
     p = (params or Parameters()).resolved(vehicle.chamber_pressure).take([0])
     solver = Solver(vehicle, method, k, loop=True)
     grid = mach_grid(vehicle, p, mach_min, mach_max, points)
-    first, higher = rule
-    corners = list(itertools.product((1 - first, 1 + first),
-                                     *[(1 - higher, 1 + higher)] * (N_BENDING - 1)))
     results = [trajectory_margins(solver, p, grid, frequency_factors=np.broadcast_to(
-        np.asarray(c), (points, N_BENDING))) for c in corners]
+        np.asarray(c), (points, N_BENDING))) for c in rule_corners(rule)]
     return rule_table(results, grid[0], rule)
+
+
+def rule_corners(rule=FREQUENCY_RULE) -> list[tuple[float, ...]]:
+    """Every corner of the rule: the first bending frequency's factor at ``1 +- rule[0]``,
+    the higher ones' at ``1 +- rule[1]`` (`2^N_BENDING` tuples of `N_BENDING`)."""
+    first, higher = rule
+    return list(itertools.product((1 - first, 1 + first),
+                                  *[(1 - higher, 1 + higher)] * (N_BENDING - 1)))
 
 
 def rule_table(results: list[TrajectoryMargins], at: np.ndarray, rule, axis: str = "mach"

@@ -129,3 +129,23 @@ def belongs(frame, columns: list[str], samples: np.ndarray) -> bool:
     """Whether a part's ``frame`` has the campaign's ``columns`` and exactly ``samples``."""
     return list(frame.columns) == columns and np.array_equal(frame["sample"].to_numpy(),
                                                              samples)
+
+
+def requirement_events(results, requirements: dict, first: dict) -> dict:
+    """The events ``first`` (bool arrays), then each margin column of ``results`` below
+    its requirement somewhere (the bending and slosh modes' ratios below one; no
+    crossover cannot fail), and their union ``any``."""
+    r = requirements
+    col = lambda name: results[name].to_numpy(dtype=float)  # noqa: E731
+    with np.errstate(invalid="ignore"):
+        events = {
+            **first,
+            "rigid_gain_low": col("rigid_gain_margin_low_db") > -r["rigid_gain_db"],
+            "rigid_gain_high": col("rigid_gain_margin_high_db") < r["rigid_gain_db"],
+            "rigid_phase": col("rigid_phase_margin_deg") < r["rigid_phase_deg"],
+            **{name[: -len("_margin_ratio")]: col(name) < 1 for name in results.columns
+               if name.endswith("_margin_ratio")},
+        }
+    events = {k: np.asarray(v, dtype=bool) for k, v in events.items()}
+    events["any"] = np.logical_or.reduce(list(events.values()))
+    return events

@@ -15,7 +15,12 @@ import numpy as np
 import pandas as pd
 
 from lvstab.errors import InputError
-from workflows.campaigns.columns import MARGIN_COLUMNS, book_columns, book_slosh
+from workflows.campaigns.columns import (
+    MARGIN_COLUMNS,
+    book_columns,
+    book_slosh,
+    requirement_events,
+)
 
 
 def is_book(vehicle: dict) -> bool:
@@ -108,21 +113,8 @@ def book_events(results: pd.DataFrame, requirements: dict) -> dict[str, np.ndarr
     some point of the book, each margin below its requirement at some point (a margin
     with no crossover cannot fail; a bending mode the book does not have neither), and
     their union."""
-    r = requirements
-    col = lambda name: results[name].to_numpy(dtype=float)  # noqa: E731
-    with np.errstate(invalid="ignore"):
-        events = {
-            "closed_loop_unstable": ~results["closed_loop_stable"].to_numpy(dtype=bool),
-            "rigid_gain_low": col("rigid_gain_margin_low_db") > -r["rigid_gain_db"],
-            "rigid_gain_high": col("rigid_gain_margin_high_db") < r["rigid_gain_db"],
-            "rigid_phase": col("rigid_phase_margin_deg") < r["rigid_phase_deg"],
-            **{f"bending_{k}": col(f"bending_{k}_margin_ratio") < 1 for k in range(1, 5)},
-            **{name[:-len("_margin_ratio")]: col(name) < 1 for name in results.columns
-               if name.startswith("slosh_") and name.endswith("_margin_ratio")},
-        }
-    events = {k: np.asarray(v, dtype=bool) for k, v in events.items()}
-    events["any"] = np.logical_or.reduce(list(events.values()))
-    return events
+    unstable = ~results["closed_loop_stable"].to_numpy(dtype=bool)
+    return requirement_events(results, requirements, {"closed_loop_unstable": unstable})
 
 
 def book_summary(campaign, results: pd.DataFrame) -> "BookSummary":

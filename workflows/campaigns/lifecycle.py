@@ -24,7 +24,7 @@ from lvstab.storage import (
     write_json,
 )
 from uq.estimators import Summary, convergence, event_probabilities, failures, summarise
-from workflows.campaigns.columns import controlled
+from workflows.campaigns.columns import controlled, requirement_events
 from workflows.campaigns.config import CampaignConfig
 from workflows.campaigns.directory import Campaign, new_manifest, open_campaign, resolve_vehicle
 from workflows.campaigns.manifest import CampaignStatus, record_part
@@ -299,19 +299,8 @@ def margin_events(results: pd.DataFrame, requirements: dict, m_req: float
     """Per solved sample and failure event of a controlled vehicle (bool arrays): the
     closed-loop onset below ``m_req``, each margin below its requirement somewhere along
     the trajectory (a margin with no crossover cannot fail), and their union."""
-    r = requirements
-    col = lambda name: results[name].to_numpy(dtype=float)  # noqa: E731
-    with np.errstate(invalid="ignore"):
-        events = {
-            "closed_loop_onset": failures(results["onset_mach"], results["censored"], m_req),
-            "rigid_gain_low": col("rigid_gain_margin_low_db") > -r["rigid_gain_db"],
-            "rigid_gain_high": col("rigid_gain_margin_high_db") < r["rigid_gain_db"],
-            "rigid_phase": col("rigid_phase_margin_deg") < r["rigid_phase_deg"],
-            **{f"bending_{k}": col(f"bending_{k}_margin_ratio") < 1 for k in range(1, 5)},
-        }
-    events = {k: np.asarray(v, dtype=bool) for k, v in events.items()}
-    events["any"] = np.logical_or.reduce(list(events.values()))
-    return events
+    onset = failures(results["onset_mach"], results["censored"], m_req)
+    return requirement_events(results, requirements, {"closed_loop_onset": onset})
 
 
 def margin_probabilities(results: pd.DataFrame, requirements: dict, m_req: float) -> dict:

@@ -4,7 +4,6 @@ engine (:func:`fem.flight.margins.margins_at`), frequency rule
 onset search (:func:`fem.critical.critical_parameter`) as a beam's, at the book's
 flight points or between them."""
 
-import itertools
 
 import numpy as np
 import torch
@@ -91,14 +90,11 @@ def book_margins_dict(book: DataBook, points: int | None = None) -> dict:
 def book_frequency_rule(book: DataBook, points: int | None = None, rule=(0.10, 0.20)) -> dict:
     """The margins at the worst corner of the frequency-uncertainty rule
     (:func:`fem.flight.margin_studies.rule_table`)."""
-    from fem.flight.margin_studies import rule_table
+    from fem.flight.margin_studies import rule_corners, rule_table
 
     at = axis_grid(book, points)
-    first, higher = rule
-    corners = list(itertools.product((1 - first, 1 + first),
-                                     *[(1 - higher, 1 + higher)] * (N_BENDING - 1)))
     results = [book_margins(book, points, frequency_factors=np.broadcast_to(
-        np.asarray(c), (at.size, N_BENDING))) for c in corners]
+        np.asarray(c), (at.size, N_BENDING))) for c in rule_corners(rule)]
     return rule_table(results, at, rule, book.axis)
 
 
