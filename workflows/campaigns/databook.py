@@ -31,7 +31,7 @@ def is_book(vehicle: dict) -> bool:
 def check_book_config(config, vehicle: dict) -> None:
     """Refuse what a data book cannot take, and every path it has no number at (the
     book validated with each path at its own value, the file's units)."""
-    from fem.flight.databook.plant import DataBook, set_values
+    from fem.flight.databook.plant import DataBook, number_at, set_values
     from fem.flight.databook.spec import databook_spec
 
     named = [name for name in config.parameters if "/" not in name]
@@ -47,26 +47,13 @@ def check_book_config(config, vehicle: dict) -> None:
     if vehicle.get("control") is None:
         raise InputError("vehicle: the data book has no control block (docs/control.md)")
     paths = [p for p in config.parameters if not p.startswith("control/")]
-    data = set_values(vehicle, {p: _value_at(vehicle, p) for p in paths})
+    data = set_values(vehicle, {p: number_at(vehicle, p, "parameters:") for p in paths})
     book = DataBook(databook_spec(data, "vehicle: "))
     control = {p: 0.0 for p in config.parameters if p.startswith("control/")}
     unknown = [p for p in control if p not in book.nominal]
     if unknown:
         raise InputError(f"parameters: {unknown[0]}: no such control number; the data "
                          f"book's: {', '.join(book.nominal)}")
-
-
-def _value_at(data: dict, path: str) -> float:
-    node = data
-    for key in path.split("/"):
-        try:
-            node = node[int(key)] if isinstance(node, list) else node[key]
-        except (KeyError, IndexError, ValueError, TypeError):
-            raise InputError(f"parameters: {path}: no such number in the data book (paths "
-                             "like flight_points/0/modes/0/frequency)") from None
-    if isinstance(node, bool) or not isinstance(node, int | float):
-        raise InputError(f"parameters: {path}: not a number in the data book (got {node!r})")
-    return float(node)
 
 
 def evaluate_book_chunk(vehicle: dict, settings, samples: pd.DataFrame) -> pd.DataFrame:

@@ -205,20 +205,33 @@ def set_values(data: dict, values: dict[str, float]) -> dict:
 
     out = copy.deepcopy(data)
     for path, value in values.items():
-        node, keys = out, path.split("/")
-        try:
-            for key in keys[:-1]:
-                node = node[int(key)] if isinstance(node, list) else node[key]
-            last = int(keys[-1]) if isinstance(node, list) else keys[-1]
-            old = node[last]
-        except (KeyError, IndexError, ValueError, TypeError):
-            raise InputError(f"--set {path}: no such number in the data book (paths like "
-                             "flight_points/0/mu_c, flight_points/0/modes/0/frequency, "
-                             "control/gain_scale)") from None
-        if isinstance(old, bool) or not isinstance(old, int | float):
-            raise InputError(f"--set {path}: not a number in the data book (got {old!r})")
+        node, last = _place(out, path, "--set")
         node[last] = float(value)
     return out
+
+
+def number_at(data: dict, path: str, field: str = "--set") -> float:
+    """The raw data book's number at ``path`` (an error naming ``field`` where there is
+    none)."""
+    node, last = _place(data, path, field)
+    return float(node[last])
+
+
+def _place(data: dict, path: str, field: str) -> tuple:
+    """The container holding the number at ``path`` and its key."""
+    node, keys = data, path.split("/")
+    try:
+        for key in keys[:-1]:
+            node = node[int(key)] if isinstance(node, list) else node[key]
+        last = int(keys[-1]) if isinstance(node, list) else keys[-1]
+        old = node[last]
+    except (KeyError, IndexError, ValueError, TypeError):
+        raise InputError(f"{field} {path}: no such number in the data book (paths like "
+                         "flight_points/0/mu_c, flight_points/0/modes/0/frequency, "
+                         "control/gain_scale)") from None
+    if isinstance(old, bool) or not isinstance(old, int | float):
+        raise InputError(f"{field} {path}: not a number in the data book (got {old!r})")
+    return node, last
 
 
 def load_book(path, values: dict[str, float] | None = None) -> DataBook:
