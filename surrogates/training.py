@@ -15,6 +15,7 @@ set.
 """
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -36,7 +37,9 @@ class Settings:
     validation loss kept (``hidden`` then records it); empty: ``hidden`` alone.
     ``epochs``: Adam's at most (its cosine schedule's length), stopped when no member's
     validation loss has fallen for ``patience`` epochs; ``polish``: L-BFGS iterations at
-    most (0: none), stopped after ``polish_patience`` without a member improving."""
+    most (0: none), stopped after ``polish_patience`` without a member improving.
+    Shorter schedules cost accuracy (docs/performance.md): 300 epochs train the default
+    campaign in 18.6 s instead of 25 s, but leave the wide campaign above the GP."""
 
     members: int = 5
     hidden: int = 32
@@ -123,6 +126,29 @@ class _Group:
         """Every member back at its best state."""
         for net, state in zip(self.nets, self.state, strict=True):
             net.load_state_dict(state)
+
+
+@contextmanager
+def one_thread():
+    """Training's arithmetic on one thread, subnormal numbers flushed to zero (restored
+    after): the model is then the same bit for bit whatever the machine's core count
+    or ``torch.set_num_threads``, and a process at work on another core costs it
+    nothing (OpenMP threads of a few-microsecond step wait on a busy core: 5.9 ms per
+    Adam step instead of 1.4 ms, issue 39). Flushing: float32 gradients of saturated
+    units underflow to subnormals, whose arithmetic is slow on x86 (the L-BFGS step
+    took 4.9 ms instead of 2.8)."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    torch.set_flush_denormal(True)
+    try:
+        with threadpool_limits(1):  # NumPy's BLAS too: the baselines and the calibration
+            yield
+    finally:
+        torch.set_flush_denormal(False)
+        torch.set_num_threads(threads)
 
 
 def fit_ensemble(z_train, y_train, c_train, z_val, y_val, c_val, settings: Settings
@@ -263,8 +289,13 @@ def train(results, space: "InputSpace", settings: Settings | None = None, *,
     ``target`` (default ``onset_mach``), ``censored``, ``status``, ``sample``); report
     held-out test metrics, the two baselines fitted to the same training runs, and the
     seconds each took. ``metadata`` is stored with the model (the campaign's hash,
-    ``M_req``, ...; the target's name too)."""
-    settings = settings or Settings()
+    ``M_req``, ...; the target's name too). On one thread (:func:`one_thread`)."""
+    with one_thread():
+        return _train(results, space, settings or Settings(), metadata, target)
+
+
+def _train(results, space: "InputSpace", settings: Settings, metadata: dict | None,
+           target: str) -> tuple[OnsetSurrogate, TrainingReport]:
     domain = Domain.of_space(space)
     x, y, c, samples = training_data(results, list(domain.names), target)
     n = y.size

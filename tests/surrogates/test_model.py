@@ -191,6 +191,31 @@ def test_training_is_deterministic():
     pd.testing.assert_frame_equal(a.predict(frame).frame(), b.predict(frame).frame())
 
 
+def test_training_is_the_same_bit_for_bit_on_one_thread_or_two():
+    """A user's core count does not change the model: trained with PyTorch set to one
+    thread and to two, the weights are equal bit for bit, and the caller's thread
+    count is given back (training runs on one thread of its own, issue 39)."""
+    import torch
+
+    settings = {"epochs": 120, "patience": 120, "polish": 100, "baselines": False,
+                "widths": (8, 32)}
+    before = torch.get_num_threads()
+    models = []
+    try:
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            model, _ = train(synthetic(400, 11), SPACE, Settings(**settings))
+            assert torch.get_num_threads() == threads
+            models.append(model)
+    finally:
+        torch.set_num_threads(before)
+    one, two = models
+    assert one.weights.keys() == two.weights.keys()
+    for name in one.weights:
+        assert np.array_equal(one.weights[name], two.weights[name]), name
+    assert one.calibration == two.calibration
+
+
 def test_the_width_with_the_lowest_validation_loss_is_kept():
     """The widths are trained in the same steps, each as it would be alone (Adam is per
     parameter and each member's gradient its own); the model keeps the width whose
