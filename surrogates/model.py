@@ -21,7 +21,7 @@ from lvstab.errors import StorageError
 from lvstab.jsonout import plain
 from lvstab.storage import atomic_path, file_digest, write_json
 from surrogates.domain import Domain
-from surrogates.inference import PARAMETERS, forward
+from surrogates.inference import PARAMETERS, fast_forward, folded
 
 KIND = "lvstab-onset-surrogate"
 FORMAT = 2  # 2: weights.npz (format 1: weights.pt, a PyTorch state dict)
@@ -73,14 +73,15 @@ class OnsetSurrogate:
     # -- prediction -------------------------------------------------------------------
     def _raw(self, x: np.ndarray, chunk: int = 2048) -> tuple[np.ndarray, ...]:
         """Ensemble mean, spread and censoring probability: each `n`. Chunks of 2048
-        rows keep the `members x chunk x hidden` intermediates in cache."""
+        rows keep the `members x chunk x hidden` intermediates in cache; float32, the
+        hidden units as :func:`surrogates.inference.fast_forward` computes them."""
         if not hasattr(self, "_float"):
-            self._float = {k: np.asarray(v, dtype=np.float32) for k, v in self.weights.items()}
+            self._float = folded(self.weights)
         z_all = self.domain.standardise(x).astype(np.float32)
         n = x.shape[0]
         mean, spread, p_censored = (np.empty(n, dtype=np.float32) for _ in range(3))
         for start in range(0, n, chunk):
-            out = forward(self._float, z_all[start : start + chunk])  # members x n x 2
+            out = fast_forward(self._float, z_all[start : start + chunk])  # members x n x 2
             onset = out[..., 0]
             avg = onset.mean(0)
             std = np.sqrt(np.square(onset - avg).sum(0) / (onset.shape[0] - 1))

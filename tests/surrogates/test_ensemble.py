@@ -29,3 +29,26 @@ def test_quadratic_features_and_member_independence():
     out = net(z)
     assert out.shape == (4, 2, 2)
     assert not torch.allclose(out[0], out[1])  # members start from other weights
+
+
+def test_the_folded_sigmoid_forward_is_the_tanh_forward():
+    """Inference's ``tanh`` as ``2 sigmoid(2 a) - 1`` with the affine parts folded into
+    the weights: the same network to round-off, in double precision (1e-12) and in the
+    float32 a model predicts in (its round-off, 1e-5 of the outputs' scale), also where
+    units saturate and ``exp`` overflows (inputs of 1e3)."""
+    from surrogates.inference import fast_forward, folded
+
+    net = Ensemble(4, members=3, hidden=8, seed=5)
+    with torch.no_grad():
+        net.wq.normal_(generator=torch.Generator().manual_seed(1))
+        net.w3.mul_(10)
+    weights = {k: v.detach().numpy() for k, v in net.state_dict().items()}
+    z = np.random.default_rng(2).standard_normal((50, 4))
+    z[:5] *= 1e3  # saturated units: exp(-2 a) overflows to inf, s = 0
+    want = forward(weights, z)
+    np.testing.assert_allclose(fast_forward(folded(weights, np.float64), z), want,
+                               rtol=1e-12, atol=1e-12 * np.abs(want).max())
+    single = fast_forward(folded(weights), z.astype(np.float32))
+    assert single.dtype == np.float32 and np.all(np.isfinite(single))
+    scale = np.abs(want[:, 5:]).max()
+    np.testing.assert_allclose(single[:, 5:], want[:, 5:], rtol=0, atol=1e-5 * scale)
