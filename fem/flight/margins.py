@@ -30,6 +30,7 @@ imaginary axis (the nominal closed loop being stable, ``closed_loop_stable``):
 Crossovers are bracketed on the grid and bisected on ``L`` itself.
 """
 
+import functools
 import warnings
 from dataclasses import dataclass
 
@@ -65,14 +66,24 @@ class Residues:
 
     def __call__(self, s: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
         """``L(s)`` at points ``s`` (`batch x m` complex; ``rows``: which states, by
-        default all in order)."""
+        default all in order). The modal sum as ``s S_1 + S_2 + sum_i c_i / (s -
+        lambda_i)`` (:meth:`_partial`): one reciprocal per point and pole, shared by
+        both sensors, and a matrix product."""
         idx = slice(None) if rows is None else rows
-        poles, r0, r2 = self.poles[idx], self.r0[idx], self.r2[idx]
-        z = s[..., None, None]  # batch x m x 1 x 1
-        structure = ((r0[:, None] + z * z * r2[:, None])
-                     / (z - poles[:, None, :, None])).sum(-2)  # batch x m x 2
+        poles, (s1, s2, c) = self.poles[idx], (x[idx] for x in self._partial)
+        z = s[..., None]  # batch x m x 1
+        structure = z * s1[:, None] + s2[:, None] + torch.reciprocal(
+            z - poles[:, None, :]) @ c  # batch x m x 2
         parts = self.parts if rows is None else self.parts.rows(rows)
         return -parts.chain(s) * parts.actuator(s) * (parts.weights(s) * structure).sum(-1)
+
+    @functools.cached_property
+    def _partial(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``S_1 = sum_i r2_i``, ``S_2 = sum_i lambda_i r2_i`` (`batch x 2`) and ``c_i =
+        r0_i + lambda_i^2 r2_i`` (`batch x 2n x 2`): ``(r0 + s^2 r2) / (s - lambda) = s r2
+        + lambda r2 + (r0 + lambda^2 r2) / (s - lambda)``, summed over the poles."""
+        p = self.poles[..., None]
+        return self.r2.sum(1), (p * self.r2).sum(1), self.r0 + p * p * self.r2
 
 
 def bending_poles(poles: np.ndarray, count: int, kinds: np.ndarray | None = None,
