@@ -206,15 +206,15 @@ class ReducedBasis:
 class Coupling(Protocol):
     """How a batch's matrices couple the basis ``Phi`` with its complement ``Psi``.
 
-    ``residual(rows, y, z)``: ``Psi^T P(z) Phi y`` with ``P(z) = z^2 M + z C + K`` of
-    batch members ``rows`` (`n`), ``y``: `n x k` complex, ``z``: `n` complex; with
-    ``transpose=True`` the same with ``P(z)^T``: `n x (ndof - k)` complex.
-    ``diagonal(rows)``: the diagonals of ``Psi^T X Psi``, each `n x (ndof - k)`.
+    ``residuals(rows, y, yl, z)``: ``Psi^T P(z) Phi y`` with ``P(z) = z^2 M + z C + K``
+    of batch members ``rows`` (`n`), ``y``: `n x k` complex, ``z``: `n` complex, and
+    ``Psi^T P(conj z)^T Phi yl`` (the left vectors' residual): `n x (ndof - k)` complex
+    each. ``diagonal(rows)``: the diagonals of ``Psi^T X Psi``, each `n x (ndof - k)`.
     """
 
-    def residual(self, rows: torch.Tensor, y: torch.Tensor, z: torch.Tensor, *,
-                 transpose: bool = False) -> torch.Tensor:
-        """``Psi^T P(z) Phi y`` of batch members ``rows``: `n x (ndof - k)` complex."""
+    def residuals(self, rows: torch.Tensor, y: torch.Tensor, yl: torch.Tensor,
+                  z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The right and left residuals of ``rows``: `n x (ndof - k)` complex each."""
 
     def diagonal(self, rows: torch.Tensor) -> Matrices:
         """The diagonals of ``Psi^T X Psi`` for ``X`` in ``M, C, K``."""
@@ -261,8 +261,7 @@ def near_axis_correction(reduced: Matrices, coupling: Coupling, values: torch.Te
         lam = values[rows, cols]
         M, C, K = (X[rows] for X in (reduced.M, reduced.C, reduced.K))
         y, yl = _inverse_vectors(M, C, K, lam)
-        r = coupling.residual(rows, y, lam)
-        s = coupling.residual(rows, yl, lam.conj(), transpose=True)
+        r, s = coupling.residuals(rows, y, yl, lam)
         d = coupling.diagonal(rows)
         z = lam[:, None]
         D = z * (z * d.M + d.C) + d.K

@@ -57,19 +57,21 @@ class Part:
 class ReducedFlight:
     """The reduced matrices of a vehicle's flight states in ``basis``.
 
-    ``R``: `n_sets x n_parts x k x k` projections ``Phi^T X Phi``; ``B``, ``Bt``:
-    `n_sets x n_parts x (ndof - k) x k` couplings ``Psi^T X Phi`` and
-    ``Psi^T X^T Phi``; ``d``: `n_sets x n_parts x (ndof - k)` diagonals of
-    ``Psi^T X Psi``. One set shared by every state, or with :meth:`of_fleet` one per
-    sample (``ids``: the fleet's sample ids, in the order of the sets).
+    ``R``: `n_sets x n_parts x k x k` projections ``Phi^T X Phi``; ``couplings``:
+    `n_sets x n_parts x (ndof - k) x 2k`, ``[B, Bt]`` side by side, the couplings
+    ``B = Psi^T X Phi`` and ``Bt = Psi^T X^T Phi`` (:attr:`B`, :attr:`Bt`); ``d``:
+    `n_sets x n_parts x (ndof - k)` diagonals of ``Psi^T X Psi``. One set shared by
+    every state, or with :meth:`of_fleet` one per sample (``ids``: the fleet's sample
+    ids, in the order of the sets).
     """
 
     def __init__(self, vehicle: Vehicle, basis: ReducedBasis, terms=ALL_TERMS,
                  table: Table = TABLE):
         self._start(vehicle, terms, None, level=vehicle.alpha0 == 0, table=table)
         self.parts, X = self._grouped(self._fields_of(vehicle))
-        self.R, self.B, self.Bt, self.d = (
+        self.R, B, Bt, self.d = (
             a[None] for a in _project(X[:, 0], basis.Phi, basis.complement))
+        self.couplings = torch.cat([B, Bt], dim=-1)
         self.Phi = basis.Phi[None]  # n_sets x ndof x k: the state blocks' projection
         self._index()
 
@@ -108,10 +110,21 @@ class ReducedFlight:
                               strict=True):
                 out.append(a)
         self.parts = parts
-        self.R, self.B, self.Bt, self.d = (torch.cat(a) for a in (R, B, Bt, d))
+        self.R, self.d = torch.cat(R), torch.cat(d)
+        self.couplings = torch.cat([torch.cat(B), torch.cat(Bt)], dim=-1)
         self.Phi = torch.cat(bases)
         self._index()
         return self
+
+    @property
+    def B(self) -> torch.Tensor:
+        """``Psi^T X Phi`` of every part: `n_sets x n_parts x (ndof - k) x k`."""
+        return self.couplings[..., : self.R.shape[-1]]
+
+    @property
+    def Bt(self) -> torch.Tensor:
+        """``Psi^T X^T Phi`` of every part: `n_sets x n_parts x (ndof - k) x k`."""
+        return self.couplings[..., self.R.shape[-1] :]
 
     def sets(self, state: State) -> torch.Tensor | None:
         """Each state's set of parts (`n_states`, flattened as the weights), or ``None``
@@ -249,21 +262,30 @@ class AffineCoupling:
     def _sets(self, rows: torch.Tensor) -> torch.Tensor | None:
         return None if self.sets is None else self.sets[rows]
 
-    def residual(self, rows: torch.Tensor, y: torch.Tensor, z: torch.Tensor, *,
-                 transpose: bool = False) -> torch.Tensor:
-        """``(z^2 B_M + z B_C + B_K) y`` with ``B_X = sum_t w_t B_t`` summed once per state
-        (several eigenvalues of one state share it), in real arithmetic.
-        """
+    def residuals(self, rows: torch.Tensor, y: torch.Tensor, yl: torch.Tensor,
+                  z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(z^2 B_M + z B_C + B_K) y`` and ``(conj(z)^2 Bt_M + ...) yl``, with ``[B_X,
+        Bt_X] = sum_t w_t [B_t, Bt_t]`` summed once per state (several eigenvalues of
+        one state share it; both couplings in one product per state), in real
+        arithmetic: one product of that sum with ``[[Re y, Im y, 0, 0], [0, 0, Re yl,
+        Im yl]]`` gives all four."""
         f = self.flight
         unique, inverse = torch.unique(rows, return_inverse=True)
-        B = f.Bt if transpose else f.B  # n_sets x n_parts x (ndof - k) x k
-        out = torch.zeros(y.shape[0], B.shape[2], dtype=y.dtype)
+        distinct = unique.numel() == rows.numel()  # the usual: one eigenvalue per state
+        states = rows if distinct else unique
+        n, k = y.shape
+        right = torch.zeros(n, 2 * k, 4, dtype=DTYPE)
+        right[:, :k, 0], right[:, :k, 1] = y.real, y.imag
+        right[:, k:, 2], right[:, k:, 3] = yl.real, yl.imag
+        r = torch.zeros(n, f.couplings.shape[2], dtype=y.dtype)
+        s = torch.zeros_like(r)
         power = {"M": z * z, "C": z, "K": torch.ones_like(z)}
         for matrix in "MCK":
-            B_x = f._sum(self.w[unique], B, matrix, self._sets(unique))[inverse]
-            applied = torch.complex(B_x @ y.real[..., None], B_x @ y.imag[..., None])[..., 0]
-            out += power[matrix][:, None] * applied
-        return out
+            both = f._sum(self.w[states], f.couplings, matrix, self._sets(states))
+            applied = torch.bmm(both if distinct else both[inverse], right)  # n x m x 4
+            r += power[matrix][:, None] * torch.complex(applied[..., 0], applied[..., 1])
+            s += power[matrix].conj()[:, None] * torch.complex(applied[..., 2], applied[..., 3])
+        return r, s
 
     def diagonal(self, rows: torch.Tensor) -> Matrices:
         return Matrices(*(self.flight._sum(self.w[rows], self.flight.d, m, self._sets(rows))

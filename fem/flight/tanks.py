@@ -271,8 +271,8 @@ class PaddedCoupling:
     def __init__(self, coupling, k: int):
         self.coupling, self.k = coupling, k
 
-    def residual(self, rows, y, z, *, transpose: bool = False):
-        return self.coupling.residual(rows, y[:, : self.k], z, transpose=transpose)
+    def residuals(self, rows, y, yl, z):
+        return self.coupling.residuals(rows, y[:, : self.k], yl[:, : self.k], z)
 
     def diagonal(self, rows):
         return self.coupling.diagonal(rows)
