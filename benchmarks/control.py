@@ -136,6 +136,7 @@ def main() -> None:
     print(f"{label:<52} {book['margins_s']:>10.3f}  < 1")
     print(f"{'campaign of ' + str(many['samples']) + ' samples, 2 workers (s)':<52} "
           f"{many['wall_s']:>10.1f}")
+    print(f"{'  samples per second':<52} {many['samples_per_s']:>10.1f}  >= 20")
     print(f"{'submitting process peak (GB)':<52} {many['submitter_peak_gb']:>10.2f}  < 2")
     for i, gb in enumerate(many["worker_peak_gb"]):
         print(f"{'worker ' + str(i) + ' peak (GB)':<52} {gb:>10.2f}  < 2")

@@ -17,8 +17,11 @@ stiffness and the payload bay's mass as scaled normals of 8 % and 10 %, and a
 lognormal stiffness field, std 0.05, exponential, 20 m: nine Karhunen-Loeve terms),
 which gives every sample its own modal basis and parts.
 
-Targets: speedup >= 100, onsets within 0.003 Mach, >= 25 onsets per second per core
-(on the machine of the issue; absolute rates vary with the machine).
+Also counted: the flight states whose eigenvalues an onset takes (``eigen_solves_per_onset``).
+
+Targets: speedup >= 100, onsets within 0.003 Mach; issue 39's >= 100 onsets per second per
+core (>= 50 with every sample its own structure), on the machine of the issue; absolute
+rates vary with the machine.
 Usage: python benchmarks/onset.py [--json] [--vehicles N] [--baseline N]
 """
 
@@ -73,6 +76,26 @@ def with_own_structure(vehicle, params: Parameters, seed: int = 7) -> Parameters
         frozenset({stage, payload}), log))
 
 
+def solves_per_onset(vehicle, params: Parameters) -> float:
+    """The flight states whose eigenvalues the kernel computes per onset (march,
+    tracking refinements, bisection), counted at the solver."""
+    from fem.flight import solver
+
+    states = []
+    original = solver.Solver.__call__
+
+    def counted(self, p, trajectory, rows, mach, chunk=2048):
+        states.append(len(rows))
+        return original(self, p, trajectory, rows, mach, chunk)
+
+    solver.Solver.__call__ = counted
+    try:
+        onset_mach(vehicle, params)
+    finally:
+        solver.Solver.__call__ = original
+    return sum(states) / params.size
+
+
 def timed(func, rounds: int = 3) -> tuple[object, float]:
     best, out = np.inf, None
     for _ in range(rounds):
@@ -110,11 +133,13 @@ def main() -> None:
     t_slow = time.perf_counter() - start
 
     rate_fast, rate_slow = n / t_fast, len(picks) / t_slow
+    solves = solves_per_onset(vehicle, params)
     diff = max(abs(fast.mach[i] - s["mach"]) for i, s in zip(picks, slow, strict=True))
     same = all(fast.type[i] == s["type"] and bool(fast.at_start[i]) == s["at_start"]
                for i, s in zip(picks, slow, strict=True))
     result = {"speedup": rate_fast / rate_slow, "max_onset_difference": float(diff),
-              "onsets_per_second": rate_fast, "baseline_per_second": rate_slow,
+              "onsets_per_second": rate_fast, "ms_per_onset": 1e3 / rate_fast,
+              "eigen_solves_per_onset": solves, "baseline_per_second": rate_slow,
               "coarse_grid_per_second": n / t_coarse,
               "robust_search_cost": t_fast / t_coarse,
               "own_structure_per_second": n / t_own, "own_structure_cost": t_own / t_fast,
@@ -127,9 +152,10 @@ def main() -> None:
         return
     print(f"default vehicle and {args.vehicles} perturbed ones, one thread")
     print(f"{'measure':<52} {'result':>14}  target")
-    print(f"{'kernel (0.01 grid), onsets per second':<52} {rate_fast:>14.2f}  >= 25")
+    print(f"{'kernel (0.01 grid), onsets per second, one core':<52} {rate_fast:>14.2f}  >= 100")
+    print(f"{'  eigen-solutions (flight states) per onset':<52} {solves:>14.1f}")
     print(f"{'kernel on a 0.05 grid, onsets per second':<52} {n / t_coarse:>14.2f}")
-    print(f"{'kernel, each vehicle its own structure, per second':<52} {n / t_own:>14.2f}")
+    print(f"{'kernel, each vehicle its own structure, per second':<52} {n / t_own:>14.2f}  >= 50")
     print(f"{'  its cost against the shared structure':<52} {t_own / t_fast:>13.2f}x")
     print(f"{'plain baseline (0.01 grid), onsets per second':<52} {rate_slow:>14.3f}")
     print(f"{'speed-up over the baseline':<52} {result['speedup']:>13.0f}x  >= 100x")

@@ -19,8 +19,12 @@ one query, timed in a fresh process that loads the trained default model.
 
 Training time: ``train_seconds`` (the ensemble), ``baseline_seconds`` (the GP and the
 quadratic surface) and ``train_wall_seconds`` (the whole ``train_campaign``, reading the
-campaign and saving the model included), trained with ``--threads`` PyTorch threads
-(default every core).
+campaign and saving the model included), with ``--threads`` PyTorch threads set by the
+caller (default every core; training itself runs on one, ``surrogates.training.
+one_thread``). The default campaign is trained once more with a neighbour at work: a
+process multiplying 512 x 512 matrices in a loop on one BLAS thread, started before and
+stopped after (``neighbour`` in the JSON: the same three times and their ratio to the
+idle run's).
 
 Targets: on every campaign the ensemble's RMSE at or below the GP's and the
 quadratic surface's, 95 % interval coverage 90..98 %; on the default campaign
@@ -111,6 +115,34 @@ def speed(model: OnsetSurrogate) -> tuple[float, float]:
     return len(frame) / best, single * 1e3
 
 
+NEIGHBOUR = ("import numpy as np\n"
+             "a = np.random.default_rng(0).standard_normal((512, 512))\n"
+             "while True:\n    a = np.tanh(a @ a)\n")
+
+
+def with_neighbour(func):
+    """``func()`` while another process keeps one core busy (NumPy matrix products on
+    one BLAS thread)."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+           "MKL_NUM_THREADS": "1"}
+    busy = subprocess.Popen([sys.executable, "-c", NEIGHBOUR], env=env)
+    try:
+        time.sleep(1.0)  # at work before we start
+        return func()
+    finally:
+        busy.kill()
+        busy.wait()
+
+
+def _same_weights(a: Path, b: Path) -> bool:
+    """Whether two saved models' weights are equal bit for bit."""
+    return OnsetSurrogate.load(a).metadata["weights_sha256"] == \
+        OnsetSurrogate.load(b).metadata["weights_sha256"]
+
+
 def _time(f) -> float:
     start = time.perf_counter()
     f()
@@ -130,7 +162,7 @@ def main() -> None:
         print(json.dumps(speed(OnsetSurrogate.load(args.speed_only))))
         return
     args.work.mkdir(parents=True, exist_ok=True)
-    out, campaigns = {}, {}
+    out, campaigns, neighbour = {}, {}, {}
     for kind in ("default", "wide", "field"):
         train_dir = campaign(args.work, f"{kind}-{args.train}", config(args.train, 2026, kind))
         test_dir = campaign(args.work, f"{kind}-test-256", config(256, 99, kind))
@@ -138,6 +170,17 @@ def main() -> None:
         start = time.perf_counter()
         report, path = train_campaign(train_dir, args.work / f"model-{kind}", test=test_dir)
         wall = time.perf_counter() - start
+        if kind == "default":
+            def again(train_dir=train_dir):
+                start = time.perf_counter()
+                rep, _ = train_campaign(train_dir, args.work / "model-default-neighbour")
+                return rep, time.perf_counter() - start
+            busy, busy_wall = with_neighbour(again)
+            neighbour = {"train_seconds": busy.train_seconds,
+                         "baseline_seconds": busy.baseline_seconds,
+                         "train_wall_seconds": busy_wall,
+                         "wall_ratio": busy_wall / wall,
+                         "same_model": _same_weights(path, args.work / "model-default-neighbour")}
         torch.set_num_threads(1)
         model = OnsetSurrogate.load(path)
         separate = evaluate_on(model, open_campaign(test_dir)).as_dict()
@@ -163,6 +206,7 @@ def main() -> None:
     rows_per_second, single_ms = json.loads(timing.stdout.strip().splitlines()[-1])
     d, w = out["default"]["separate_test"], out["wide"]["separate_test"]
     result = {"rows_per_second": rows_per_second, "single_query_ms": single_ms,
+              "threads": args.threads, "neighbour": neighbour,
               "rmse": d["rmse"], "r2": d["r2"], "coverage95": d["coverage95"],
               "rmse_quadratic": out["default"]["rmse_quadratic"],
               "rmse_gp": out["default"]["rmse_gp"], "wide_rmse": w["rmse"],
@@ -179,6 +223,10 @@ def main() -> None:
               f"{c['rmse_quadratic']:>10.3e} {c['coverage95']:>9.3f} {c['hidden']:>6} "
               f"{c['train_seconds']:>8.1f} {c['baseline_seconds']:>7.1f} "
               f"{c['train_wall_seconds']:>7.1f}")
+    print(f"default again, a neighbour at work: train {neighbour['train_seconds']:.1f} s, "
+          f"baselines {neighbour['baseline_seconds']:.1f} s, wall "
+          f"{neighbour['train_wall_seconds']:.1f} s: {neighbour['wall_ratio']:.2f}x the idle "
+          f"run (target <= 1.5x); the same model: {neighbour['same_model']}")
     rows = [("default R^2", d["r2"], ">= 0.999"),
             ("default RMSE (Mach)", d["rmse"], "<= 0.002"),
             ("wide campaign RMSE (Mach)", w["rmse"], "<= 0.01"),
