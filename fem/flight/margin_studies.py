@@ -27,10 +27,10 @@ FREQUENCY_RULE = (0.10, 0.20)
 
 
 def mach_grid(vehicle: Vehicle, params: Parameters, mach_min: float, mach_max: float,
-              points: int) -> np.ndarray:
+              points: int, trajectory=None) -> np.ndarray:
     """Each sample's `points` Mach numbers from ``mach_min`` to its end (``mach_max``
-    or burnout): `n_samples x points`."""
-    traj = trajectories(vehicle, params)
+    or burnout): `n_samples x points`; ``trajectory``: the samples' own, if at hand."""
+    traj = trajectories(vehicle, params) if trajectory is None else trajectory
     end = np.minimum(mach_max, traj.burnout_mach)
     if np.any(end <= mach_min):
         raise InputError(f"--mach: the vehicle burns out at Mach {float(end.min()):.3f}, "

@@ -68,12 +68,10 @@ class Residues:
         """``L(s)`` at points ``s`` (`batch x m` complex; ``rows``: which states, by
         default all in order). The modal sum as ``s S_1 + S_2 + sum_i c_i / (s -
         lambda_i)`` (:meth:`_partial`): one reciprocal per point and pole, shared by
-        both sensors, and a matrix product."""
+        both sensors, and a matrix product (:func:`_pole_sum`)."""
         idx = slice(None) if rows is None else rows
         poles, (s1, s2, c) = self.poles[idx], (x[idx] for x in self._partial)
-        z = s[..., None]  # batch x m x 1
-        structure = z * s1[:, None] + s2[:, None] + torch.reciprocal(
-            z - poles[:, None, :]) @ c  # batch x m x 2
+        structure = s[..., None] * s1[:, None] + s2[:, None] + _pole_sum(s, poles, c)
         parts = self.parts if rows is None else self.parts.rows(rows)
         return -parts.chain(s) * parts.actuator(s) * (parts.weights(s) * structure).sum(-1)
 
@@ -84,6 +82,33 @@ class Residues:
         + lambda r2 + (r0 + lambda^2 r2) / (s - lambda)``, summed over the poles."""
         p = self.poles[..., None]
         return self.r2.sum(1), (p * self.r2).sum(1), self.r0 + p * p * self.r2
+
+
+BLOCK_ELEMENTS = 2**19  # points x poles of a modal sum at once: temporaries of 4 MB
+SMALL = 2**12  # points x poles per state below which one complex product is quicker
+
+
+def _pole_sum(s: torch.Tensor, poles: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+    """``sum_i c_i / (s - lambda_i)`` (`batch x m x 2`) at points ``s`` (`batch x m`),
+    poles `batch x 2n`, ``c`` `batch x 2n x 2`: the reciprocals as ``(x - i y) / (x^2 +
+    y^2)`` and the sum as real matrix products (a complex reciprocal and a complex
+    product of the frequency grid's shapes took 2.3 times as long), in blocks of
+    states; a few points per state (the bisections) in one complex product, which the
+    four real ones' per-matrix cost would exceed."""
+    if s.shape[1] * poles.shape[1] < SMALL:  # a few points per state (the bisections)
+        return torch.reciprocal(s[..., None] - poles[:, None, :]) @ c
+    out = torch.empty(*s.shape, c.shape[-1], dtype=torch.complex128)
+    cr, ci = c.real.contiguous(), c.imag.contiguous()
+    step = max(1, BLOCK_ELEMENTS // (s.shape[1] * poles.shape[1]))
+    for a in range(0, s.shape[0], step):
+        b = slice(a, a + step)
+        x = s[b].real[..., None] - poles[b].real[:, None, :]  # block x m x 2n
+        y = s[b].imag[..., None] - poles[b].imag[:, None, :]
+        d = x * x
+        d += y * y
+        gr, gi = x.div_(d), y.div_(d).neg_()
+        out[b] = torch.complex(gr @ cr[b] - gi @ ci[b], gr @ ci[b] + gi @ cr[b])
+    return out
 
 
 def bending_poles(poles: np.ndarray, count: int, kinds: np.ndarray | None = None,
@@ -345,13 +370,15 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
 
     nan = np.full(batch, np.nan)
     low, high, pm, wc = nan.copy(), nan.copy(), nan.copy(), nan.copy()
+    phase_rigid = (phase_w < split[phase_rows]) & ~in_slosh(phase_rows, phase_w)
+    gain_rigid = (gain_w < split[gain_rows]) & ~in_slosh(gain_rows, gain_w)
     for i in range(batch):
-        at = (phase_rows == i) & (phase_w < split[i]) & ~in_slosh(phase_rows, phase_w)
+        at = (phase_rows == i) & phase_rigid
         critical = 1.0 / np.abs(phase_L[at])
         if np.isfinite(dc[i]):
             critical = np.append(critical, dc[i])
         low[i], high[i] = gain_margins(critical)
-        at = (gain_rows == i) & (gain_w < split[i]) & ~in_slosh(gain_rows, gain_w)
+        at = (gain_rows == i) & gain_rigid
         if np.any(at):
             margins = np.abs(_phase_margin(gain_L[at]))
             pm[i], wc[i] = margins.min(), gain_w[at][np.argmin(margins)]
@@ -561,13 +588,15 @@ def rigid_pair(values: np.ndarray, parts: LoopParts) -> np.ndarray:
 
 
 def trajectory_margins(solver, params, mach: np.ndarray, *,
-                       frequency_factors: np.ndarray | None = None) -> TrajectoryMargins:
+                       frequency_factors: np.ndarray | None = None,
+                       trajectory=None) -> TrajectoryMargins:
     """The margins of every sample of ``params`` (resolved; a
     :class:`fem.flight.solver.Solver` with the loop) at the Mach numbers ``mach``
-    (`n_samples x n_mach`, each row within the sample's trajectory)."""
+    (`n_samples x n_mach`, each row within the sample's trajectory); ``trajectory``:
+    the samples' own (:func:`fem.flight.states.trajectories`), if at hand."""
     from fem.flight.states import trajectories
 
-    traj = trajectories(solver.vehicle, params)
+    traj = trajectories(solver.vehicle, params) if trajectory is None else trajectory
     n, k = mach.shape
     rows = np.repeat(np.arange(n), k)
     m, parts, _ = solver.loop_parts(params, traj, rows, mach.reshape(-1))

@@ -141,6 +141,7 @@ def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: di
     from fem.flight.margin_studies import mach_grid
     from fem.flight.margins import trajectory_margins
     from fem.flight.solver import Solver
+    from fem.flight.states import trajectories
     from fem.flight.variants import build_fleet
 
     n = params.size
@@ -152,8 +153,9 @@ def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: di
     fleet, _ = build_fleet(vehicle, p.variants, n)
     p = p.with_fleet(fleet).take(rows)
     kernel = Solver(vehicle, settings.method, settings.modes, fleet=p.fleet, loop=True)
-    grid = mach_grid(vehicle, p, mach["min"], mach["max"], settings.margin_points)
-    for name, values in trajectory_margins(kernel, p, grid).worst().items():
+    traj = trajectories(vehicle, p)  # one integration for the grid and the margins
+    grid = mach_grid(vehicle, p, mach["min"], mach["max"], settings.margin_points, traj)
+    for name, values in trajectory_margins(kernel, p, grid, trajectory=traj).worst().items():
         if name in out:
             out[name][rows] = values
     return out
