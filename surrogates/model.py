@@ -77,11 +77,11 @@ class OnsetSurrogate:
         hidden units as :func:`surrogates.inference.fast_forward` computes them."""
         if not hasattr(self, "_float"):
             self._float = folded(self.weights)
-        z_all = self.domain.standardise(x).astype(np.float32)
         n = x.shape[0]
         mean, spread, p_censored = (np.empty(n, dtype=np.float32) for _ in range(3))
-        for start in range(0, n, chunk):
-            out = fast_forward(self._float, z_all[start : start + chunk])  # members x n x 2
+        for start in range(0, n, chunk):  # standardised chunk by chunk: no n x d temporaries
+            z = self.domain.standardise(x[start : start + chunk]).astype(np.float32)
+            out = fast_forward(self._float, z)  # members x n x 2
             onset = out[..., 0]
             avg = onset.mean(0)
             std = np.sqrt(np.square(onset - avg).sum(0) / (onset.shape[0] - 1))
