@@ -378,6 +378,28 @@ def test_a_heavy_nozzle_closed_loop_against_python_control(controlled):
             assert np.abs(got - root).min() < 1e-7 * scale, (mach, root)
 
 
+def test_the_loop_of_a_heavy_nozzle_is_python_controls_at_every_frequency(controlled):
+    """The frequency response the margins read (``Residues``: the modal partial
+    fractions, the nozzle's ``s^2`` terms in them) against python-control's response of
+    the state-space loop built from the numbers, with the nozzle's inertia (2 t at
+    1.2 m), on the reduced route at 400 points over the margins' grid and off the axis:
+    two forms of one rational function, equal to round-off times the eigenvectors'
+    condition (1e-8 of each value allowed, 1.3e-10 found; the full route's 114 dof
+    make the modal form's eigenvectors ill-conditioned enough for 2e-5 below 0.2
+    rad/s)."""
+    v = with_values(controlled, {"control/engine/mass": 2000.0, "control/engine/arm": 1.2,
+                                 "control/engine/inertia": 800.0})
+    s = np.concatenate([1j * np.geomspace(0.05, 600.0, 300),
+                        -0.5 + 1j * np.geomspace(0.1, 300.0, 100)])
+    for mach in (0.6, 1.5):
+        _, _, _, m, parts, _ = _state(v, mach)
+        r = residues(m, parts)
+        assert float(r.r2.abs().max()) > 0  # the nozzle's terms are in the modal form
+        got = r(torch.as_tensor(s)[None])[0].numpy()
+        want = np.asarray(_python_control_loop(m, parts)(s)).reshape(-1)
+        np.testing.assert_allclose(got, want, rtol=1e-8)
+
+
 def test_the_slope_nodes_are_where_the_slope_changes_sign(controlled):
     """Each reported node of the first two bending modes' slope is where a direct
     evaluation of the mode's slope on a grid twenty times finer than the study's changes

@@ -103,11 +103,19 @@ def test_the_slosh_modes_margin_against_python_control():
     r = residues(m, parts)
     omega = np.geomspace(0.5, 60.0, 60_001)
     L = r(torch.as_tensor(1j * omega)[None]).numpy()[0]
-    _, pm, _, _, wgc, _ = ct.stability_margins(ct.frd(L, omega, smooth=True), returnall=True)
+    _, pm, _, wpc, wgc, _ = ct.stability_margins(ct.frd(L, omega, smooth=True),
+                                                 returnall=True)
+    pm, wpc, wgc = (np.asarray(a) for a in (pm, wpc, wgc))
     f = sm.slosh_frequency[0]
     lo, hi = f[0] * np.exp(-0.2), np.sqrt(f[0] * f[1])
-    near = np.abs(np.asarray(pm)[(np.asarray(wgc) >= lo) & (np.asarray(wgc) <= hi)])
+    near = np.abs(pm[(wgc >= lo) & (wgc <= hi)])
     assert near.size and near.min() == pytest.approx(sm.slosh_margin[0, 0], abs=1e-5)
+    # the crossings inside the slosh bands are the slosh modes', not the rigid body's:
+    # the loop's phase crossovers there (4.9 and 5.2 rad/s) give the rigid body no upper
+    # gain margin, and its phase margin is python-control's at the crossover below them
+    assert ((wpc > lo) & (wpc < f[1] * np.exp(0.2))).sum() == 2
+    assert np.isnan(sm.rigid_gain_margin_high_db[0])
+    assert np.abs(pm[wgc < lo]).min() == pytest.approx(sm.rigid_phase_margin_deg[0], abs=1e-5)
 
 
 def test_slosh_needs_the_physical_quantities():
