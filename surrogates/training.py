@@ -130,24 +130,21 @@ class _Group:
 
 @contextmanager
 def one_thread():
-    """Training's arithmetic on one thread, subnormal numbers flushed to zero (restored
-    after): the model is then the same bit for bit whatever the machine's core count
-    or ``torch.set_num_threads``, and a process at work on another core costs it
-    nothing (OpenMP threads of a few-microsecond step wait on a busy core: 5.9 ms per
-    Adam step instead of 1.4 ms, issue 39). Flushing: float32 gradients of saturated
-    units underflow to subnormals, whose arithmetic is slow on x86 (the L-BFGS step
-    took 4.9 ms instead of 2.8)."""
+    """Training's arithmetic on one thread (PyTorch's and NumPy's BLAS; the caller's
+    settings restored after): the model is then the same bit for bit whatever the
+    machine's core count or ``torch.set_num_threads``, and a process at work on another
+    core costs it nothing (OpenMP threads of a step of a few milliseconds wait on a
+    busy core: 5.9 ms per Adam step instead of 1.4 ms in issue 39's measurement; two
+    threads were no faster on an idle machine, docs/performance.md)."""
     import torch
     from threadpoolctl import threadpool_limits
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
-    torch.set_flush_denormal(True)
     try:
-        with threadpool_limits(1):  # NumPy's BLAS too: the baselines and the calibration
+        with threadpool_limits(1):  # NumPy's BLAS too: the baselines
             yield
     finally:
-        torch.set_flush_denormal(False)
         torch.set_num_threads(threads)
 
 
