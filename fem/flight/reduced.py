@@ -98,7 +98,7 @@ class ReducedFlight:
         mesh = vehicle.mesh
         per_sample = 8 * mesh.ndof**2 * 40  # about 40 parts before grouping
         size = max(1, int(block_bytes // per_sample))
-        R, B, Bt, d, bases = [], [], [], [], []
+        R, couplings, d, bases = [], [], [], []
         frozen = frozen_liquid(vehicle) if vehicle.tanks else None  # the nominal liquid
         for start in range(0, fleet.n, size):
             block = fleet.take(slice(start, start + size))
@@ -106,12 +106,12 @@ class ReducedFlight:
             parts, E = self._grouped(fields, elements=True)
             Phi, Psi = _bases(mesh, fields, k, frozen)
             bases.append(Phi)
-            for out, a in zip((R, B, Bt, d), _project_elements(mesh, E, Phi, Psi),
-                              strict=True):
-                out.append(a)
+            R_b, B_b, Bt_b, d_b = _project_elements(mesh, E, Phi, Psi)
+            R.append(R_b)
+            couplings.append(torch.cat([B_b, Bt_b], dim=-1))
+            d.append(d_b)
         self.parts = parts
-        self.R, self.d = torch.cat(R), torch.cat(d)
-        self.couplings = torch.cat([torch.cat(B), torch.cat(Bt)], dim=-1)
+        self.R, self.couplings, self.d = (torch.cat(a) for a in (R, couplings, d))
         self.Phi = torch.cat(bases)
         self._index()
         return self
