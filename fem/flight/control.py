@@ -349,8 +349,10 @@ class Loop:
         return self._readers[key]
 
     def _readers_at(self, stations: np.ndarray, order: int) -> np.ndarray:
-        """Reader vectors at each state's station: `batch x ndof`."""
-        return np.stack([self._reader(x, order) for x in stations])
+        """Reader vectors at each state's station: `batch x ndof` (each station's once:
+        a sample's states share theirs)."""
+        values, inverse = np.unique(np.asarray(stations, dtype=float), return_inverse=True)
+        return np.stack([self._reader(x, order) for x in values])[inverse.reshape(-1)]
 
     def parts(self, law: Law, m: Matrices, thrust: np.ndarray, x_cg: np.ndarray,
               basis: torch.Tensor | None = None) -> LoopParts:

@@ -325,6 +325,9 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     s_zeta = np.clip(-slosh.real / np.abs(slosh), 1e-4, 0.5)
     s_width = np.maximum(6 * s_zeta, SLOSH_BAND)  # log half-width of a slosh mode's band
     s_local = (s_freq[:, :, None] * np.exp(s_width[:, :, None] * LOCAL / 6)).reshape(batch, -1)
+    # a mode no state has (a plant without slosh modes, fewer bending modes than asked
+    # for) brings no points; one some states lack brings them its grid's last point again
+    local, s_local = (a[:, ~np.isnan(a).all(axis=0)] for a in (local, s_local))
     omega = np.sort(np.concatenate([np.broadcast_to(GRID, (batch, GRID.size)),
                                     np.nan_to_num(local, nan=GRID[-1]),
                                     np.nan_to_num(s_local, nan=GRID[-1])], axis=1), axis=1)
