@@ -84,7 +84,11 @@ class ReducedFlight:
         self.level = level  # no trim angle anywhere: K_I and K_A share c^2
 
     def _index(self) -> None:
-        self.index = {m: [i for i, p in enumerate(self.parts) if p.matrix == m] for m in "MCK"}
+        """Each matrix's parts: a slice (:meth:`_grouped` keeps them side by side)."""
+        self.index = {}
+        for m in "MCK":
+            mine = [i for i, p in enumerate(self.parts) if p.matrix == m]
+            self.index[m] = slice(mine[0], mine[-1] + 1) if mine else slice(0, 0)
 
     @classmethod
     def of_fleet(cls, vehicle: Vehicle, fleet: Fleet, k: int, terms=ALL_TERMS,
@@ -154,9 +158,13 @@ class ReducedFlight:
             names, total = groups.get((part.matrix, part.weight), ([], 0))
             groups[part.matrix, part.weight] = ([*names, part.name], total + X)
         g = max(total.shape[0] for _, total in groups.values())
-        return ([Part(matrix, " + ".join(names), weight)
-                 for (matrix, weight), (names, _) in groups.items()],
-                torch.stack([total.expand(g, *total.shape[1:]) for _, total in groups.values()]))
+        # those of one matrix side by side (M, C, K; each in the table's order): a sum
+        # reads its parts as a slice, not a copy
+        order = sorted(groups, key=lambda key: "MCK".index(key[0]))
+        return ([Part(matrix, " + ".join(groups[matrix, weight][0]), weight)
+                 for matrix, weight in order],
+                torch.stack([groups[key][1].expand(g, *groups[key][1].shape[1:])
+                             for key in order]))
 
     def _parts(self, fields: Fields) -> tuple[list[Part], list]:
         """One part per (term, pair) of the table (:meth:`Table.parts`), assembled by the
@@ -217,15 +225,15 @@ class ReducedFlight:
         """
         index = self.index[matrix]
         shape = parts.shape[2:]
-        if not index:
+        if index.stop == index.start:
             return torch.zeros(w.shape[0], *shape, dtype=parts.dtype)
         if sets is None:
             return _weighted_sum(w[:, index], parts[0, index]).reshape(w.shape[0], *shape)
         out = torch.empty(w.shape[0], *shape, dtype=parts.dtype)
-        for one in torch.unique(sets):
-            mine = sets == one
-            out[mine] = _weighted_sum(w[mine][:, index], parts[int(one), index]
-                                      ).reshape(-1, *shape)
+        ones, counts = torch.unique(sets, return_counts=True)
+        rows = torch.argsort(sets, stable=True)  # the states of each set, set by set
+        for one, mine in zip(ones.tolist(), torch.split(rows, counts.tolist()), strict=True):
+            out[mine] = _weighted_sum(w[mine, index], parts[one, index]).reshape(-1, *shape)
         return out
 
     def basis(self, sets: torch.Tensor | None) -> torch.Tensor:
