@@ -20,7 +20,7 @@ one query, timed in a fresh process that loads the trained default model.
 Training time: ``train_seconds`` (the ensemble), ``baseline_seconds`` (the GP and the
 quadratic surface) and ``train_wall_seconds`` (the whole ``train_campaign``, reading the
 campaign and saving the model included), with ``--threads`` PyTorch threads set by the
-caller (default every core; training itself runs on one, ``surrogates.training.
+caller (default every core; training itself runs on one, ``lvstab.threads.
 one_thread``). The default campaign is trained once more with a neighbour at work: a
 process multiplying 512 x 512 matrices in a loop on one BLAS thread, started before and
 stopped after (``neighbour`` in the JSON: the same three times and their ratio to the

@@ -15,13 +15,13 @@ set.
 """
 
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lvstab.errors import InputError
+from lvstab.threads import one_thread
 from surrogates.domain import Domain
 from surrogates.metrics import TrainingReport, metrics
 from surrogates.model import OnsetSurrogate
@@ -126,26 +126,6 @@ class _Group:
         """Every member back at its best state."""
         for net, state in zip(self.nets, self.state, strict=True):
             net.load_state_dict(state)
-
-
-@contextmanager
-def one_thread():
-    """Training's arithmetic on one thread (PyTorch's and NumPy's BLAS; the caller's
-    settings restored after): the model is then the same bit for bit whatever the
-    machine's core count or ``torch.set_num_threads``, and a process at work on another
-    core costs it nothing (OpenMP threads of a step of a few milliseconds wait on a
-    busy core: 5.9 ms per Adam step instead of 1.4 ms in issue 39's measurement; two
-    threads were no faster on an idle machine, docs/performance.md)."""
-    import torch
-    from threadpoolctl import threadpool_limits
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        with threadpool_limits(1):  # NumPy's BLAS too: the baselines
-            yield
-    finally:
-        torch.set_num_threads(threads)
 
 
 def fit_ensemble(z_train, y_train, c_train, z_val, y_val, c_val, settings: Settings
@@ -286,7 +266,7 @@ def train(results, space: "InputSpace", settings: Settings | None = None, *,
     ``target`` (default ``onset_mach``), ``censored``, ``status``, ``sample``); report
     held-out test metrics, the two baselines fitted to the same training runs, and the
     seconds each took. ``metadata`` is stored with the model (the campaign's hash,
-    ``M_req``, ...; the target's name too). On one thread (:func:`one_thread`)."""
+    ``M_req``, ...; the target's name too). On one thread (:func:`lvstab.threads.one_thread`)."""
     with one_thread():
         return _train(results, space, settings or Settings(), metadata, target)
 

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import torch
 
 from lvstab.errors import InputError, StorageError
 from lvstab.storage import atomic_directory, write_json
+from lvstab.threads import one_thread
 from uq.bayes import Posterior, reweight, sample_posterior, summary
 from uq.estimators import clopper_pearson
 from workflows.campaigns.config import (
@@ -79,13 +79,9 @@ def calibrate(config: CampaignConfig, vehicle_spec: dict, test: ModalTest, out: 
     space = config.space.subspace(names)
     seed = config.design.seed if seed is None else int(seed)
     started = time.perf_counter()
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # small batches: one thread is as fast, and shares the machine
-    try:
+    with one_thread():  # small batches: one thread is as fast, and shares the machine
         post = sample_posterior(like, space, seed=seed, target_ess=target_ess,
                                 max_steps=max_steps, progress=progress)
-    finally:
-        torch.set_num_threads(threads)
     seconds = time.perf_counter() - started
     keep = thinned(post, samples)
     steps, walkers = post.z.shape[:2]
