@@ -39,7 +39,8 @@ class Settings:
     validation loss has fallen for ``patience`` epochs; ``polish``: L-BFGS iterations at
     most (0: none), stopped after ``polish_patience`` without a member improving.
     Shorter schedules cost accuracy (docs/performance.md): 300 epochs train the default
-    campaign in 18.6 s instead of 25 s, but leave the wide campaign above the GP."""
+    campaign in 18.6 s instead of 27.0 s (one benchmark run each), but leave the wide
+    campaign above the GP."""
 
     members: int = 5
     hidden: int = 32

@@ -89,7 +89,6 @@ def tank_values(spec) -> dict[str, float]:
     return out
 
 
-
 def tank_paths(spec) -> list[str]:
     """The tank numbers a parameter may name (not a motor-drained tank's fill)."""
     return [f"tanks/{t.name}/{n}" for t in spec.tanks for n in NUMBERS
@@ -145,10 +144,8 @@ def tank_states(vehicle, state) -> TankStates:
                            "station", "liquid", "column")}
     for tank in vehicle.tanks:
         R, rho, zeta = (number(tank, k) for k in ("radius", "density", "damping"))
-        start = number(tank, "liquid")
-        liquid = np.maximum(start - tank.share * burned - number(tank, "flow") * time,
-                            EMPTY * start)
-        s = cylinder(R, liquid / (rho * np.pi * R**2), rho, a, tank.modes)
+        liquid, s = _model(tank, R, rho, number(tank, "liquid"), a, burned,
+                           number(tank, "flow") * time)
         out["fixed_mass"].append(s.fixed_mass)
         out["fixed_station"].append(tank.bottom - s.fixed_height)
         out["mass"].append(s.mass)
@@ -162,6 +159,15 @@ def tank_states(vehicle, state) -> TankStates:
     joined = {k: np.concatenate(v, axis=1) for k, v in out.items()
               if k in ("mass", "stiffness", "damping", "station")}
     return TankStates(**stack, **joined)
+
+
+def _model(tank: Tank, radius, density, start, acceleration, burned, flowed=0.0):
+    """A tank's liquid left (kg: the lift-off's ``start`` less the burn's share of
+    ``burned`` and the ``flowed`` of its own flow, never below :data:`EMPTY` of it) and
+    its equivalent mechanical model under ``acceleration`` (:func:`cylinder`)."""
+    liquid = np.maximum(start - tank.share * burned - flowed, EMPTY * start)
+    depth = liquid / (density * np.pi * radius**2)
+    return liquid, cylinder(radius, depth, density, acceleration, tank.modes)
 
 
 def column_moment(bottom: float, liquid, column):
@@ -203,9 +209,7 @@ def frozen_liquid(vehicle, burned: float = 0.0) -> torch.Tensor:
     for tank in vehicle.tanks:
         key = f"tanks/{tank.name}"
         R, rho = vehicle.tank_values[f"{key}/radius"], vehicle.tank_values[f"{key}/density"]
-        start = vehicle.tank_values[f"{key}/liquid"]
-        liquid = max(start - tank.share * burned, EMPTY * start)
-        s = cylinder(R, liquid / (rho * np.pi * R**2), rho, 0.0, tank.modes)
+        _, s = _model(tank, R, rho, vehicle.tank_values[f"{key}/liquid"], 0.0, burned)
         stations = tank.bottom - np.concatenate([[s.fixed_height], s.height])
         e = torch.as_tensor(vehicle.mesh.readers(stations), dtype=DTYPE)
         masses = torch.as_tensor(np.concatenate([[s.fixed_mass], s.mass]), dtype=DTYPE)
