@@ -7,6 +7,9 @@ from pathlib import Path
 from tests.test_layers import ROOT, modules
 
 COVERED_BY = {  # module path -> (test files, how they cover it)
+    "lvstab/threads.py": (("tests/surrogates/test_model.py",),
+                          "training under 1 and 2 threads: the same weights, the caller's "
+                          "thread count given back"),
     "fem/flight/databook/spec.py": (("tests/fem/test_databook.py", "tests/test_docs.py"),
                                     "conventions, units, every refusal; the page's block"),
     "fem/flight/databook/units.py": (("tests/fem/test_databook.py",),
