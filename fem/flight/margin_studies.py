@@ -239,7 +239,5 @@ def loop_response(vehicle: Vehicle, params: Parameters | None = None, *,
     w = GRID if omega is None else np.asarray(omega, dtype=float)
     m, parts, _ = solver.loop_parts(p, trajectories(vehicle, p), np.array([0]),
                                     np.array([mach]))
-    s = torch.complex(torch.zeros(1, w.size, dtype=torch.float64),
-                      torch.as_tensor(w, dtype=torch.float64)[None])
-    L = residues(m, parts)(s).numpy()[0]
+    L = residues(m, parts).on_axis(torch.as_tensor(w, dtype=torch.float64)[None]).numpy()[0]
     return {"mach": float(mach), "omega": w, "L": L}

@@ -69,11 +69,27 @@ class Residues:
         default all in order). The modal sum as ``s S_1 + S_2 + sum_i c_i / (s -
         lambda_i)`` (:meth:`_partial`): one reciprocal per point and pole, shared by
         both sensors, and a matrix product (:func:`_pole_sum`)."""
+        return self._loop(s, rows, lambda poles, c: _pole_sum(s, poles, c))
+
+    def on_axis(self, omega: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
+        """``L(i omega)`` at real frequencies ``omega`` (`batch x m`, rad/s): the frequency
+        response, with the modal sum's reciprocals from ``Re(s - lambda_i) = -Re
+        lambda_i`` (:func:`_pole_sum`'s ``sigma`` None)."""
+        s = torch.complex(torch.zeros_like(omega), omega)
+        return self._loop(s, rows, lambda poles, c: _pole_sum(s, poles, c, on_axis=True))
+
+    def _loop(self, s: torch.Tensor, rows: torch.Tensor | None, pole_sum) -> torch.Tensor:
         idx = slice(None) if rows is None else rows
         poles, (s1, s2, c) = self.poles[idx], (x[idx] for x in self._partial)
-        structure = s[..., None] * s1[:, None] + s2[:, None] + _pole_sum(s, poles, c)
+        structure = s[..., None] * s1[:, None] + s2[:, None] + pole_sum(poles, c)
         parts = self.parts if rows is None else self.parts.rows(rows)
         return -parts.chain(s) * parts.actuator(s) * (parts.weights(s) * structure).sum(-1)
+
+    def rows(self, rows: torch.Tensor) -> "Residues":
+        """The loop of the states ``rows`` (`k` indices, repeats allowed)."""
+        kinds = None if self.kinds is None else self.kinds[rows.numpy()]
+        return Residues(self.poles[rows], self.r0[rows], self.r2[rows],
+                        self.parts.rows(rows), kinds)
 
     @functools.cached_property
     def _partial(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -88,26 +104,37 @@ BLOCK_ELEMENTS = 2**19  # points x poles of a modal sum at once: temporaries of 
 SMALL = 2**12  # points x poles per state below which one complex product is quicker
 
 
-def _pole_sum(s: torch.Tensor, poles: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+def _pole_sum(s: torch.Tensor, poles: torch.Tensor, c: torch.Tensor,
+              on_axis: bool = False) -> torch.Tensor:
     """``sum_i c_i / (s - lambda_i)`` (`batch x m x 2`) at points ``s`` (`batch x m`),
-    poles `batch x 2n`, ``c`` `batch x 2n x 2`: the reciprocals as ``(x - i y) / (x^2 +
-    y^2)`` and the sum as real matrix products (a complex reciprocal and a complex
-    product of the frequency grid's shapes took 2.3 times as long), in blocks of
-    states; a few points per state (the bisections) in one complex product, which the
-    four real ones' per-matrix cost would exceed."""
+    poles `batch x 2n`, ``c`` `batch x 2n x 2` (``on_axis``: ``s`` on the imaginary
+    axis, its real parts not read). Many points per state (a frequency grid): in
+    blocks of states, the reciprocals as ``(x - i y) / (x^2 + y^2)`` laid out pole by
+    pole (`2n x m` per state: the rows ``x / d`` and ``y / d``), and the sum as one real
+    product by ``[[Re c, Im c], [Im c, -Re c]]`` (`4 x 2n`): a complex reciprocal and
+    a complex product of the grid's shapes took four times as long. A few points per
+    state (the bisections): one complex product, which the real one's per-matrix cost
+    would exceed."""
     if s.shape[1] * poles.shape[1] < SMALL:  # a few points per state (the bisections)
         return torch.reciprocal(s[..., None] - poles[:, None, :]) @ c
-    out = torch.empty(*s.shape, c.shape[-1], dtype=torch.complex128)
-    cr, ci = c.real.contiguous(), c.imag.contiguous()
-    step = max(1, BLOCK_ELEMENTS // (s.shape[1] * poles.shape[1]))
-    for a in range(0, s.shape[0], step):
+    batch, m, k = s.shape[0], s.shape[1], poles.shape[1]
+    cr, ci = c.real, c.imag
+    weights = torch.cat([torch.cat([cr, ci], dim=2), torch.cat([ci, -cr], dim=2)], dim=1)
+    weights = weights.transpose(1, 2).contiguous()  # batch x 4 x 2n
+    out = torch.empty(batch, m, c.shape[-1], dtype=torch.complex128)
+    step = max(1, BLOCK_ELEMENTS // (m * k))
+    for a in range(0, batch, step):
         b = slice(a, a + step)
-        x = s[b].real[..., None] - poles[b].real[:, None, :]  # block x m x 2n
-        y = s[b].imag[..., None] - poles[b].imag[:, None, :]
-        d = x * x
-        d += y * y
-        gr, gi = x.div_(d), y.div_(d).neg_()
-        out[b] = torch.complex(gr @ cr[b] - gi @ ci[b], gr @ ci[b] + gi @ cr[b])
+        g = torch.empty(s[b].shape[0], 2 * k, m, dtype=torch.float64)
+        x = -poles[b].real[:, :, None] if on_axis else \
+            s[b].real[:, None, :] - poles[b].real[:, :, None]  # block x 2n x (1 or m)
+        y = torch.sub(s[b].imag[:, None, :], poles[b].imag[:, :, None], out=g[:, k:])
+        d = y * y
+        d += x * x
+        torch.div(x, d, out=g[:, :k])
+        y.div_(d)
+        r = weights[b] @ g  # block x 4 x m: the sum's real parts, then its imaginary
+        out[b] = torch.complex(r[:, :2], r[:, 2:]).transpose(1, 2)
     return out
 
 
@@ -267,12 +294,13 @@ def _phase_margin(L: np.ndarray) -> np.ndarray:
     return _wrap(180.0 + np.degrees(np.angle(L)))
 
 
-def _bisect(f, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Where the real function ``f(rows, omega)`` changes sign in ``[lo, hi]``."""
-    flo = f(rows, lo)
+def _bisect(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Where the real function ``f(omega)`` (each entry its own) changes sign in ``[lo,
+    hi]``."""
+    flo = f(lo)
     for _ in range(BISECTIONS):
         mid = np.sqrt(lo * hi)
-        fm = f(rows, mid)
+        fm = f(mid)
         left = np.sign(fm) == np.sign(flo)
         lo, flo = np.where(left, mid, lo), np.where(left, fm, flo)
         hi = np.where(left, hi, mid)
@@ -332,34 +360,31 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
                                     np.nan_to_num(local, nan=GRID[-1]),
                                     np.nan_to_num(s_local, nan=GRID[-1])], axis=1), axis=1)
 
-    def L_at(rows: np.ndarray, w: np.ndarray) -> np.ndarray:
-        s = torch.complex(torch.zeros(len(rows), 1, dtype=torch.float64),
-                          torch.as_tensor(w, dtype=torch.float64)[:, None])
-        return r(s, torch.as_tensor(rows))[:, 0].numpy()
-
-    s = torch.complex(torch.zeros_like(torch.as_tensor(omega)), torch.as_tensor(omega))
-    L = r(s).numpy()
+    L = r.on_axis(torch.as_tensor(omega)).numpy()
     on_pole = ~np.isfinite(L)  # an undamped mode's own frequency (a data book's zeta = 0)
     if on_pole.any():  # 0/0 there: the frequency moved off the pole by 1e-9
         omega = np.where(on_pole, omega * (1 + 1e-9), omega)
-        s = torch.complex(torch.zeros_like(torch.as_tensor(omega)), torch.as_tensor(omega))
-        L = r(s).numpy()
+        L = r.on_axis(torch.as_tensor(omega)).numpy()
     gain = np.log(np.abs(L))
     # the rigid band: below half the first bending frequency (all of it without modes)
     split = np.where(np.isfinite(freq[:, 0]), 0.5 * freq[:, 0], np.inf)
 
-    # crossings: gain (|L| = 1) and phase (L real, negative)
-    def crossings(value: np.ndarray, keep: np.ndarray, f) -> tuple[np.ndarray, ...]:
+    # crossings: gain (|L| = 1) and phase (L real, negative), bisected on ``part(L)``
+    def crossings(value: np.ndarray, keep: np.ndarray, part) -> tuple[np.ndarray, ...]:
         change = (np.sign(value[:, 1:]) != np.sign(value[:, :-1])) & keep
         rows, cols = np.nonzero(change)
-        w = _bisect(f, rows, omega[rows, cols], omega[rows, cols + 1])
-        return rows, w, L_at(rows, w)
+        at = r.rows(torch.as_tensor(rows))  # the crossings' states, taken once
+
+        def L_at(w: np.ndarray) -> np.ndarray:
+            return at.on_axis(torch.as_tensor(w, dtype=torch.float64)[:, None])[:, 0].numpy()
+
+        w = _bisect(lambda w: part(L_at(w)), omega[rows, cols], omega[rows, cols + 1])
+        return rows, w, L_at(w)
 
     gain_rows, gain_w, gain_L = crossings(gain, np.ones((batch, omega.shape[1] - 1), bool),
-                                          lambda rows, w: np.log(np.abs(L_at(rows, w))))
+                                          lambda L: np.log(np.abs(L)))
     negative = (L.real[:, 1:] < 0) & (L.real[:, :-1] < 0)
-    phase_rows, phase_w, phase_L = crossings(L.imag, negative,
-                                             lambda rows, w: L_at(rows, w).imag)
+    phase_rows, phase_w, phase_L = crossings(L.imag, negative, lambda L: L.imag)
     dc = _dc_crossing(r)
     s_lo, s_hi = s_freq * np.exp(-s_width), s_freq * np.exp(s_width)  # batch x N_SLOSH
     with np.errstate(invalid="ignore"):  # neighbouring slosh modes split at their means

@@ -91,7 +91,7 @@ def build_book(campaign, out: Path) -> Path:
     plots.margins_plot(nominal, out / "margins.png", title="nominal data book")
     m, parts = book.loop_parts(book.points[:1])
     w = torch.as_tensor(GRID)[None]
-    L = residues(m, parts)(torch.complex(torch.zeros_like(w), w)).numpy()[0]
+    L = residues(m, parts).on_axis(w).numpy()[0]
     s["nichols_at"] = float(book.points[0])
     plots.nichols_bode({"omega": GRID, "L": L, book.axis: float(book.points[0])},
                        out / "nichols.png", title="nominal data book")
