@@ -206,8 +206,12 @@ def _predicted_match(last: np.ndarray, predicted: np.ndarray, raw: np.ndarray,
     parameter path, such as a chamber pressure profile's, makes the linear predictor
     overshoot).
     """
-    by_prediction, ambiguous_p = match_batch(predicted, raw, watched, scale=last)
-    by_last, ambiguous_l = match_batch(last, raw, watched)
+    n = len(last)  # both matches in one call (its rows are independent; both scale by last)
+    both, ambiguous = match_batch(np.concatenate([predicted, last]), np.concatenate([raw, raw]),
+                                  np.concatenate([watched, watched]),
+                                  scale=np.concatenate([last, last]))
+    by_prediction, by_last = both[:n], both[n:]
+    ambiguous_p, ambiguous_l = ambiguous[:n], ambiguous[n:]
 
     def cost(reference: np.ndarray, order: np.ndarray) -> np.ndarray:
         return np.abs(np.take_along_axis(raw, order, axis=1) - reference).sum(axis=1)
