@@ -405,14 +405,16 @@ def assemble(law: Law, m: Matrices, r: Readings) -> LoopParts:
     S_q = torch.cat([r.sensors[:, :1], zero], dim=1)
     S_v = torch.cat([zero, r.sensors[:, 1:2]], dim=1)
     phi = r.phi
-    rigid = {"J": bilinear(phi, m.M, phi), "d": bilinear(phi, m.C, phi),
-             "k": bilinear(phi, m.K, phi), "g": -(phi * r.G[:, :, 0]).sum(1)}
+    at_phi = applied(m, phi)  # M phi, C phi, K phi: for the rigid numbers and the gains
+    rigid = {"J": dot(phi, at_phi[0]), "d": dot(phi, at_phi[1]), "k": dot(phi, at_phi[2]),
+             "g": -(phi * r.G[:, :, 0]).sum(1)}
     if law.gains is None:
         J, k = rigid["J"], rigid["k"]
         rule = torch.maximum(t(law.omega_c_minimum), t(law.omega_c_factor)
                              * torch.sqrt(torch.clamp(-k / J, min=0.0)))
         omega_c = torch.where(torch.isfinite(t(law.omega_c)), t(law.omega_c), rule)
-        gains = scheduled_gains(m, phi, r.trans, r.G[:, :, 0], omega_c, t(law.zeta_c))
+        gains = scheduled_gains(m, phi, r.trans, r.G[:, :, 0], omega_c, t(law.zeta_c),
+                                at_phi)
     else:
         omega_c = torch.full_like(rigid["J"], torch.nan)
         gains = t(law.gains)
@@ -423,17 +425,22 @@ def assemble(law: Law, m: Matrices, r: Readings) -> LoopParts:
                      law.actuator_order, gyro, r.coordinates)
 
 
-def bilinear(u: torch.Tensor, X: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """``u^T X v`` of each batch member (`batch x n`, `batch x n x n`, `batch x n`):
+def applied(m: Matrices, v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """``M v``, ``C v`` and ``K v`` of each batch member (`batch x n` each)."""
+    return tuple((X @ v[..., None])[..., 0] for X in (m.M, m.C, m.K))
+
+
+def dot(u: torch.Tensor, Xv: torch.Tensor) -> torch.Tensor:
+    """``u^T (X v)`` of each batch member (`batch x n` both, ``Xv`` from :func:`applied`):
     `batch`. Products in a fixed order: a three-operand ``einsum`` lets opt_einsum pick
     its contraction order by iterating sets, so the round-off would follow the process's
     hash seed (a dask worker's result its own)."""
-    return ((X @ v[..., None])[..., 0] * u).sum(-1)
+    return (Xv * u).sum(-1)
 
 
 def scheduled_gains(m: Matrices, phi: torch.Tensor, trans: torch.Tensor | None,
-                    b: torch.Tensor, omega_c: torch.Tensor, zeta_c: torch.Tensor
-                    ) -> torch.Tensor:
+                    b: torch.Tensor, omega_c: torch.Tensor, zeta_c: torch.Tensor,
+                    at_phi: tuple[torch.Tensor, ...] | None = None) -> torch.Tensor:
     """``K_p, K_d`` (`batch x 2`) that put the rigid vehicle's closed-loop pitch pair at
     ``s_c = omega_c (-zeta_c + i sqrt(1 - zeta_c^2))`` (ideal actuator, no filter).
 
@@ -448,20 +455,24 @@ def scheduled_gains(m: Matrices, phi: torch.Tensor, trans: torch.Tensor | None,
     (2 zeta_c omega_c J - d) / g``; the paper's velocity terms couple them (``phi^T C_1
     t = -c m``), and the spec's rule would misplace the pair (by 60 % at lift-off).
     ``trans`` None (a body-frame plant, a data book's): ``K(s_c) = -Q / g``.
+    ``at_phi``: :func:`applied` of ``phi``, if at hand.
     """
     s = torch.complex(-zeta_c * omega_c, omega_c * torch.sqrt(torch.clamp(1 - zeta_c**2,
                                                                          min=0.0)))
     cplx = torch.complex128
 
-    def pencil(u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-        return (s * s * bilinear(u, m.M, v).to(cplx) + s * bilinear(u, m.C, v).to(cplx)
-                + bilinear(u, m.K, v).to(cplx))
+    def pencil(u: torch.Tensor, at_v: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        """``u^T P(s_c) v`` from ``at_v = applied(m, v)``."""
+        return (s * s * dot(u, at_v[0]).to(cplx) + s * dot(u, at_v[1]).to(cplx)
+                + dot(u, at_v[2]).to(cplx))
 
-    Q, g = pencil(phi, phi), -(phi * b).sum(1).to(cplx)
+    at_phi = applied(m, phi) if at_phi is None else at_phi
+    Q, g = pencil(phi, at_phi), -(phi * b).sum(1).to(cplx)
     if trans is None:
         R = -Q / g
     else:
-        a, e, c = pencil(trans, trans), pencil(trans, phi), pencil(phi, trans)
+        at_trans = applied(m, trans)
+        a, e, c = pencil(trans, at_trans), pencil(trans, at_phi), pencil(phi, at_trans)
         beta = (trans * b).sum(1).to(cplx)
         R = (c * e - a * Q) / (g * a + beta * c)
     K_d = R.imag / s.imag
