@@ -34,7 +34,7 @@ The rigid-body onset (the lowest grid Mach at which a rigid-body branch has
 ``sigma > 1e-3 omega_1``, far above round-off) is reported beside it.
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -126,6 +126,9 @@ class Onset:
     beyond_gradient: np.ndarray | None = None
     branch_beyond: np.ndarray | None = None
     branch_beyond_gradient: np.ndarray | None = None
+    # the flights the search integrated: ``(rows, Trajectories)`` pairs, ``rows`` the
+    # samples' positions (for a caller that reads more states of them: the margins)
+    trajectories: tuple = ()
 
     def as_dict(self, i: int = 0) -> dict:
         """Sample ``i`` as plain Python values (``gradient``: by parameter name, NaN
@@ -133,7 +136,7 @@ class Onset:
         def plain(value):
             return value.item() if isinstance(value, np.generic) else value
         out = {f.name: plain(np.asarray(getattr(self, f.name))[i]) for f in fields(self)
-               if f.name not in ("gradient", "gradient_names", "loop_branch")
+               if f.name not in ("gradient", "gradient_names", "loop_branch", "trajectories")
                and not f.name.startswith(("branch_", "beyond_"))}
         if self.beyond_mach is not None:
             out["beyond_mach"] = float(self.beyond_mach[i])
@@ -225,7 +228,7 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
                 out.message[i] = str(exc).splitlines()[0][:200]
     for rows, traj in groups:
         out.fill(rows, _onsets(solver, p.take(rows), traj, **kwargs))
-    return out.onset()
+    return replace(out.onset(), trajectories=tuple(groups))
 
 
 @dataclass

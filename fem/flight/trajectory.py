@@ -350,6 +350,11 @@ class Trajectories:
                                  f"before burnout (t = {self.burnout_time[i]:.3f} s); a "
                                  "smaller flow or more liquid")
 
+    def take(self, rows: np.ndarray) -> "TrajectoryRows":
+        """The samples ``rows`` (`k` positions) of these flights, read from this batch's
+        integration (the same numbers, none integrated again)."""
+        return TrajectoryRows(self, np.asarray(rows, dtype=int))
+
     def at_mach(self, mach: np.ndarray, rows: np.ndarray | None = None) -> State:
         """States at Mach numbers ``mach`` (`n_mach`, or `n_rows x n_mach`) of the samples
         ``rows`` (default: all).
@@ -372,3 +377,18 @@ class Trajectories:
                      mass=f["mass"], burned=m_b, chamber_pressure=f["p_c"], thrust=f["thrust"],
                      mass_flow=f["mdot"], nose_drag=f["f_s"], friction_per_length=f["p_x"],
                      theta_g=gamma, fleet=self.fleet.take(rows))
+
+
+class TrajectoryRows:
+    """Some samples of a batch's flights (:meth:`Trajectories.take`): their states,
+    burnouts and chamber pressures, read from the batch's own integration."""
+
+    def __init__(self, batch: Trajectories, rows: np.ndarray):
+        self.batch, self.rows, self.n = batch, rows, rows.size
+        self.vehicle, self.fleet = batch.vehicle, batch.fleet.take(rows)
+        self.chamber_pressure = batch.chamber_pressure[rows]
+        self.burnout_mach, self.burnout_time = batch.burnout_mach[rows], batch.burnout_time[rows]
+
+    def at_mach(self, mach: np.ndarray, rows: np.ndarray | None = None) -> State:
+        """:meth:`Trajectories.at_mach` of these samples ``rows`` (default: all)."""
+        return self.batch.at_mach(mach, self.rows if rows is None else self.rows[rows])

@@ -77,7 +77,8 @@ def evaluate_chunk(vehicle_spec: dict, settings: TaskSettings, mach: dict,
         columns["loop_branch"] = onset.loop_branch.astype(object)
         names = (*MARGIN_COLUMNS, *slosh_columns(slosh))
         if settings.margins:
-            worst = margin_minima(vehicle, params, onset.status == "ok", mach, settings, names)
+            worst = margin_minima(vehicle, params, onset.status == "ok", mach, settings, names,
+                                  onset.trajectories)
         else:  # not asked for (a study of the onset alone): not computed
             worst = dict.fromkeys(names, np.full(len(frame), np.nan))
         for name in names:
@@ -132,12 +133,14 @@ _ARTICLES: dict = {}  # the last test article a worker built, by its vehicle and
 
 
 def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: dict,
-                  settings: TaskSettings, names: tuple[str, ...] = MARGIN_COLUMNS
-                  ) -> dict[str, np.ndarray]:
+                  settings: TaskSettings, names: tuple[str, ...] = MARGIN_COLUMNS,
+                  flights: tuple = ()) -> dict[str, np.ndarray]:
     """Each sample's worst margins along its trajectory (``settings.margin_points``
     flight states, default 30): the columns ``names`` (:data:`MARGIN_COLUMNS` and the
     tanks' slosh ratios), NaN for a failed sample or a margin with no crossover
-    anywhere (a slosh mode the margins did not find: NaN too)."""
+    anywhere (a slosh mode the margins did not find: NaN too). ``flights``: the onset
+    search's trajectories (:attr:`fem.flight.onset.Onset.trajectories`), read where one
+    holds every sample with margins, integrated again otherwise."""
     from fem.flight.margin_studies import mach_grid
     from fem.flight.margins import trajectory_margins
     from fem.flight.solver import Solver
@@ -153,12 +156,23 @@ def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: di
     fleet, _ = build_fleet(vehicle, p.variants, n)
     p = p.with_fleet(fleet).take(rows)
     kernel = Solver(vehicle, settings.method, settings.modes, fleet=p.fleet, loop=True)
-    traj = trajectories(vehicle, p)  # one integration for the grid and the margins
+    traj = _flights_of(flights, rows)  # the search's, or one integration for them all
+    traj = trajectories(vehicle, p) if traj is None else traj
     grid = mach_grid(vehicle, p, mach["min"], mach["max"], settings.margin_points, traj)
     for name, values in trajectory_margins(kernel, p, grid, trajectory=traj).worst().items():
         if name in out:
             out[name][rows] = values
     return out
+
+
+def _flights_of(flights: tuple, rows: np.ndarray):
+    """The trajectories of the samples ``rows`` taken from the one of ``flights`` (pairs
+    of sorted sample positions and their trajectories) that holds them all, or None."""
+    for held, traj in flights:
+        at = np.minimum(np.searchsorted(held, rows), held.size - 1)
+        if held.size and np.array_equal(held[at], rows):
+            return traj.take(at)
+    return None
 
 
 def _variants(vehicle: Vehicle, settings: dict | None, samples: pd.DataFrame
