@@ -397,33 +397,44 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
         return inside.any(axis=1)
 
     nan = np.full(batch, np.nan)
-    low, high, pm, wc = nan.copy(), nan.copy(), nan.copy(), nan.copy()
     phase_rigid = (phase_w < split[phase_rows]) & ~in_slosh(phase_rows, phase_w)
     gain_rigid = (gain_w < split[gain_rows]) & ~in_slosh(gain_rows, gain_w)
-    for i in range(batch):
-        at = (phase_rows == i) & phase_rigid
-        critical = 1.0 / np.abs(phase_L[at])
-        if np.isfinite(dc[i]):
-            critical = np.append(critical, dc[i])
-        low[i], high[i] = gain_margins(critical)
-        at = (gain_rows == i) & gain_rigid
-        if np.any(at):
-            margins = np.abs(_phase_margin(gain_L[at]))
-            pm[i], wc[i] = margins.min(), gain_w[at][np.argmin(margins)]
+    # the gain margins: per state the critical factors nearest one from below and above
+    # (:func:`gain_margins`, every state at once), the phase crossovers' and L(0)'s
+    has_dc = np.isfinite(dc)
+    critical = np.concatenate([1.0 / np.abs(phase_L[phase_rigid]), dc[has_dc]])
+    owner = np.concatenate([phase_rows[phase_rigid], np.flatnonzero(has_dc)])
+    below, above = np.full(batch, -np.inf), np.full(batch, np.inf)
+    np.maximum.at(below, owner[critical < 1], critical[critical < 1])
+    np.minimum.at(above, owner[critical > 1], critical[critical > 1])
+    with np.errstate(divide="ignore", invalid="ignore"):  # the log of +-inf: no margin
+        low = np.where(np.isfinite(below), 20 * np.log10(below), np.nan)
+        high = np.where(np.isfinite(above), 20 * np.log10(above), np.nan)
+    # the phase margin: per state the smallest at its rigid-body gain crossovers (a NaN
+    # one, bisected onto an undamped pole, first: it is the minimum, as NaN is to min)
+    gain_pm = np.abs(_phase_margin(gain_L))
+    pm, wc = nan.copy(), nan.copy()
+    at = np.flatnonzero(gain_rigid)
+    order = at[np.lexsort((at, np.nan_to_num(gain_pm[at], nan=-np.inf), gain_rows[at]))]
+    first = order[np.r_[True, gain_rows[order][1:] != gain_rows[order][:-1]]] if at.size else at
+    pm[gain_rows[first]], wc[gain_rows[first]] = gain_pm[first], gain_w[first]
+    magnitude = np.abs(L)
+
     def band_margins(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
         """Each state's peak |L| (dB) in ``[lo, hi]`` (`batch`), the mode's kind and
         margin: gain stabilised (-peak) below 0 dB, else the phase margin at its
-        crossovers in the band."""
-        peak, kind, margin = np.full(batch, np.nan), np.full(batch, None, object), nan.copy()
+        crossovers in the band (the smallest; NaN where it has none)."""
         band = (omega >= lo[:, None]) & (omega <= hi[:, None])
-        for i in np.flatnonzero(band.any(axis=1)):
-            peak[i] = 20 * np.log10(np.abs(L[i, band[i]]).max())
-            if peak[i] < 0:
-                kind[i], margin[i] = "gain", -peak[i]
-            else:
-                at = (gain_rows == i) & (gain_w >= lo[i]) & (gain_w <= hi[i])
-                kind[i] = "phase"
-                margin[i] = np.abs(_phase_margin(gain_L[at])).min() if np.any(at) else np.nan
+        has = band.any(axis=1)
+        with np.errstate(divide="ignore"):
+            peak = np.where(has, 20 * np.log10(np.where(band, magnitude, 0.0).max(axis=1)),
+                            np.nan)
+        inside = (gain_w >= lo[gain_rows]) & (gain_w <= hi[gain_rows])
+        phase = np.full(batch, np.inf)
+        np.minimum.at(phase, gain_rows[inside], gain_pm[inside])
+        gain = has & (peak < 0)
+        kind = np.where(gain, "gain", np.where(has, "phase", None)).astype(object)
+        margin = np.where(gain, -peak, np.where(has & np.isfinite(phase), phase, np.nan))
         return peak, kind, margin
 
     peak = np.full((batch, n_bending), np.nan)
