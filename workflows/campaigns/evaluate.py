@@ -153,11 +153,14 @@ def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: di
     if rows.size == 0:
         return out
     p = params.resolved(vehicle.chamber_pressure)
-    fleet, _ = build_fleet(vehicle, p.variants, n)
-    p = p.with_fleet(fleet).take(rows)
+    traj = _flights_of(flights, rows)  # the search's flights and vehicles, or their own
+    if traj is None:
+        fleet, _ = build_fleet(vehicle, p.variants, n)
+        p = p.with_fleet(fleet).take(rows)
+        traj = trajectories(vehicle, p)
+    else:
+        p = p.take(rows).with_fleet(traj.fleet)
     kernel = Solver(vehicle, settings.method, settings.modes, fleet=p.fleet, loop=True)
-    traj = _flights_of(flights, rows)  # the search's, or one integration for them all
-    traj = trajectories(vehicle, p) if traj is None else traj
     grid = mach_grid(vehicle, p, mach["min"], mach["max"], settings.margin_points, traj)
     for name, values in trajectory_margins(kernel, p, grid, trajectory=traj).worst().items():
         if name in out:
