@@ -45,9 +45,10 @@ def match_batch(previous: np.ndarray, current: np.ndarray,
     for r in np.flatnonzero(clash):
         rows, cols = linear_sum_assignment(distance[r])
         order[r] = cols[np.argsort(rows)]
-    chosen = np.take_along_axis(distance, order[:, :, None], axis=2)[:, :, 0]
+    at = (np.arange(n)[:, None], np.arange(e)[None, :], order)  # each branch's chosen entry
+    chosen = distance[at]
     if e > 1:
-        np.put_along_axis(distance, order[:, :, None], np.inf, axis=2)
+        distance[at] = np.inf
         runner_up = distance.min(axis=2)
     else:
         runner_up = np.full((n, e), np.inf)
@@ -172,7 +173,7 @@ class Tracker:
         values, slope, last = self.values[index], self.slope[index], self.params[index]
         order, ambiguous = _predicted_match(values, values + slope * (params - last)[:, None],
                                             raw, self.watched[index])
-        current = np.take_along_axis(raw, order, axis=1)
+        current = _ordered(raw, order)
         if self.evaluate is not None:
             for i in np.flatnonzero(ambiguous):
                 current[i] = self._refined(int(index[i]), float(last[i]), values[i], slope[i],
@@ -214,11 +215,16 @@ def _predicted_match(last: np.ndarray, predicted: np.ndarray, raw: np.ndarray,
     ambiguous_p, ambiguous_l = ambiguous[:n], ambiguous[n:]
 
     def cost(reference: np.ndarray, order: np.ndarray) -> np.ndarray:
-        return np.abs(np.take_along_axis(raw, order, axis=1) - reference).sum(axis=1)
+        return np.abs(_ordered(raw, order) - reference).sum(axis=1)
 
     use_last = cost(last, by_last) < cost(predicted, by_prediction)
     order = np.where(use_last[:, None], by_last, by_prediction)
     return order, np.where(use_last, ambiguous_l, ambiguous_p)
+
+
+def _ordered(raw: np.ndarray, order: np.ndarray) -> np.ndarray:
+    """Each row of ``raw`` (`n x n_eig`) in its ``order`` (`n x n_eig` int)."""
+    return raw[np.arange(raw.shape[0])[:, None], order]
 
 
 def follow(start: np.ndarray, values: np.ndarray, watched: np.ndarray | None = None, *,
