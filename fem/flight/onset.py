@@ -126,9 +126,7 @@ class Onset:
     beyond_gradient: np.ndarray | None = None
     branch_beyond: np.ndarray | None = None
     branch_beyond_gradient: np.ndarray | None = None
-    # the flights the search integrated: ``(rows, Trajectories)`` pairs, ``rows`` the
-    # samples' positions (for a caller that reads more states of them: the margins)
-    trajectories: tuple = ()
+    flights: "Flights | None" = None  # what the search built (for the margins)
 
     def as_dict(self, i: int = 0) -> dict:
         """Sample ``i`` as plain Python values (``gradient``: by parameter name, NaN
@@ -136,7 +134,7 @@ class Onset:
         def plain(value):
             return value.item() if isinstance(value, np.generic) else value
         out = {f.name: plain(np.asarray(getattr(self, f.name))[i]) for f in fields(self)
-               if f.name not in ("gradient", "gradient_names", "loop_branch", "trajectories")
+               if f.name not in ("gradient", "gradient_names", "loop_branch", "flights")
                and not f.name.startswith(("branch_", "beyond_"))}
         if self.beyond_mach is not None:
             out["beyond_mach"] = float(self.beyond_mach[i])
@@ -157,6 +155,17 @@ class Onset:
         if self.gradient is None:
             return np.zeros(np.shape(self.mach), dtype=bool)
         return np.isfinite(self.gradient).all(axis=1)
+
+
+@dataclass(frozen=True)
+class Flights:
+    """What an onset search built for its samples, for a caller that computes more at
+    them (a campaign's margins): its kernel (:class:`fem.flight.solver.Solver`, of every
+    sample of the call) and the integrated trajectories, ``(rows, Trajectories)``
+    pairs with ``rows`` the samples' sorted positions."""
+
+    solver: Solver
+    groups: tuple
 
 
 def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
@@ -228,7 +237,7 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
                 out.message[i] = str(exc).splitlines()[0][:200]
     for rows, traj in groups:
         out.fill(rows, _onsets(solver, p.take(rows), traj, **kwargs))
-    return replace(out.onset(), trajectories=tuple(groups))
+    return replace(out.onset(), flights=Flights(solver, tuple(groups)))
 
 
 @dataclass

@@ -386,18 +386,23 @@ def test_the_loop_of_a_heavy_nozzle_is_python_controls_at_every_frequency(contro
     two forms of one rational function, equal to round-off times the eigenvectors'
     condition (1e-8 of each value allowed, 1.3e-10 found; the full route's 114 dof
     make the modal form's eigenvectors ill-conditioned enough for 2e-5 below 0.2
-    rad/s)."""
+    rad/s). The margins' own path on the axis (``on_axis``) is held to the same, and so
+    are a few points at a time (the bisections' complex product)."""
     v = with_values(controlled, {"control/engine/mass": 2000.0, "control/engine/arm": 1.2,
                                  "control/engine/inertia": 800.0})
-    s = np.concatenate([1j * np.geomspace(0.05, 600.0, 300),
-                        -0.5 + 1j * np.geomspace(0.1, 300.0, 100)])
+    w = np.geomspace(0.05, 600.0, 300)
+    s = np.concatenate([1j * w, -0.5 + 1j * np.geomspace(0.1, 300.0, 100)])
     for mach in (0.6, 1.5):
         _, _, _, m, parts, _ = _state(v, mach)
         r = residues(m, parts)
         assert float(r.r2.abs().max()) > 0  # the nozzle's terms are in the modal form
-        got = r(torch.as_tensor(s)[None])[0].numpy()
-        want = np.asarray(_python_control_loop(m, parts)(s)).reshape(-1)
-        np.testing.assert_allclose(got, want, rtol=1e-8)
+        loop = _python_control_loop(m, parts)
+        want = np.asarray(loop(s)).reshape(-1)
+        np.testing.assert_allclose(r(torch.as_tensor(s)[None])[0].numpy(), want, rtol=1e-8)
+        on_axis = r.on_axis(torch.as_tensor(w)[None])[0].numpy()
+        np.testing.assert_allclose(on_axis, want[: w.size], rtol=1e-8)
+        few = r.on_axis(torch.as_tensor(w[::100])[None])[0].numpy()  # below SMALL points
+        np.testing.assert_allclose(few, want[: w.size : 100], rtol=1e-8)
 
 
 def test_the_slope_nodes_are_where_the_slope_changes_sign(controlled):

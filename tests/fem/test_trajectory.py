@@ -54,6 +54,25 @@ def test_burnout_is_the_same_with_and_without_a_mach_limit(vehicle):
     np.testing.assert_allclose(limited.burnout_time, free.burnout_time, rtol=1e-8)
 
 
+def test_some_samples_taken_are_the_batchs_own_numbers(vehicle):
+    """``take`` reads the batch's integration: the samples' states, burnouts and chamber
+    pressures exactly the batch's at those rows (integrated again in another batch they
+    would differ at the tolerance), in the order asked, and their own rows within."""
+    x = SPACE.sample(4, method="lhs", seed=5)
+    batch = flights(vehicle, x)
+    some = batch.take(np.array([3, 1]))
+    mach = np.array([[0.3, 1.2, 2.0], [0.5, 0.9, 1.7]])
+    for name in ("time", "altitude", "burned", "thrust", "dynamic_pressure"):
+        np.testing.assert_array_equal(getattr(some.at_mach(mach), name),
+                                      getattr(batch.at_mach(mach, np.array([3, 1])), name))
+        np.testing.assert_array_equal(getattr(some.at_mach(mach[1:], np.array([1])), name),
+                                      getattr(batch.at_mach(mach[1:], np.array([1])), name))
+    np.testing.assert_array_equal(some.burnout_mach, batch.burnout_mach[[3, 1]])
+    np.testing.assert_array_equal(some.chamber_pressure, x[[3, 1], 2])
+    assert some.n == 2 and some.fleet.n == 2
+    assert not np.array_equal(batch.burnout_mach[[3, 1]], batch.burnout_mach[[1, 3]])
+
+
 def test_a_sample_that_does_not_burn_out_in_range_is_refused(vehicle):
     """A limit below burnout leaves late samples at the range's end; without a limit, a
     range too short for the burn still raises (the integration range is the only

@@ -168,6 +168,64 @@ def test_a_chunk_of_a_controlled_campaign_records_its_margins():
     assert p["events"]["any"]["failures"] >= p["events"]["bending_1"]["failures"]
 
 
+def test_a_bad_draw_in_a_controlled_chunk_fails_alone():
+    """A sample of a controlled campaign that the kernel refuses (a stiffness scale
+    below zero, which a normal distribution can draw) is stored failed with its reason
+    and no margins; its chunk's other samples get theirs (before, the margins resolved
+    the whole chunk's parameters and the chunk, and with it the campaign, stopped)."""
+    from fem.flight.spec import default_controlled_spec
+    from workflows.campaigns.evaluate import evaluate_chunk
+    from workflows.campaigns.task import TaskSettings
+
+    samples = pd.DataFrame({"sample": np.arange(3), "stiffness_scale": [1.0, -1.0, 1.05]})
+    frame = evaluate_chunk(default_controlled_spec().model_dump(mode="json"),
+                           TaskSettings(margin_points=6), {"min": 0.05, "max": 2.8}, samples)
+    assert frame["status"].tolist() == ["ok", "failed", "ok"]
+    assert "stiffness_scale" in frame["message"].iloc[1]
+    margins = frame["rigid_phase_margin_deg"].to_numpy()
+    assert np.isnan(margins[1]) and np.isfinite(margins[[0, 2]]).all()
+
+
+@pytest.mark.parametrize("structure", [False, True])
+def test_the_margins_from_the_searchs_flights_are_their_own(monkeypatch, structure):
+    """A chunk's margins read the onset search's kernel and trajectories
+    (``Onset.flights``): no trajectory integrated again, and the margins those that
+    samples get built afresh, a sample the search refused (a negative stiffness: NaN)
+    between the others; with each sample's own structure too (its own basis and
+    parts, which the search's kernel holds for every sample: round-off, 1e-9)."""
+    from fem.flight.onset import onset_mach
+    from fem.flight.parameters import Parameters
+    from fem.flight.spec import default_controlled_spec
+    from fem.flight.trajectory import Trajectories
+    from fem.flight.variants import Variants
+    from fem.flight.vehicle import Vehicle
+    from workflows.campaigns.evaluate import margin_minima
+    from workflows.campaigns.task import TaskSettings
+
+    vehicle = Vehicle(default_controlled_spec())
+    draws = {"control/rate_gyro": np.array([12.0, 14.0, 17.0])}
+    if structure:
+        draws["segments/nose cone */mass_per_length"] = np.array([1.2, 1.0, 0.9])
+    params = Parameters(stiffness_scale=[1.0, -1.0, 1.05],
+                        variants=Variants(draws, frozenset(draws) - {"control/rate_gyro"}))
+    onset = onset_mach(vehicle, params, loop=True)
+    ok = onset.status == "ok"
+    assert ok.tolist() == [True, False, True]
+    settings, mach = TaskSettings(margin_points=6), {"min": 0.05, "max": 2.8}
+    integrations = []
+    solve = Trajectories._solve
+    monkeypatch.setattr(Trajectories, "_solve",
+                        lambda self, *a: integrations.append(1) or solve(self, *a))
+    shared = margin_minima(vehicle, params, ok, mach, settings, flights=onset.flights)
+    assert integrations == []
+    own = margin_minima(vehicle, params, ok, mach, settings)
+    assert integrations == [1]
+    for name, values in own.items():
+        assert np.isnan(values[1]) and np.isnan(shared[name][1])
+        np.testing.assert_allclose(shared[name], values, rtol=1e-9, err_msg=name)
+    assert np.isfinite(own["rigid_phase_margin_deg"][[0, 2]]).all()
+
+
 CONTROLLED_CAMPAIGN = """\
 vehicle: default-controlled
 parameters:

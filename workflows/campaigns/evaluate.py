@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pandas as pd
 
-from fem.flight.onset import onset_mach
+from fem.flight.onset import Flights, onset_mach
 from fem.flight.parameters import NAMES, Parameters, nominal_values
 from fem.flight.variants import Variants
 from fem.flight.vehicle import Vehicle, VehicleSpec
@@ -78,7 +78,7 @@ def evaluate_chunk(vehicle_spec: dict, settings: TaskSettings, mach: dict,
         names = (*MARGIN_COLUMNS, *slosh_columns(slosh))
         if settings.margins:
             worst = margin_minima(vehicle, params, onset.status == "ok", mach, settings, names,
-                                  onset.trajectories)
+                                  onset.flights)
         else:  # not asked for (a study of the onset alone): not computed
             worst = dict.fromkeys(names, np.full(len(frame), np.nan))
         for name in names:
@@ -134,13 +134,15 @@ _ARTICLES: dict = {}  # the last test article a worker built, by its vehicle and
 
 def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: dict,
                   settings: TaskSettings, names: tuple[str, ...] = MARGIN_COLUMNS,
-                  flights: tuple = ()) -> dict[str, np.ndarray]:
+                  flights: Flights | None = None) -> dict[str, np.ndarray]:
     """Each sample's worst margins along its trajectory (``settings.margin_points``
     flight states, default 30): the columns ``names`` (:data:`MARGIN_COLUMNS` and the
     tanks' slosh ratios), NaN for a failed sample or a margin with no crossover
-    anywhere (a slosh mode the margins did not find: NaN too). ``flights``: the onset
-    search's trajectories (:attr:`fem.flight.onset.Onset.trajectories`), read where one
-    holds every sample with margins, integrated again otherwise."""
+    anywhere (a slosh mode the margins did not find: NaN too). ``flights``: what the
+    onset search of these samples built (:attr:`fem.flight.onset.Onset.flights`): its
+    closed-loop kernel, where it is of ``settings``' route and modes, and its
+    trajectories, read where one holds every sample with margins (otherwise built
+    and integrated again)."""
     from fem.flight.margin_studies import mach_grid
     from fem.flight.margins import trajectory_margins
     from fem.flight.solver import Solver
@@ -152,15 +154,17 @@ def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: di
     rows = np.flatnonzero(ok)
     if rows.size == 0:
         return out
-    p = params.resolved(vehicle.chamber_pressure)
-    traj = _flights_of(flights, rows)  # the search's flights and vehicles, or their own
-    if traj is None:
-        fleet, _ = build_fleet(vehicle, p.variants, n)
-        p = p.with_fleet(fleet).take(rows)
+    traj = None if flights is None else _flights_of(flights.groups, rows)
+    if traj is None:  # their own vehicles and flights
+        fleet, _ = build_fleet(vehicle, params.variants, n)
+        p = params.with_fleet(fleet).take(rows).resolved(vehicle.chamber_pressure)
         traj = trajectories(vehicle, p)
-    else:
-        p = p.take(rows).with_fleet(traj.fleet)
-    kernel = Solver(vehicle, settings.method, settings.modes, fleet=p.fleet, loop=True)
+    else:  # the search's
+        p = params.take(rows).resolved(vehicle.chamber_pressure).with_fleet(traj.fleet)
+    kernel = None if flights is None else flights.solver
+    if kernel is None or kernel.loop is None or (kernel.method, kernel.k) != (
+            settings.method, settings.modes):  # (the search's serves any of its samples)
+        kernel = Solver(vehicle, settings.method, settings.modes, fleet=p.fleet, loop=True)
     grid = mach_grid(vehicle, p, mach["min"], mach["max"], settings.margin_points, traj)
     for name, values in trajectory_margins(kernel, p, grid, trajectory=traj).worst().items():
         if name in out:
