@@ -274,14 +274,23 @@ class StateMargins:
     slosh_frequency: np.ndarray | None = None
 
 
-def gain_margins(critical: np.ndarray) -> tuple[float, float]:
+def gain_margins(critical: np.ndarray, owner: np.ndarray | None = None,
+                 batch: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """The lower and upper gain margins (dB; NaN where there is none) of a stable loop
     whose gain factors ``critical`` (`1 / |L|` at the phase crossovers) put a pole on
-    the axis: the nearest below one and the nearest above."""
+    the axis: the nearest below one and the nearest above. ``owner``: each factor's
+    state (`k` ints) among ``batch`` states, whose margins are returned (`batch`
+    each); without it, the factors are one state's and the margins numbers."""
     critical = np.asarray(critical, dtype=float)
-    below, above = critical[critical < 1], critical[critical > 1]
-    return (20 * np.log10(below.max()) if below.size else np.nan,
-            20 * np.log10(above.min()) if above.size else np.nan)
+    single = owner is None
+    owner = np.zeros(critical.size, dtype=int) if single else np.asarray(owner)
+    below, above = np.full(batch, -np.inf), np.full(batch, np.inf)
+    np.maximum.at(below, owner[critical < 1], critical[critical < 1])
+    np.minimum.at(above, owner[critical > 1], critical[critical > 1])
+    with np.errstate(divide="ignore", invalid="ignore"):  # the log of +-inf: no margin
+        low = np.where(np.isfinite(below), 20 * np.log10(below), np.nan)
+        high = np.where(np.isfinite(above), 20 * np.log10(above), np.nan)
+    return (float(low[0]), float(high[0])) if single else (low, high)
 
 
 def _wrap(phase_deg: np.ndarray) -> np.ndarray:
@@ -402,14 +411,9 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     # the gain margins: per state the critical factors nearest one from below and above
     # (:func:`gain_margins`, every state at once), the phase crossovers' and L(0)'s
     has_dc = np.isfinite(dc)
-    critical = np.concatenate([1.0 / np.abs(phase_L[phase_rigid]), dc[has_dc]])
-    owner = np.concatenate([phase_rows[phase_rigid], np.flatnonzero(has_dc)])
-    below, above = np.full(batch, -np.inf), np.full(batch, np.inf)
-    np.maximum.at(below, owner[critical < 1], critical[critical < 1])
-    np.minimum.at(above, owner[critical > 1], critical[critical > 1])
-    with np.errstate(divide="ignore", invalid="ignore"):  # the log of +-inf: no margin
-        low = np.where(np.isfinite(below), 20 * np.log10(below), np.nan)
-        high = np.where(np.isfinite(above), 20 * np.log10(above), np.nan)
+    low, high = gain_margins(np.concatenate([1.0 / np.abs(phase_L[phase_rigid]), dc[has_dc]]),
+                             np.concatenate([phase_rows[phase_rigid], np.flatnonzero(has_dc)]),
+                             batch)
     # the phase margin: per state the smallest at its rigid-body gain crossovers (a NaN
     # one, bisected onto an undamped pole, first: it is the minimum, as NaN is to min)
     gain_pm = np.abs(_phase_margin(gain_L))

@@ -173,7 +173,7 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
                method: str = "reduced", k: int = MODES,
                profile: PressureProfile = constant_pressure, terms=ALL_TERMS,
                chunk: int = 2048, gradient: bool = False, loop: bool | None = None,
-               branches: int = 0, beyond: bool = False) -> Onset:
+               branches: int = 0, beyond: bool = False, keep_flights: bool = False) -> Onset:
     """Elastic and rigid-body onset Mach of every sample of ``params``; of a vehicle
     with a ``control`` block the closed loop's onset (``loop=False``: the open loop's).
 
@@ -204,6 +204,9 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
         branch once, where it first goes unstable (a coalescence flutter to the lower
         of the coalesced modes, as the onset reports it).
     beyond : also ``beyond_mach`` of the censored samples (:func:`beyond_end`).
+    keep_flights : also ``flights`` (:class:`Flights`: the kernel and the trajectories,
+        for a caller that computes more at these samples; off by default, as they
+        hold the kernel's parts).
     """
     if not (0 <= mach_min < mach_max):
         raise InputError(f"mach: expected 0 <= min < max, got {mach_min}:{mach_max}")
@@ -237,7 +240,8 @@ def onset_mach(vehicle: Vehicle, params: Parameters, *, mach_min: float = 0.05,
                 out.message[i] = str(exc).splitlines()[0][:200]
     for rows, traj in groups:
         out.fill(rows, _onsets(solver, p.take(rows), traj, **kwargs))
-    return replace(out.onset(), flights=Flights(solver, tuple(groups)))
+    onset = out.onset()
+    return replace(onset, flights=Flights(solver, tuple(groups))) if keep_flights else onset
 
 
 @dataclass

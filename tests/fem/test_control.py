@@ -266,6 +266,11 @@ def test_the_gain_margins_are_the_nearest_critical_factors():
     assert low == pytest.approx(20 * np.log10(0.5)) and high == pytest.approx(20 * np.log10(2))
     assert np.isnan(gain_margins(np.array([4.0]))[0])
     assert np.isnan(gain_margins(np.array([0.2]))[1])
+    # per state (the margins' batch): each its own nearest factors, NaN where none
+    low, high = gain_margins(np.array([0.3, 3.0, 0.5, 2.0, 40.0, 4.0, 0.7]),
+                             np.array([0, 0, 0, 0, 0, 2, 3]), 4)
+    np.testing.assert_allclose(low, 20 * np.log10([0.5, np.nan, np.nan, 0.7]))
+    np.testing.assert_allclose(high, 20 * np.log10([2.0, np.nan, 4.0, np.nan]))
 
 
 def test_samples_with_their_own_structure_carry_the_loop_in_their_own_basis(controlled):

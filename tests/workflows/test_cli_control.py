@@ -208,7 +208,8 @@ def test_the_margins_from_the_searchs_flights_are_their_own(monkeypatch, structu
         draws["segments/nose cone */mass_per_length"] = np.array([1.2, 1.0, 0.9])
     params = Parameters(stiffness_scale=[1.0, -1.0, 1.05],
                         variants=Variants(draws, frozenset(draws) - {"control/rate_gyro"}))
-    onset = onset_mach(vehicle, params, loop=True)
+    onset = onset_mach(vehicle, params, loop=True, keep_flights=True)
+    assert onset_mach(vehicle, params, loop=True).flights is None  # kept only when asked
     ok = onset.status == "ok"
     assert ok.tolist() == [True, False, True]
     settings, mach = TaskSettings(margin_points=6), {"min": 0.05, "max": 2.8}

@@ -54,7 +54,8 @@ def evaluate_chunk(vehicle_spec: dict, settings: TaskSettings, mach: dict,
     gradients, branches, beyond = settings.gradients, settings.branches, settings.beyond
     onset = onset_mach(vehicle, params, mach_min=mach["min"], mach_max=mach["max"],
                        method=settings.method, k=settings.modes, gradient=gradients,
-                       branches=branches, beyond=beyond)
+                       branches=branches, beyond=beyond,
+                       keep_flights=vehicle.spec.control is not None and settings.margins)
     frame = pd.DataFrame({
         "sample": samples["sample"].to_numpy(), "onset_mach": onset.mach,
         "onset_type": onset.type, "censored": onset.censored,
