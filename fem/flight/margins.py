@@ -27,7 +27,7 @@ imaginary axis (the nominal closed loop being stable, ``closed_loop_stable``):
 * the delay margin: the smallest pure delay that brings a gain crossover to -180 deg
   (``(180 + arg L) / omega`` there, the lag taken positive).
 
-Crossovers are bracketed on the grid and bisected on ``L`` itself.
+Crossovers are bracketed on the grid and located on ``L`` itself (:func:`_crossing`).
 """
 
 import functools
@@ -48,7 +48,8 @@ N_SLOSH = 4  # slosh modes whose margins are reported (at most)
 SLOSH_BAND = 0.2  # a slosh mode's band: at least its frequency x exp(+-0.2), +-20 %
 GRID = np.geomspace(0.05, 600.0, 700)  # rad/s, the base frequency grid
 LOCAL = np.linspace(-6.0, 6.0, 49)  # each bending mode: omega_i exp(zeta_i LOCAL)
-BISECTIONS = 40
+BISECTIONS = 40  # steps of a crossing's search at most
+CROSSING_TOL = 1e-14  # a crossing's bracket in log omega when found
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ class Residues:
     def on_axis(self, omega: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
         """``L(i omega)`` at real frequencies ``omega`` (`batch x m`, rad/s): the frequency
         response, with the modal sum's reciprocals from ``Re(s - lambda_i) = -Re
-        lambda_i`` (:func:`_pole_sum`'s ``sigma`` None)."""
+        lambda_i`` (:func:`_pole_sum` ``on_axis``)."""
         s = torch.complex(torch.zeros_like(omega), omega)
         return self._loop(s, rows, lambda poles, c: _pole_sum(s, poles, c, on_axis=True))
 
@@ -119,8 +120,8 @@ def _pole_sum(s: torch.Tensor, poles: torch.Tensor, c: torch.Tensor,
         return torch.reciprocal(s[..., None] - poles[:, None, :]) @ c
     batch, m, k = s.shape[0], s.shape[1], poles.shape[1]
     cr, ci = c.real, c.imag
-    weights = torch.cat([torch.cat([cr, ci], dim=2), torch.cat([ci, -cr], dim=2)], dim=1)
-    weights = weights.transpose(1, 2).contiguous()  # batch x 4 x 2n
+    c_real = torch.cat([torch.cat([cr, ci], dim=2), torch.cat([ci, -cr], dim=2)], dim=1)
+    c_real = c_real.transpose(1, 2).contiguous()  # batch x 4 x 2n: c as a real product
     out = torch.empty(batch, m, c.shape[-1], dtype=torch.complex128)
     step = max(1, BLOCK_ELEMENTS // (m * k))
     for a in range(0, batch, step):
@@ -133,7 +134,7 @@ def _pole_sum(s: torch.Tensor, poles: torch.Tensor, c: torch.Tensor,
         d += x * x
         torch.div(x, d, out=g[:, :k])
         y.div_(d)
-        r = weights[b] @ g  # block x 4 x m: the sum's real parts, then its imaginary
+        r = c_real[b] @ g  # block x 4 x m: the sum's real parts, then its imaginary
         out[b] = torch.complex(r[:, :2], r[:, 2:]).transpose(1, 2)
     return out
 
@@ -303,17 +304,35 @@ def _phase_margin(L: np.ndarray) -> np.ndarray:
     return _wrap(180.0 + np.degrees(np.angle(L)))
 
 
-def _bisect(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def _crossing(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Where the real function ``f(omega)`` (each entry its own) changes sign in ``[lo,
-    hi]``."""
-    flo = f(lo)
+    hi]``: regula falsi in ``log omega`` with the Illinois rule (an end kept twice in a
+    row has its value halved, so that both ends close in), a bisection step where a
+    value is not finite, each point at least half the tolerance inside the bracket,
+    until each bracket is :data:`CROSSING_TOL` wide in ``log omega`` (what forty
+    bisections of the grid's steps reach, in 8-11 steps here) or after
+    :data:`BISECTIONS` steps."""
+    a, b = np.log(lo), np.log(hi)
+    fa, fb = f(lo), f(hi)
+    kept = np.zeros(a.shape, dtype=int)  # the end kept by the last step: -1 a, +1 b
     for _ in range(BISECTIONS):
-        mid = np.sqrt(lo * hi)
-        fm = f(mid)
-        left = np.sign(fm) == np.sign(flo)
-        lo, flo = np.where(left, mid, lo), np.where(left, fm, flo)
-        hi = np.where(left, hi, mid)
-    return np.sqrt(lo * hi)
+        active = b - a > CROSSING_TOL
+        if not active.any():
+            break
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            x = b - fb * (b - a) / (fb - fa)
+        x = np.where(np.isfinite(x) & active, x, 0.5 * (a + b))
+        # at least half the tolerance inside: a change found at one end (its value
+        # round-off zero, where the secant lands) closes the bracket from the other side
+        x = np.clip(x, a + 0.5 * CROSSING_TOL, b - 0.5 * CROSSING_TOL)
+        fx = f(np.exp(x))
+        right = np.sign(fx) == np.sign(fa)  # the change lies in [x, b]: a moves
+        keep_b, keep_a = active & right, active & ~right
+        fa = np.where(keep_b, fx, np.where(keep_a & (kept == -1), 0.5 * fa, fa))
+        fb = np.where(keep_a, fx, np.where(keep_b & (kept == 1), 0.5 * fb, fb))
+        a, b = np.where(keep_b, x, a), np.where(keep_a, x, b)
+        kept = np.where(keep_b, 1, np.where(keep_a, -1, kept))
+    return np.exp(0.5 * (a + b))
 
 
 def _dc_crossing(r: Residues) -> np.ndarray:
@@ -378,7 +397,7 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     # the rigid band: below half the first bending frequency (all of it without modes)
     split = np.where(np.isfinite(freq[:, 0]), 0.5 * freq[:, 0], np.inf)
 
-    # crossings: gain (|L| = 1) and phase (L real, negative), bisected on ``part(L)``
+    # crossings: gain (|L| = 1) and phase (L real, negative), located on ``part(L)``
     def crossings(value: np.ndarray, keep: np.ndarray, part) -> tuple[np.ndarray, ...]:
         change = (np.sign(value[:, 1:]) != np.sign(value[:, :-1])) & keep
         rows, cols = np.nonzero(change)
@@ -387,7 +406,7 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
         def L_at(w: np.ndarray) -> np.ndarray:
             return at.on_axis(torch.as_tensor(w, dtype=torch.float64)[:, None])[:, 0].numpy()
 
-        w = _bisect(lambda w: part(L_at(w)), omega[rows, cols], omega[rows, cols + 1])
+        w = _crossing(lambda w: part(L_at(w)), omega[rows, cols], omega[rows, cols + 1])
         return rows, w, L_at(w)
 
     gain_rows, gain_w, gain_L = crossings(gain, np.ones((batch, omega.shape[1] - 1), bool),
@@ -415,7 +434,7 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
                              np.concatenate([phase_rows[phase_rigid], np.flatnonzero(has_dc)]),
                              batch)
     # the phase margin: per state the smallest at its rigid-body gain crossovers (a NaN
-    # one, bisected onto an undamped pole, first: it is the minimum, as NaN is to min)
+    # one, located on an undamped pole, first: it is the minimum, as NaN is to min)
     gain_pm = np.abs(_phase_margin(gain_L))
     pm, wc = nan.copy(), nan.copy()
     at = np.flatnonzero(gain_rigid)
@@ -467,7 +486,7 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     lag = np.radians(_phase_margin(gain_L))
     lag = np.where(lag > 0, lag, lag + 2 * np.pi) / gain_w
     delay = np.full(batch, np.inf)
-    known = np.isfinite(lag)  # a crossover bisected onto an undamped mode's pole has none
+    known = np.isfinite(lag)  # a crossover located on an undamped pole has none
     np.minimum.at(delay, gain_rows[known], lag[known])
     return StateMargins(low, high, pm, wc, alpha, disk_db, np.degrees(2 * np.arctan(alpha / 2)),
                         peak, kind, margin, freq[:, :n_bending], unstable, delay,

@@ -258,6 +258,34 @@ def test_the_margins_agree_with_python_control(controlled):
     assert sm.delay_margin[0] == pytest.approx(lag.min(), rel=1e-6)
 
 
+def test_a_crossing_is_found_to_round_off_in_a_dozen_steps():
+    """The margins' crossings (:func:`_crossing`): a function convex in ``log omega``
+    (where plain regula falsi keeps one end: 42 evaluations and still 20 % off for the
+    wide brackets), in brackets a grid step wide and a factor e^1.4 wide, found to
+    1e-13 in 8 and 14 evaluations here (at most 16 allowed), where bisection takes 40;
+    a change at a bracket's end (its value zero there) is that end, and a start whose
+    value is not finite is taken as the change, as bisection takes it."""
+    from fem.flight.margins import _crossing
+
+    roots = np.array([0.07, 0.3, 2.0, 45.0, 333.0])
+    for width in (0.013, 1.0):  # the grid's step in log omega; a wide bracket
+        lo = roots * np.exp(-width * np.array([0.3, 0.5, 0.9, 0.1, 0.7]))
+        hi = roots * np.exp(0.4 * width)
+        calls = []
+
+        def f(w, calls=calls):
+            calls.append(1)
+            return (w / roots) ** 3 - 1  # convex in log omega
+
+        np.testing.assert_allclose(_crossing(f, lo, hi), roots, rtol=1e-13)
+        assert len(calls) <= 16, (width, len(calls))
+    lo, hi = roots * np.exp(-0.013), roots * np.exp(0.005)  # a grid step
+    end = _crossing(lambda w: np.log(w / hi), lo, hi)  # zero at hi
+    np.testing.assert_allclose(end, hi, rtol=1e-13)
+    start = _crossing(lambda w: np.where(w == lo, np.nan, w - roots), lo, hi)
+    np.testing.assert_allclose(start, lo, rtol=1e-13)
+
+
 def test_the_gain_margins_are_the_nearest_critical_factors():
     """A stable loop goes unstable at the first critical factor it meets: lowering the
     gain from one, the largest below one (0.5: -6.02 dB), raising it, the smallest
