@@ -633,7 +633,7 @@ MUTATIONS = [
     m("a bending band's phase margin from crossovers above the band too",
       "fem/flight/margins.py",
       "inside = (gain_w >= lo[gain_rows]) & (gain_w <= hi[gain_rows])",
-      "inside = gain_w >= lo[gain_rows]", "tests/fem/test_control.py", "-k", "python_control"),
+      "inside = gain_w >= lo[gain_rows]", "tests/fem/test_databook.py", "-k", "own_bands"),
     m("the rigid phase margin from the largest of a state's crossovers",
       "fem/flight/margins.py",
       "np.lexsort((at, np.nan_to_num(gain_pm[at], nan=-np.inf), gain_rows[at]))",

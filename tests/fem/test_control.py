@@ -208,8 +208,9 @@ def _python_control_loop(m, parts):
     return -(chain * plant)
 
 
-def test_the_margins_agree_with_python_control(controlled):
-    """One flight state (Mach 1.5) of the controlled vehicle with a low-pass and a notch
+@pytest.mark.parametrize("mach", [0.6, 1.5])  # at 0.6 two rigid-body gain crossovers
+def test_the_margins_agree_with_python_control(controlled, mach):
+    """A flight state of the controlled vehicle with a low-pass and a notch
     added: the rigid-body gain and phase margins and the first bending mode's phase
     margin against python-control's ``stability_margins`` on the loop built here from
     the numbers (ours bisected on ``L`` to 1e-12, its interpolated on 20001
@@ -224,7 +225,7 @@ def test_the_margins_agree_with_python_control(controlled):
     v = type(controlled)(controlled.spec.model_copy(update={"control": controlled.spec.control
                                                             .model_copy(update={"filters":
                                                                                 filters})}))
-    _, _, _, m, parts, _ = _state(v, 1.5)
+    _, _, _, m, parts, _ = _state(v, mach)
     sm = state_margins(m, parts)
     L = _python_control_loop(m, parts)
     # python-control's polynomial method overflows at this order: its frequency-data one

@@ -110,6 +110,34 @@ def test_margins_against_python_control(gyro):
     assert rigid_pm == pytest.approx(sm.rigid_phase_margin_deg[0], abs=1e-6)
 
 
+def test_each_bending_margin_is_its_own_bands():
+    """CR-826's Appendix A book: three undamped modes, all phase stabilised, with gain
+    crossovers above the first mode's band. Each mode's margin is the smallest phase
+    margin over the crossovers in its own band only (between the geometric means with
+    its neighbours, the first from half its frequency, the last to 1.5 times it),
+    checked here crossover by crossover against that rule (fem.flight.margins)."""
+    from fem.flight.databook.cr826 import example
+    from fem.flight.margins import _phase_margin
+
+    book = example("appendix")
+    m, parts = book.loop_parts(book.points)
+    sm = state_margins(m, parts)
+    rows, w, L = sm.crossovers
+    f = sm.bending_frequency
+    n = book.n_modes
+    checked = 0
+    for i in range(len(book.points)):
+        for j in range(n):
+            lo = 0.5 * f[i, 0] if j == 0 else np.sqrt(f[i, j - 1] * f[i, j])
+            hi = np.sqrt(f[i, j] * f[i, j + 1]) if j + 1 < n else 1.5 * f[i, j]
+            mine = [abs(float(_phase_margin(L[k]))) for k in range(rows.size)
+                    if rows[k] == i and lo <= w[k] <= hi]
+            assert sm.bending_kind[i, j] == "phase" and mine
+            assert sm.bending_margin[i, j] == pytest.approx(min(mine), rel=1e-12)
+            checked += int(any(rows[k] == i and w[k] > hi for k in range(rows.size)))
+    assert checked  # crossovers above some band: the band's limit is what is tested
+
+
 def test_units_us_and_si_give_one_loop():
     """The same book in US customary units (slug, ft, lbf; slopes in rad/ft) and in SI
     gives the same closed loop (1e-9 relative: the conversion's round-off)."""
@@ -240,3 +268,4 @@ def test_an_undamped_mode_on_the_frequency_grid():
         m, parts = book.loop_parts(book.points)
         sm = state_margins(m, parts)
         assert sm.bending_kind[0, 0] == "phase" and 60 < sm.bending_margin[0, 0] < 100, frequency
+        assert np.isfinite(sm.bending_peak_db[0, 0]), frequency  # read off the pole
