@@ -102,6 +102,9 @@ class Onset:
     censored sample still says which way the onset lies. With ``branches`` too, each
     censored branch's own: ``branch_beyond`` (`n_samples x B`) and
     ``branch_beyond_gradient`` (`n_samples x B x n_inputs`).
+
+    With ``onset_mach(..., keep_flights=True)`` also ``flights`` (:class:`Flights`): the
+    search's kernel and trajectories, for a caller that computes more at these samples.
     """
 
     mach: np.ndarray
