@@ -189,10 +189,11 @@ def test_a_bad_draw_in_a_controlled_chunk_fails_alone():
 @pytest.mark.parametrize("structure", [False, True])
 def test_the_margins_from_the_searchs_flights_are_their_own(monkeypatch, structure):
     """A chunk's margins read the onset search's kernel and trajectories
-    (``Onset.flights``): no trajectory integrated again, and the margins those that
-    samples get built afresh, a sample the search refused (a negative stiffness: NaN)
-    between the others; with each sample's own structure too (its own basis and
-    parts, which the search's kernel holds for every sample: round-off, 1e-9)."""
+    (``Onset.flights``): no trajectory integrated again, and the same margins as the
+    samples get from a kernel and flights built afresh, with a sample the search
+    refused (a negative stiffness: NaN) between the others; with each sample's own
+    structure too (its own basis and parts, which the search's kernel holds for every
+    sample: round-off, 1e-9)."""
     from fem.flight.onset import onset_mach
     from fem.flight.parameters import Parameters
     from fem.flight.spec import default_controlled_spec
