@@ -59,7 +59,7 @@ class ReducedFlight:
 
     ``R``: `n_sets x n_parts x k x k` projections ``Phi^T X Phi``; ``couplings``:
     `n_sets x n_parts x (ndof - k) x 2k`, ``[B, Bt]`` side by side, the couplings
-    ``B = Psi^T X Phi`` and ``Bt = Psi^T X^T Phi`` (:attr:`B`, :attr:`Bt`); ``d``:
+    ``B = Psi^T X Phi`` and ``Bt = Psi^T X^T Phi`` (each `... x k`); ``d``:
     `n_sets x n_parts x (ndof - k)` diagonals of ``Psi^T X Psi``. One set shared by
     every state, or with :meth:`of_fleet` one per sample (``ids``: the fleet's sample
     ids, in the order of the sets).
@@ -119,16 +119,6 @@ class ReducedFlight:
         self.Phi = torch.cat(bases)
         self._index()
         return self
-
-    @property
-    def B(self) -> torch.Tensor:
-        """``Psi^T X Phi`` of every part: `n_sets x n_parts x (ndof - k) x k`."""
-        return self.couplings[..., : self.R.shape[-1]]
-
-    @property
-    def Bt(self) -> torch.Tensor:
-        """``Psi^T X^T Phi`` of every part: `n_sets x n_parts x (ndof - k) x k`."""
-        return self.couplings[..., self.R.shape[-1] :]
 
     def sets(self, state: State) -> torch.Tensor | None:
         """Each state's set of parts (`n_states`, flattened as the weights), or ``None``
