@@ -393,7 +393,8 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
     if on_pole.any():  # 0/0 there: the frequency moved off the pole by 1e-9
         omega = np.where(on_pole, omega * (1 + 1e-9), omega)
         L = r.on_axis(torch.as_tensor(omega)).numpy()
-    gain = np.log(np.abs(L))
+    magnitude = np.abs(L)
+    gain = np.log(magnitude)
     # the rigid band: below half the first bending frequency (all of it without modes)
     split = np.where(np.isfinite(freq[:, 0]), 0.5 * freq[:, 0], np.inf)
 
@@ -435,13 +436,13 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
                              batch)
     # the phase margin: per state the smallest at its rigid-body gain crossovers (a NaN
     # one, located on an undamped pole, first: it is the minimum, as NaN is to min)
-    gain_pm = np.abs(_phase_margin(gain_L))
+    gain_phase = _phase_margin(gain_L)  # signed: the delay margin's lag below
+    gain_pm = np.abs(gain_phase)
     pm, wc = nan.copy(), nan.copy()
     at = np.flatnonzero(gain_rigid)
     order = at[np.lexsort((at, np.nan_to_num(gain_pm[at], nan=-np.inf), gain_rows[at]))]
     first = order[np.r_[True, gain_rows[order][1:] != gain_rows[order][:-1]]] if at.size else at
     pm[gain_rows[first]], wc[gain_rows[first]] = gain_pm[first], gain_w[first]
-    magnitude = np.abs(L)
 
     def band_margins(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
         """Each state's peak |L| (dB) in ``[lo, hi]`` (`batch`), the mode's kind and
@@ -483,7 +484,7 @@ def state_margins(m: Matrices, parts: LoopParts, n_bending: int = N_BENDING,
                        np.inf)
     unstable = (poles.real > 1e-6 * np.nan_to_num(freq[:, :1], nan=1.0)).sum(axis=1)
     # the delay margin: the smallest lag omega tau that brings a crossover to -180 deg
-    lag = np.radians(_phase_margin(gain_L))
+    lag = np.radians(gain_phase)
     lag = np.where(lag > 0, lag, lag + 2 * np.pi) / gain_w
     delay = np.full(batch, np.inf)
     known = np.isfinite(lag)  # a crossover located on an undamped pole has none
