@@ -39,8 +39,9 @@ sys.path.insert(0, str(Path(__file__).parents[1]))  # the loop oracle lives in t
 import numpy as np
 import torch
 
-from fem.assembly import DTYPE, Loads, Properties, assemble, element_system
+from fem.assembly import Loads, Properties, assemble, element_system
 from fem.eigen import ReducedBasis, eigenvalues, state_matrix
+from fem.matrices import DTYPE
 from fem.mesh import Mesh, Segment
 from fem.stability import rigid_mask
 from fem.terms import ALL_TERMS

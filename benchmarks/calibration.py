@@ -25,8 +25,8 @@ import torch
 
 
 def solutions_per_second(batch: int, repeats: int, threads: int, stations) -> float:
-    from fem.flight.modal_survey import Article
-    from fem.flight.vehicle import default_vehicle
+    from fem.flight.definition.vehicle import default_vehicle
+    from fem.flight.studies.modal_survey import Article
 
     torch.set_num_threads(threads)
     article = Article.of(default_vehicle())
@@ -41,8 +41,8 @@ def solutions_per_second(batch: int, repeats: int, threads: int, stations) -> fl
 
 
 def calibration() -> dict:
-    from fem.flight.variants import with_values
-    from fem.flight.vehicle import default_vehicle
+    from fem.flight.ascent.variants import with_values
+    from fem.flight.definition.vehicle import default_vehicle
     from lvstab.schema import validate
     from workflows.campaigns.config import CampaignConfig
     from workflows.campaigns.directory import resolve_vehicle

@@ -38,12 +38,12 @@ torch.set_num_threads(1)
 
 
 def one_sample(states: int, repeats: int) -> dict:
-    from fem.flight.margin_studies import mach_grid
-    from fem.flight.margins import trajectory_margins
-    from fem.flight.onset import onset_mach
-    from fem.flight.parameters import Parameters
-    from fem.flight.solver import Solver
-    from fem.flight.vehicle import load_vehicle
+    from fem.flight.ascent.parameters import Parameters
+    from fem.flight.definition.vehicle import load_vehicle
+    from fem.flight.loop.trajectory_margins import trajectory_margins
+    from fem.flight.search.onset import onset_mach
+    from fem.flight.search.solver import Solver
+    from fem.flight.studies.margin_studies import mach_grid
 
     v = load_vehicle("default-controlled")
     p = Parameters().resolved(v.chamber_pressure).take([0])

@@ -1,6 +1,6 @@
 """Onset kernel benchmark, one thread, one run.
 
-The batched kernel (`fem.flight.onset.onset_mach`: a march on a grid no coarser than 0.01
+The batched kernel (`fem.flight.search.onset.onset_mach`: a march on a grid no coarser than 0.01
 Mach in the stationary modal basis with the near-axis truncation correction, batched
 bisection) against a plain baseline with the same definition on a dense grid
 (`tests.oracle.loop_onset`: loop assembly, full model, SciPy eigenvalues at every
@@ -42,9 +42,9 @@ sys.path.insert(0, str(Path(__file__).parents[1]))  # the loop oracle lives in t
 import numpy as np
 import torch
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import onset_mach
 from tests.oracle import loop_onset
 
 torch.set_num_threads(1)
@@ -62,7 +62,7 @@ def perturbed(n: int, seed: int = 2026) -> Parameters:
 
 def with_own_structure(vehicle, params: Parameters, seed: int = 7) -> Parameters:
     """``params`` on vehicles of their own: two segment paths and a stiffness field."""
-    from fem.flight.variants import Variants
+    from fem.flight.ascent.variants import Variants
     from uq.fields import karhunen_loeve
 
     rng = np.random.default_rng(seed)

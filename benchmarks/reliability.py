@@ -51,8 +51,8 @@ def gradient_cost(rounds: int = 3) -> tuple[float, float, float]:
     """Best times of the onset kernel without and with gradients, and their ratio."""
     import torch
 
-    from fem.flight.onset import onset_mach
-    from fem.flight.vehicle import default_vehicle
+    from fem.flight.definition.vehicle import default_vehicle
+    from fem.flight.search.onset import onset_mach
 
     torch.set_num_threads(1)
     vehicle, params = default_vehicle(), perturbed(63)

@@ -49,7 +49,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from fem.flight.parameters import nominal_values
+from fem.flight.ascent.parameters import nominal_values
 from lvstab.schema import validate
 from surrogates.model import OnsetSurrogate
 from workflows.campaigns.config import DEFAULT, CampaignConfig

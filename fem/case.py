@@ -14,8 +14,10 @@ import numpy as np
 import torch
 from pydantic import Field, model_validator
 
-from fem.assembly import DTYPE, ElementSystem, Loads, Matrices, Properties, element_system
+from fem.assembly import Loads, Properties, element_system
 from fem.eigen import ReducedBasis, ReducedSolution, eigenvalues
+from fem.element_system import ElementSystem
+from fem.matrices import DTYPE, Matrices
 from fem.mesh import Mesh, Segment
 from fem.terms import ALL_TERMS
 from lvstab.errors import InputError

@@ -94,7 +94,7 @@ def critical_column(b: Bracket) -> int:
     """The column of the bracket's critical branch.
 
     The most unstable elastic branch at the right end (the most nearly unstable if
-    none is yet): the one :func:`locate` reports and :mod:`fem.flight.gradient`
+    none is yet): the one :func:`locate` reports and :mod:`fem.flight.search.gradient`
     differentiates.
     """
     unstable = b.elastic & (b.right_values.real > b.sigma_tol)

@@ -11,7 +11,9 @@ from typing import Protocol
 
 import torch
 
-from fem.assembly import BLOCK_STATES, DTYPE, ElementSystem, Matrices, Properties, assemble
+from fem.assembly import Properties, assemble
+from fem.element_system import ElementSystem
+from fem.matrices import BLOCK_STATES, DTYPE, Matrices
 from fem.mesh import Mesh
 from fem.modes import cholesky, stationary_modes
 from fem.terms import ALL_TERMS

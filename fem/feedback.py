@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import torch
 
-from fem.assembly import DTYPE, Matrices
+from fem.matrices import DTYPE, Matrices
 from fem.modes import cholesky
 
 

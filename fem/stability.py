@@ -9,7 +9,7 @@ reported as elastic instabilities.
 
 One engine serves the critical-parameter search of case files
 (:func:`fem.critical.critical_parameter`) and the onset kernel of the vehicle
-(:func:`fem.flight.onset.onset_mach`): branches are labelled at the start
+(:func:`fem.flight.search.onset.onset_mach`): branches are labelled at the start
 (:func:`label_branches`), followed point to point (:mod:`fem.tracking`), the first
 unstable point found (:func:`first_unstable`; an elastic branch already unstable at
 the start gives the start itself, flagged ``at_start``), and the bracket around it

@@ -10,7 +10,7 @@ def one_thread() -> Iterator[None]:
     after: the numbers are the same whatever the machine's core count or
     ``torch.set_num_threads``, and a process at work on another core costs nothing
     (OpenMP threads of a step of a few milliseconds wait on a busy core: 5.9 ms per
-    Adam step instead of 1.4 ms in issue 39's measurement; two threads were no faster
+    Adam step instead of 1.4 ms when measured; two threads were no faster
     on an idle machine for the surrogate's training or the calibration's small
     batches, docs/performance.md)."""
     import torch

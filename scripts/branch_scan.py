@@ -17,11 +17,11 @@ import json
 
 import numpy as np
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import NAMES, Parameters
-from fem.flight.spec import default_controlled_spec, default_vehicle_spec
-from fem.flight.variants import Variants
-from fem.flight.vehicle import Vehicle
+from fem.flight.ascent.parameters import NAMES, Parameters
+from fem.flight.ascent.variants import Variants
+from fem.flight.definition.spec import default_controlled_spec, default_vehicle_spec
+from fem.flight.definition.vehicle import Vehicle
+from fem.flight.search.onset import onset_mach
 from workflows.campaigns.config import default_campaign
 
 

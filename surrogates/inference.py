@@ -4,7 +4,7 @@ PyTorch (a query loads no more than NumPy and the weights).
 :func:`forward` is the network as written; :func:`fast_forward` the same network with
 each ``tanh`` as ``2 sigmoid(2 a) - 1`` and the affine parts folded into the weights
 (:func:`folded`), so that a hidden unit costs an ``exp``, an addition and a reciprocal
-instead of a ``tanh``, about half its time on x86 (issue 39): equal to round-off
+instead of a ``tanh``, about half its time on x86: equal to round-off
 (tests/surrogates/test_ensemble.py).
 """
 

@@ -138,13 +138,13 @@ def loop_onset(vehicle, params, mach: np.ndarray) -> dict:
     point gives that point (``at_start``), otherwise the first crossing, located by
     linear interpolation of ``sigma`` between the grid points around it.
 
-    ``params``: :class:`fem.flight.parameters.Parameters` of one sample; the vehicle's model
+    ``params``: :class:`fem.flight.ascent.parameters.Parameters` of one sample; the vehicle's model
     form decides the terms, their signs and the thrust split. Returns ``{"mach",
     "type", "censored", "at_start"}``.
     """
-    from fem.flight.aerodynamics import normal_force_slope
-    from fem.flight.coefficients import follower_split
-    from fem.flight.states import axial_force, trajectories
+    from fem.flight.ascent.coefficients import follower_split
+    from fem.flight.ascent.states import axial_force, trajectories
+    from fem.flight.definition.aerodynamics import normal_force_slope
     from fem.stability import OMEGA_TOL, SIGMA_TOL, label_branches
     from fem.terms import ALL_TERMS
 

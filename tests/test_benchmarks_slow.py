@@ -98,3 +98,22 @@ def test_control_targets():
     c = r["campaign"]
     assert c["samples"] == 512 and c["submitter_peak_gb"] < 2
     assert len(c["worker_peak_gb"]) == 2 and max(c["worker_peak_gb"]) < 2
+
+
+@pytest.mark.slow
+def test_design_targets():
+    """100 designs of 256 samples at 30 flight states within 5 minutes on 2 cores (the
+    freeze and every design); the same scores on one thread or two."""
+    r = bench("design.py")
+    assert r["designs"] == 100 and r["samples"] == 256 and r["states"] == 30
+    assert r["study_seconds"] <= r["target_seconds"]
+
+
+@pytest.mark.slow
+def test_transient_targets():
+    """The vehicle in time: one vehicle lift-off to burnout within 1 s on one core, 512
+    samples within 60 s on two, the time-domain margins within 15 s; the margins each
+    at least the frozen minimum they are reported beside (docs/simulate.md)."""
+    r = bench("transient.py")
+    assert r["met"], r["rows"]
+    assert r["margins"]["gain_high"] > 8.69 and r["margins"]["gain_low"] < -7.27

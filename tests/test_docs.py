@@ -68,7 +68,7 @@ def test_validation_page_is_the_computed_table():
     reference to half a unit of its 10th digit; a computed reference (the p-versus-h
     bound) to the spread the frequencies' round-off gives it; computed values to
     their eigenvalue round-off."""
-    from fem.flight.checks import run_all
+    from fem.flight.studies.checks import run_all
 
     rows = {}
     for line in (ROOT / "docs/validation.md").read_text().splitlines():
@@ -98,11 +98,46 @@ def test_readme_starts_with_the_two_commands():
     assert "make demo" in text and "make test" in text
 
 
-def test_readme_example_prints_what_it_says(tmp_path):
+def test_the_readme_is_read_in_five_minutes():
+    """At most 150 lines: what lvstab is, the two commands, the demo, what you can do,
+    where the docs are; the rest lives in docs/."""
+    assert len((ROOT / "README.md").read_text().splitlines()) <= 150
+
+
+BUILD_WORDS = re.compile(r"\b(this|previous|last|later|next|latest|earlier) stop\b|\bstop's\b"
+                         r"|\bsession\b|the issue's (own )?run|\bissues? ?[#-]?[0-9]+"
+                         r"|\bround (one|two|three|four)\b", re.I)
+
+
+def pages_for_users() -> list[Path]:
+    """The README, every page of docs/ and the report's templates."""
+    return [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")),
+            *sorted((ROOT / "workflows/reports/templates").glob("*.j2"))]
+
+
+def test_the_docs_describe_the_product_not_how_it_was_built():
+    """No words of how the work was organised (a stop, a session, an issue's number or
+    run) in the README, docs/ or the report; the history of figures is CHANGELOG.md's,
+    in release terms."""
+    found = [f"{p.relative_to(ROOT)}:{n}: {line.strip()[:80]}"
+             for p in pages_for_users() for n, line in enumerate(p.read_text().splitlines(), 1)
+             if BUILD_WORDS.search(line)]
+    assert not found, "\n".join(found)
+    assert BUILD_WORDS.search("as measured at this stop") and BUILD_WORDS.search("issue 39's")
+    assert not BUILD_WORDS.search("the search stops at the origin")  # the verb is fine
+
+
+def test_the_readme_links_only_pages_that_exist():
+    text = (ROOT / "README.md").read_text()
+    links = re.findall(r"\]\(([^)#]+)", text) + re.findall(r"\b(docs/[\w.-]+\.md)", text)
+    assert links and all((ROOT / link).is_file() for link in links), links
+
+
+def test_cli_page_example_prints_what_it_says(tmp_path):
     import subprocess
     import sys
 
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs/cli.md").read_text()
     case = re.search(r"<<'YAML'\n(.*?)YAML\n", text, flags=re.S).group(1)
     stated = re.search(r"# (critical load: .*)\n", text).group(1)
     (tmp_path / "table1.yaml").write_text(case)
@@ -113,13 +148,13 @@ def test_readme_example_prints_what_it_says(tmp_path):
     assert out.stdout.strip() == stated
 
 
-def test_readme_campaign_example_is_a_valid_campaign():
+def test_campaign_page_example_is_a_valid_campaign():
     """The vehicle-inputs example: its paths exist on the default vehicle, its field
     expands (the campaign it would run, bound before anything is written)."""
-    from fem.flight.spec import default_vehicle_spec
+    from fem.flight.definition.spec import default_vehicle_spec
     from workflows.campaigns.config import CampaignConfig
 
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs/campaign-format.md").read_text()
     block = re.search(r"<<'CAMPAIGN'\n(.*?)CAMPAIGN\n", text, flags=re.S).group(1)
     config = CampaignConfig.model_validate(yaml.safe_load(block))
     bound = config.bound(default_vehicle_spec().model_dump(mode="json"))
@@ -127,13 +162,13 @@ def test_readme_campaign_example_is_a_valid_campaign():
     assert bound.field.terms == 18  # the element integrals (docs/model.md)
 
 
-def test_readme_calibration_example_is_what_it_says():
+def test_calibration_page_example_is_what_it_says():
     """The modal-test example: its campaign validates, the sed line makes a valid posterior
     campaign of it, and the true article's stage 1 is 8 % softer than the file's."""
-    from fem.flight.spec import default_vehicle_spec
+    from fem.flight.definition.spec import default_vehicle_spec
     from workflows.campaigns.config import CampaignConfig, stiffness_inputs
 
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs/calibration.md").read_text()
     blocks = re.findall(r"<<'CAMPAIGN'\n(.*?)CAMPAIGN\n", text, flags=re.S)
     block = next(b for b in blocks if "stage 2/E_over_rho" in b)
     config = CampaignConfig.model_validate(yaml.safe_load(block))
@@ -156,8 +191,8 @@ def test_vehicle_format_examples_are_the_built_in_vehicles(block, tmp_path):
     the default vehicle, reads back as its segments; the tank is default-liquid's; the
     data book is docs/examples/cr826-case-d.yaml (its slopes at two of its three
     stations)."""
-    from fem.flight.spec import default_controlled_spec
-    from fem.flight.vehicle import VehicleSpec, default_vehicle
+    from fem.flight.definition.spec import default_controlled_spec
+    from fem.flight.definition.vehicle import VehicleSpec, default_vehicle
 
     data = yaml.safe_load(block)
     if "slosh" in data:  # a flight point's slosh keys: those of docs/examples/cr826-slosh.yaml
@@ -188,14 +223,14 @@ def test_vehicle_format_examples_are_the_built_in_vehicles(block, tmp_path):
         assert [m.station for m in spec.masses] == [3.2, 40.0]
         return
     if "tanks" in data:  # the built-in default-liquid's tank
-        from fem.flight.spec import default_liquid_spec
+        from fem.flight.definition.spec import default_liquid_spec
 
         assert [t.model_dump() for t in VehicleSpec.model_validate(
             {**default_liquid_spec().model_dump(), **data}).tanks] == [
             t.model_dump() for t in default_liquid_spec().tanks]
         return
     if "stick" in data:  # the default vehicle's segments as a stick table read back
-        from fem.flight.spec import load_vehicle_spec
+        from fem.flight.definition.spec import load_vehicle_spec
         from tests.fem.test_vehicle_masses import write_stick
 
         default = default_vehicle().spec
@@ -251,7 +286,7 @@ def test_figures_script_runs_and_the_pages_quote_its_numbers(tmp_path):
 
 @pytest.mark.parametrize("block", yaml_blocks("docs/campaign-format.md"))
 def test_campaign_format_examples_validate(block):
-    from fem.flight.spec import default_vehicle_spec
+    from fem.flight.definition.spec import default_vehicle_spec
     from workflows.campaigns.config import CampaignConfig
 
     config = CampaignConfig.model_validate(yaml.safe_load(block))
@@ -271,20 +306,11 @@ def table_rows(text: str, columns: int) -> dict[str, list[str]]:
     return rows
 
 
-def test_readme_validation_table_is_the_docs_one():
-    readme = (ROOT / "README.md").read_text()
-    page = (ROOT / "docs/validation.md").read_text()
-    section = readme[readme.index("## Validation"):readme.index("## Benchmarks")]
-    assert table_rows(section, 5) == {k: v for k, v in table_rows(page, 5).items()
-                                      if k in table_rows(section, 5)}
-    assert len(table_rows(section, 5)) == len(table_rows(page[:page.index("Notes on")], 5))
-
-
-def test_readme_model_form_table_quotes_the_computed_numbers():
+def test_model_page_model_form_table_quotes_the_computed_numbers():
     import json
 
     numbers = json.loads((ROOT / "docs/figures/numbers.json").read_text())
-    rows = table_rows((ROOT / "README.md").read_text(), 3)
+    rows = table_rows((ROOT / "docs/model.md").read_text(), 3)
     for r in numbers["model_forms"]:
         cells = next(v for k, v in rows.items() if k.startswith(f"`{r['model']}`"))
         o, pitch = r["onset"], r["rigid_pitch_at_rest"]
@@ -305,13 +331,16 @@ def test_architecture_page_lists_every_module_and_the_status_keys(tmp_path):
     rows = table_rows(page, 3)
     rooms = ("workflows.campaigns", "workflows.studies", "workflows.reports",
              "workflows.interfaces")
-    for layer in ("lvstab", "fem", "fem.flight", "uq", "surrogates", "workflows", *rooms):
+    flight = tuple(f"fem.flight.{room}" for room in ("definition", "ascent", "loop", "search",
+                                                     "studies", "databook"))
+    for layer in ("lvstab", "fem", "fem.flight", *flight, "uq", "surrogates", "workflows",
+                  *rooms):
         folder = ROOT.joinpath(*layer.split("."))
         have = {p.stem for p in folder.glob("*.py") if p.stem != "__init__"}
         have |= {p.name + "/" for p in folder.iterdir()  # subpackages, the page templates
                  if ((p / "__init__.py").is_file() or p.name == "templates")
-                 and p.name != "flight" and layer != "workflows"}
-        listed = set(re.findall(r"`([a-z_]+/?)`", rows[f"`{layer}`"][1]))
+                 and p.name not in ("flight", "data") and layer != "workflows"}
+        listed = set(re.findall(r"`([a-z_][a-z_0-9]*/?)`", rows[f"`{layer}`"][1]))
         assert listed == have, layer
     # every room of workflows has its row, and its __init__ says what it holds
     assert {f"workflows.{p.name}" for p in (ROOT / "workflows").iterdir()

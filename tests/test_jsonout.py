@@ -21,3 +21,17 @@ def test_the_strict_writer_and_parser():
         with pytest.raises(ValueError, match="non-finite"):
             loads_strict(bad)
     assert plain({"k": [1, "x", None, False]}) == {"k": [1, "x", None, False]}
+
+
+def test_a_value_dropped_inside_a_list_is_named_by_its_index():
+    """The place of a value with no JSON form is its path of keys and list indices, at
+    any depth, and ``(top)`` for the value itself."""
+    dropped: list[str] = []
+    out = plain({"runs": [1.0, {"x": object()}, [2, {1j}]], "top": [object()]}, dropped)
+    assert out == {"runs": [1.0, {"x": None}, [2, [None]]], "top": [None]}
+    assert dropped == ["runs.1.x (object)", "runs.2.1.0 (complex)", "top.0 (object)"]
+    dropped = []
+    assert plain([object(), [b"raw"]], dropped) == [None, [None]]
+    assert dropped == ["0 (object)", "1.0 (bytes)"]
+    dropped = []
+    assert plain(object(), dropped) is None and dropped == ["(top) (object)"]

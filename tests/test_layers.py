@@ -2,8 +2,9 @@
 and no two modules importing each other, however indirectly.
 
 Bottom up (docs/architecture.md): ``lvstab``'s modules (errors, strict schemas, atomic storage)
-<- ``fem`` (the finite element core) <- ``fem.flight`` (the vehicle physics) <-
-``workflows``; and ``uq`` <- ``surrogates`` <- ``workflows``. ``uq`` and ``surrogates``
+<- ``fem`` (the finite element core) <- ``fem.flight``'s rooms (definition <- ascent <-
+loop <- search <- studies <- databook) <- ``workflows``; and ``uq`` <- ``surrogates`` <-
+``workflows``. ``uq`` and ``surrogates``
 import nothing of ``fem`` or ``workflows``; ``lvstab``'s modules import none of the
 others. The package ``lvstab`` itself is the front door (``lvstab.evaluate``, exported
 lazily from ``workflows``), which nothing imports.
@@ -20,11 +21,19 @@ import pytest
 
 ROOT = Path(__file__).parents[1]
 PACKAGES = ("lvstab", "fem", "uq", "surrogates", "workflows")
-BASE = {"lvstab", "fem", "fem.flight", "uq", "surrogates"}  # below every room of workflows
+FLIGHT = ("definition", "ascent", "loop", "search", "transient", "studies",
+          "databook")  # bottom up
+FLIGHT_LAYERS = {f"fem.flight.{room}" for room in FLIGHT} | {"fem.flight"}
+BASE = {"lvstab", "fem", "uq", "surrogates"} | FLIGHT_LAYERS  # below every room of workflows
 ALLOWED = {  # layer -> the layers it may import (itself always)
     "lvstab": set(),
     "fem": {"lvstab"},
-    "fem.flight": {"lvstab", "fem"},
+    # ``fem.flight`` itself: the package (its lazy entry points) and the old paths' finder
+    "fem.flight": {"lvstab", "fem", "fem.flight.search", "fem.flight.ascent",
+                   "fem.flight.definition"},
+    # fem.flight's rooms, each above the ones before it (fem/flight/__init__.py)
+    **{f"fem.flight.{room}": {"lvstab", "fem", *(f"fem.flight.{r}" for r in FLIGHT[:i])}
+       for i, room in enumerate(FLIGHT)},
     "uq": {"lvstab"},
     "surrogates": {"lvstab", "uq"},
     # workflows' rooms, by job (workflows/__init__.py): a study never imports a report,
@@ -47,7 +56,10 @@ ROOMS = ("campaigns", "studies", "reports", "interfaces", "cli")
 def layer(module: str) -> str | None:
     if module == "lvstab":  # the package itself: the front door (lvstab.evaluate)
         return "front door"
-    if module == "fem.flight" or module.startswith("fem.flight."):
+    if module.startswith("fem.flight."):
+        room = module.split(".")[2]
+        return f"fem.flight.{room}" if room in FLIGHT else "fem.flight"
+    if module == "fem.flight":
         return "fem.flight"
     parts = module.split(".")
     if parts[0] == "workflows" and len(parts) > 1 and parts[1] in ROOMS:
@@ -111,10 +123,37 @@ def test_the_rooms_order_would_catch_a_violation(tmp_path):
              ("workflows.reports.x", "from workflows.studies.rare_events import Study"): True,
              ("workflows.cli.x", "from workflows.interfaces.umbridge_server import serve"): True,
              ("workflows.studies.x", "from workflows.campaigns.columns import onsets"): True}
+    assert_refused_as_stated(cases, tmp_path)
+
+
+def assert_refused_as_stated(cases: dict, tmp_path: Path) -> None:
+    """Each ``(module, source)`` is allowed or refused by the layer check as stated."""
     for (module, source), allowed in cases.items():
         path = tmp_path / "x.py"
         path.write_text(source + "\n")
         assert (not upward(module, path)) == allowed, (module, source)
+
+
+def test_the_flight_rooms_order_would_catch_a_violation(tmp_path):
+    """The search importing a study, the loop importing the search, the definition
+    importing the flight states are refused; the directions the rooms' order allows
+    pass."""
+    cases = {("fem.flight.search.x", "from fem.flight.studies.sweep import mach_sweep"): False,
+             ("fem.flight.loop.x", "def f():\n    from fem.flight.search.solver import "
+              "Solver"): False,
+             ("fem.flight.definition.x", "import fem.flight.ascent.states"): False,
+             ("fem.flight.search.x", "from fem.flight.loop.control import Loop"): True,
+             ("fem.flight.databook.x", "from fem.flight.studies import margin_studies"): True}
+    assert_refused_as_stated(cases, tmp_path)
+
+
+def test_the_flight_hall_holds_only_its_package_files():
+    """``fem/flight/`` itself keeps its ``__init__`` and the old paths' finder; every
+    module lives in a room, and every room is in the layers' order."""
+    top = sorted(p.name for p in (ROOT / "fem/flight").glob("*.py"))
+    assert top == ["__init__.py", "moved.py"], top
+    assert {p.name for p in (ROOT / "fem/flight").iterdir()
+            if (p / "__init__.py").is_file()} == set(FLIGHT)
 
 
 def test_workflows_top_holds_no_more_than_eight_files():

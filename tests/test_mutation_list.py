@@ -9,11 +9,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def mutations():
+def script():
     spec = importlib.util.spec_from_file_location("mutate", ROOT / "scripts" / "mutate.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.MUTATIONS
+    return module
+
+
+def mutations():
+    return script().MUTATIONS
 
 
 def test_every_snippet_occurs_once_and_every_test_file_exists():
@@ -57,3 +61,22 @@ def test_every_keyword_selects_a_test_of_its_files():
         if not any(all(w in n for w in words) for words in alternatives for n in names):
             stale.append(f"{mu.name}: -k {expression!r} selects no test of {files}")
     assert not stale, "\n".join(stale)
+
+
+def test_only_failed_tests_and_a_broken_import_count_as_a_catch(tmp_path):
+    """pytest's exit 1 (a test failed) and 2 (the mutated module cannot be imported:
+    collection interrupted) are catches; 0 is a survivor; 4 (a path that does not
+    exist) and 5 (nothing selected) are errors of the list, not catches."""
+    import pytest
+
+    run_tests = script().run_tests
+    (tmp_path / "test_passes.py").write_text("def test_a():\n    assert True\n")
+    (tmp_path / "test_fails.py").write_text("def test_a():\n    assert False\n")
+    (tmp_path / "test_broken.py").write_text("import no_such_module_here\n")
+    assert run_tests((str(tmp_path / "test_passes.py"),), 120)[0] is True
+    assert run_tests((str(tmp_path / "test_fails.py"),), 120)[0] is False
+    assert run_tests((str(tmp_path / "test_broken.py"),), 120)[0] is False
+    with pytest.raises(SystemExit, match="exited 4"):
+        run_tests((str(tmp_path / "test_missing.py"),), 120)
+    with pytest.raises(SystemExit, match="exited 5"):
+        run_tests((str(tmp_path / "test_passes.py"), "-k", "nothing_matches"), 120)

@@ -78,7 +78,7 @@ def test_command_line_refuses_an_alias_bomb_in_one_line(tmp_path):
 
 
 def test_duplicate_segment_names_are_refused():
-    from fem.flight.spec import VehicleSpec, default_vehicle_spec
+    from fem.flight.definition.spec import VehicleSpec, default_vehicle_spec
     from lvstab.schema import validate
 
     spec = default_vehicle_spec().model_dump(mode="json")

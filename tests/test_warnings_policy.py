@@ -8,7 +8,7 @@ import warnings
 
 import pytest
 
-OURS = ("fem.flight.onset", "uq.rare_events", "surrogates.training", "workflows.cli",
+OURS = ("fem.flight.search.onset", "uq.rare_events", "surrogates.training", "workflows.cli",
         "lvstab.storage", "tests.uq.test_rare_events")
 THEIRS = ("pandas.core.frame", "dask.array.core", "openturns.analytical", "fem_tools",
           "uqtestfuns.core", "workflowsx")

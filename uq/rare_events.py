@@ -176,11 +176,19 @@ class Estimate:
 
 
 class NotConverged(RuntimeError):
-    """FORM stopped without meeting its tolerances; ``last`` holds its last iterate."""
+    """A method stopped without an answer.
 
-    def __init__(self, message: str, last: np.ndarray) -> None:
+    FORM without meeting its tolerances, subset simulation without reaching the
+    failure domain; ``last`` holds its last iterate
+    (its standard normal point nearest failure), ``details`` what it did reach (for
+    subset simulation: ``p_failure_below``, ``levels``, ``n_fe``,
+    ``samples_per_level``).
+    """
+
+    def __init__(self, message: str, last: np.ndarray, details: dict | None = None) -> None:
         super().__init__(message)
         self.last = last
+        self.details = dict(details or {})
 
 
 def lognormal_interval(p: float, cov: float) -> tuple[float, float]:

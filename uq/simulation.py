@@ -165,6 +165,8 @@ def subset_simulation(g: LimitState, *, samples: int = 1000, p0: float = 0.1,
             failing = u[values < 0]
             break
         thresholds.append(threshold)
+        if level == max_levels - 1:  # no level left to look at: no chains to populate it
+            break
         current, current_values = u[order[:n_chains]].copy(), values[order[:n_chains]].copy()
         states, state_values = [current.copy()], [current_values.copy()]
         for _ in range(length - 1):
@@ -185,10 +187,13 @@ def subset_simulation(g: LimitState, *, samples: int = 1000, p0: float = 0.1,
             state_values.append(current_values.copy())
         u = np.stack(states, axis=1).reshape(-1, d)  # chain-major: n_chains x length
         values = np.stack(state_values, axis=1).reshape(-1)
-    else:
+    if not final:
         raise NotConverged(f"subset simulation: the failure domain was not reached in "
                            f"{max_levels} levels (P_f below {p0 ** max_levels:.1e})",
-                           u[np.argmin(values)])
+                           u[np.argmin(values)],
+                           {"p_failure_below": p0**max_levels, "levels": max_levels,
+                            "n_fe": g.calls - calls0, "samples_per_level": samples,
+                            "thresholds": thresholds})
     cov = float(np.sqrt(cov2))
     bound = float(sum(level_covs))  # the levels fully correlated: Au and Beck's upper bound
     # the interval from the bound: with a few hundred samples a level, the levels'

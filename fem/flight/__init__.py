@@ -1,27 +1,44 @@
-"""The launch vehicle in flight: its definition (:mod:`fem.flight.spec`) and numerical
-model (:mod:`fem.flight.vehicle`), standard atmosphere, aerodynamics, ideal nozzle,
-trajectories, flight states as assembler input (:mod:`fem.flight.states`), the model
-form (:mod:`fem.flight.model_form`), the batched onset kernel (:mod:`fem.flight.onset`)
-and the analyses of one vehicle (:mod:`fem.flight.sweep`). Built on the finite element
-core (:mod:`fem`), which knows nothing of it.
+"""The launch vehicle in flight, in rooms by what a reader comes to change, each
+importing only the rooms below it (bottom up; docs/architecture.md):
 
-The entry points most users need::
+* :mod:`fem.flight.definition`: the vehicle described (its file, mesh and masses,
+  motor, aerodynamics, atmosphere, tanks and slosh, model form);
+* :mod:`fem.flight.ascent`: its flight (trajectories, flight states, parameters, the
+  coefficient table, sample-by-sample variants, the reduced route);
+* :mod:`fem.flight.loop`: the attitude loop at flight states (the control block, its
+  margins, the root locus, responses);
+* :mod:`fem.flight.search`: the onset search (the batched eigen-solver, the march,
+  bisection, branch onsets, gradients: :func:`onset_mach`);
+* :mod:`fem.flight.transient`: the vehicle in time (the time-varying loop along the
+  trajectory integrated: initial conditions, commands, gusts);
+* :mod:`fem.flight.studies`: studies of one vehicle (sweeps, the paper's comparison,
+  margins along the trajectory, the modal survey);
+* :mod:`fem.flight.databook`: a vehicle from its flight-control data book.
+
+Built on the finite element core (:mod:`fem`), which knows nothing of it. The entry
+points most users need::
 
     from fem.flight import default_vehicle, onset_mach, Parameters
     onset = onset_mach(default_vehicle(), Parameters(stiffness_scale=[0.95, 1.0, 1.05]))
 
 They are imported on first use, so that importing a light module of the package (a
-schema, the parameter names) does not import PyTorch.
+schema, the parameter names) does not import PyTorch. The modules' paths before the
+rooms (``fem.flight.onset``, ``fem.flight.margins``, ...) still import, for one
+version, with a ``DeprecationWarning`` (:mod:`fem.flight.moved`).
 """
 
 from importlib import import_module
 
+from fem.flight import moved
+
 _EXPORTS = {
-    "Onset": "fem.flight.onset", "onset_mach": "fem.flight.onset",
-    "Parameters": "fem.flight.parameters", "Vehicle": "fem.flight.vehicle",
-    "default_vehicle": "fem.flight.vehicle", "load_vehicle": "fem.flight.vehicle",
+    "Onset": "fem.flight.search.onset", "onset_mach": "fem.flight.search.onset",
+    "Parameters": "fem.flight.ascent.parameters", "Vehicle": "fem.flight.definition.vehicle",
+    "default_vehicle": "fem.flight.definition.vehicle",
+    "load_vehicle": "fem.flight.definition.vehicle",
 }
 __all__ = sorted(_EXPORTS)
+moved.install()
 
 
 def __getattr__(name: str) -> object:

@@ -3,7 +3,8 @@
 import numpy as np
 import torch
 
-from fem.assembly import DTYPE, Loads, Properties
+from fem.assembly import Loads, Properties
+from fem.matrices import DTYPE
 from fem.mesh import Mesh, Segment
 
 

@@ -5,15 +5,15 @@ leave without a direction."""
 import numpy as np
 import pytest
 
-from fem.flight.beyond_end import BEYOND_RATE
-from fem.flight.march import RIGID_SIGMA_TOL
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.solver import Solver
-from fem.flight.spec import default_controlled_spec
-from fem.flight.states import trajectories
-from fem.flight.variants import Variants, build_fleet
-from fem.flight.vehicle import Vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import trajectories
+from fem.flight.ascent.variants import Variants, build_fleet
+from fem.flight.definition.spec import default_controlled_spec
+from fem.flight.definition.vehicle import Vehicle
+from fem.flight.search.beyond_end import BEYOND_RATE
+from fem.flight.search.march import RIGID_SIGMA_TOL
+from fem.flight.search.onset import onset_mach
+from fem.flight.search.solver import Solver
 from fem.stability import SIGMA_TOL
 
 # the controlled vehicle's closed loop: censored at these gyro stations and actuator

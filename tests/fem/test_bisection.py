@@ -1,12 +1,12 @@
-"""The onset search's bisection (fem.flight.bisection): every bracket narrowed to the
+"""The onset search's bisection (fem.flight.search.bisection): every bracket narrowed to the
 tolerance before the secant step locates the crossing inside it."""
 
 import numpy as np
 import pytest
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import onset_mach
 
 PERTURBED = Parameters(stiffness_scale=np.array([0.85, 1.08, 0.95]),
                        normal_force_scale=np.array([1.2, 0.85, 1.1]),

@@ -4,11 +4,11 @@
 import numpy as np
 import pytest
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.solver import Solver
-from fem.flight.states import trajectories
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import trajectories
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import onset_mach
+from fem.flight.search.solver import Solver
 from fem.tracking import track
 from lvstab.errors import InputError
 
@@ -117,8 +117,8 @@ def test_a_coalescence_flutter_is_the_lower_modes_branch():
     The flutter is branch 1's (the lower of the coalesced modes, as the onset reports
     it), its bracket is the step into the coalescence, and mode 2 gets no onset of its
     own from it."""
-    from fem.flight.branch_onsets import record_branches
-    from fem.flight.march import March
+    from fem.flight.search.branch_onsets import record_branches
+    from fem.flight.search.march import March
 
     march = March.__new__(March)
     march.rigid = np.zeros((1, 4), dtype=bool)

@@ -1,4 +1,4 @@
-"""The coefficient table (fem.flight.coefficients): the damping rule stated once and
+"""The coefficient table (fem.flight.ascent.coefficients): the damping rule stated once and
 the physics it encodes, and a new uncertain parameter declared in a test-local table
 entering the full and the reduced route alike."""
 
@@ -8,7 +8,7 @@ import torch
 
 from fem.assembly import Properties
 from fem.eigen import ReducedBasis
-from fem.flight.coefficients import (
+from fem.flight.ascent.coefficients import (
     TABLE,
     Pair,
     damping_frequency,
@@ -16,11 +16,11 @@ from fem.flight.coefficients import (
     default_scalars,
     field_stiffness,
 )
-from fem.flight.parameters import Parameters
-from fem.flight.reduced import ReducedFlight
-from fem.flight.solver import Solver
-from fem.flight.states import flight_system, trajectories, vehicle_summary
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.reduced import ReducedFlight
+from fem.flight.ascent.states import flight_system, trajectories, vehicle_summary
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.solver import Solver
 
 
 def test_the_reduced_damping_weight_is_the_full_damping_multiplied_out():
@@ -150,11 +150,11 @@ def _vehicles():
                                   "tank on its own flow"])
 def test_the_tables_axial_force_is_eq_43(name):
     """The five pairs of ``P(x)`` summed by the full route equal eq 43 written out on its
-    own (``fem.flight.states.axial_force``: the mass ahead of the burned vehicle, point
+    own (``fem.flight.ascent.states.axial_force``: the mass ahead of the burned vehicle, point
     masses and the tanks' liquid on their bottoms) at every quadrature point,
     perturbed parameters, Mach 0.1 to 2.5 (sums of terms up to 1e7 N: 1e-12 relative
     to the largest)."""
-    from fem.flight.states import axial_force
+    from fem.flight.ascent.states import axial_force
 
     v = _vehicles()[name]()
     p = Parameters(stiffness_scale=[1.0, 0.97], nose_drag_scale=[1.1, 0.9],

@@ -1,4 +1,4 @@
-"""The attitude loop (spec section 12; fem.flight.control, fem.flight.margins) against
+"""The attitude loop (spec section 12; fem.flight.loop.control, fem.flight.loop.margins) against
 hand derivations, the closed loop itself and python-control."""
 
 import control as ct
@@ -7,14 +7,16 @@ import pytest
 import torch
 
 from fem.feedback import closed_loop
-from fem.flight.margin_studies import slope_nodes
-from fem.flight.margins import gain_margins, mode_terms, residues, state_margins
-from fem.flight.model_form import PRESET_NAMES
-from fem.flight.parameters import Parameters
-from fem.flight.solver import Solver
-from fem.flight.states import trajectories
-from fem.flight.variants import with_values
-from fem.flight.vehicle import load_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import trajectories
+from fem.flight.ascent.variants import with_values
+from fem.flight.definition.model_form import PRESET_NAMES
+from fem.flight.definition.vehicle import load_vehicle
+from fem.flight.loop.crossings import gain_margins
+from fem.flight.loop.margins import state_margins
+from fem.flight.loop.residues import mode_terms, residues
+from fem.flight.search.solver import Solver
+from fem.flight.studies.margin_studies import slope_nodes
 
 pytestmark = pytest.mark.xdist_group("control")
 
@@ -66,10 +68,10 @@ def test_the_rigid_body_with_its_actuator_is_the_hand_polynomial(controlled):
     polynomial is ``a (Q D + g w^2 K) - c (e D - beta w^2 K)`` (``delta = K theta``). Its
     roots are the product's rigid and actuator poles to 1e-3 (the elastic modes, near
     2000 rad/s, shift them by ``(20 / 2000)^2``)."""
-    import fem.flight.spec as spec_module
+    from fem.flight.definition.control_spec import GainsSpec
 
     v = _stiff(controlled, **{"actuator/omega": 20.0, "actuator/zeta": 0.6})
-    gains = spec_module.GainsSpec(K_p=0.9, K_d=0.15)
+    gains = GainsSpec(K_p=0.9, K_d=0.15)
     v = type(v)(v.spec.model_copy(update={"control": v.spec.control.model_copy(
         update={"gains": gains})}))
     _solver, _p, _traj, m, parts, state = _state(v, 0.6, "full")
@@ -218,7 +220,7 @@ def test_the_margins_agree_with_python_control(controlled, mach):
     disk margin against its ``disk_margins`` on 20001 frequencies (ours: the maximum
     over some 900 frequencies and every crossover; the two differ by 5e-6, 1e-3
     allowed: a grid maximum)."""
-    from fem.flight.spec import FilterSpec
+    from fem.flight.definition.control_spec import FilterSpec
 
     filters = [FilterSpec(type="lowpass", omega=160.0, zeta=0.6),
                FilterSpec(type="notch", omega=270.0, zeta_zero=0.05, zeta_pole=0.5)]
@@ -260,13 +262,13 @@ def test_the_margins_agree_with_python_control(controlled, mach):
 
 
 def test_a_crossing_is_found_to_round_off_in_a_dozen_steps():
-    """The margins' crossings (:func:`_crossing`): a function convex in ``log omega``
+    """The margins' crossings (:func:`locate_crossing`): a function convex in ``log omega``
     (where plain regula falsi keeps one end: 42 evaluations and still 20 % off for the
     wide brackets), in brackets a grid step wide and a factor e^1.4 wide, found to
     1e-13 in 8 and 14 evaluations here (at most 16 allowed), where bisection takes 40;
     a change at a bracket's end (its value zero there) is that end, and a start whose
     value is not finite is taken as the change, as bisection takes it."""
-    from fem.flight.margins import _crossing
+    from fem.flight.loop.crossings import locate_crossing
 
     roots = np.array([0.07, 0.3, 2.0, 45.0, 333.0])
     for width in (0.013, 1.0):  # the grid's step in log omega; a wide bracket
@@ -278,12 +280,12 @@ def test_a_crossing_is_found_to_round_off_in_a_dozen_steps():
             calls.append(1)
             return (w / roots) ** 3 - 1  # convex in log omega
 
-        np.testing.assert_allclose(_crossing(f, lo, hi), roots, rtol=1e-13)
+        np.testing.assert_allclose(locate_crossing(f, lo, hi), roots, rtol=1e-13)
         assert len(calls) <= 16, (width, len(calls))
     lo, hi = roots * np.exp(-0.013), roots * np.exp(0.005)  # a grid step
-    end = _crossing(lambda w: np.log(w / hi), lo, hi)  # zero at hi
+    end = locate_crossing(lambda w: np.log(w / hi), lo, hi)  # zero at hi
     np.testing.assert_allclose(end, hi, rtol=1e-13)
-    start = _crossing(lambda w: np.where(w == lo, np.nan, w - roots), lo, hi)
+    start = locate_crossing(lambda w: np.where(w == lo, np.nan, w - roots), lo, hi)
     np.testing.assert_allclose(start, lo, rtol=1e-13)
 
 
@@ -306,13 +308,13 @@ def test_samples_with_their_own_structure_carry_the_loop_in_their_own_basis(cont
     """A campaign varying the structure (each sample its own modes and parts) and the
     gyro: each sample's closed-loop poles are those of its own vehicle file alone (the
     per-sample basis carries the loop; both reduced, 16 modes: round-off, 1e-9)."""
-    from fem.flight.variants import Variants
+    from fem.flight.ascent.variants import Variants
 
     path = "segments/stage 2/E_over_rho"
     values = {path: np.array([0.9, 1.1]), "control/rate_gyro": np.array([12.0, 16.0])}
     p = Parameters(variants=Variants(values={path: values[path] * 2.564e7,
                                              "control/rate_gyro": values["control/rate_gyro"]}))
-    from fem.flight.onset import onset_mach
+    from fem.flight.search.onset import onset_mach
 
     def alone(i: int):
         return with_values(controlled, {path: float(values[path][i] * 2.564e7),
@@ -324,7 +326,7 @@ def test_samples_with_their_own_structure_carry_the_loop_in_their_own_basis(cont
         assert both.censored[i] == o.censored[0]
         assert both.mach[i] == pytest.approx(o.mach[0], rel=1e-9)
     # and the fleet route's closed-loop poles at one state
-    from fem.flight.variants import build_fleet
+    from fem.flight.ascent.variants import build_fleet
 
     fleet, _ = build_fleet(controlled, p.variants, 2)
     solver = Solver(controlled, "reduced", fleet=fleet)
@@ -350,7 +352,7 @@ def test_the_scheduled_gains_do_not_follow_the_process(controlled):
     from pathlib import Path
 
     code = ("import numpy as np; from tests.fem.test_control import _state; "
-            "from fem.flight.vehicle import load_vehicle; "
+            "from fem.flight.definition.vehicle import load_vehicle; "
             "parts = _state(load_vehicle('default-controlled'), 0.8)[4]; "
             "print(repr(parts.Ky.numpy().tobytes().hex()))")
     env = {**os.environ, "PYTHONHASHSEED": "12345", "OMP_NUM_THREADS": "1"}
@@ -366,7 +368,7 @@ def test_the_filters_gains_at_their_own_frequencies(controlled):
     zero; a second-order low-pass's is ``1 / (2 zeta)`` at -90 deg; the chain of both at
     each frequency is their product (the sections' response from ``LoopParts.chain``,
     against the formulas written out here)."""
-    from fem.flight.spec import FilterSpec
+    from fem.flight.definition.control_spec import FilterSpec
 
     notch = FilterSpec(type="notch", omega=270.0, zeta_zero=0.05, zeta_pole=0.5)
     lowpass = FilterSpec(type="lowpass", omega=160.0, zeta=0.6)

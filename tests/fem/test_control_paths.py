@@ -1,4 +1,4 @@
-"""The control block's numbers as vehicle paths (fem.flight.control_paths): the defaults
+"""The control block's numbers as vehicle paths (fem.flight.definition.control_paths): the defaults
 a file leaves out resolved where the loop puts them, the file's own value apart from a
 default, and a value written back where its path says."""
 
@@ -6,8 +6,13 @@ import math
 
 import pytest
 
-from fem.flight.control_paths import control_numbers, control_paths, spec_value, write_value
-from fem.flight.spec import load_vehicle_spec
+from fem.flight.definition.control_paths import (
+    control_numbers,
+    control_paths,
+    spec_value,
+    write_value,
+)
+from fem.flight.definition.spec import load_vehicle_spec
 
 
 @pytest.fixture(scope="module")

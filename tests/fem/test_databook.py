@@ -11,7 +11,7 @@ import yaml
 from fem.feedback import closed_loop
 from fem.flight.databook.plant import DataBook, load_book
 from fem.flight.databook.spec import databook_spec
-from fem.flight.margins import state_margins
+from fem.flight.loop.margins import state_margins
 from lvstab.errors import InputError
 
 # one flight point, one mode, lvstab's conventions, SI
@@ -115,9 +115,9 @@ def test_each_bending_margin_is_its_own_bands():
     crossovers above the first mode's band. Each mode's margin is the smallest phase
     margin over the crossovers in its own band only (between the geometric means with
     its neighbours, the first from half its frequency, the last to 1.5 times it),
-    checked here crossover by crossover against that rule (fem.flight.margins)."""
+    checked here crossover by crossover against that rule (fem.flight.loop.margins)."""
     from fem.flight.databook.cr826 import example
-    from fem.flight.margins import _phase_margin
+    from fem.flight.loop.crossings import phase_margin
 
     book = example("appendix")
     m, parts = book.loop_parts(book.points)
@@ -130,7 +130,7 @@ def test_each_bending_margin_is_its_own_bands():
         for j in range(n):
             lo = 0.5 * f[i, 0] if j == 0 else np.sqrt(f[i, j - 1] * f[i, j])
             hi = np.sqrt(f[i, j] * f[i, j + 1]) if j + 1 < n else 1.5 * f[i, j]
-            mine = [abs(float(_phase_margin(L[k]))) for k in range(rows.size)
+            mine = [abs(float(phase_margin(L[k]))) for k in range(rows.size)
                     if rows[k] == i and lo <= w[k] <= hi]
             assert sm.bending_kind[i, j] == "phase" and mine
             assert sm.bending_margin[i, j] == pytest.approx(min(mine), rel=1e-12)

@@ -5,15 +5,18 @@ neglected couplings' cost is measured in docs/validation.md, not asserted here."
 
 import numpy as np
 import pytest
+import torch
 
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import trajectories
 from fem.flight.databook.export import databook_of
 from fem.flight.databook.plant import DataBook
 from fem.flight.databook.spec import databook_spec
 from fem.flight.databook.studies import book_margins
-from fem.flight.margins import MARGINS, trajectory_margins
-from fem.flight.parameters import Parameters
-from fem.flight.solver import Solver
-from fem.flight.vehicle import load_vehicle
+from fem.flight.definition.vehicle import load_vehicle
+from fem.flight.loop.control import centre_of_mass
+from fem.flight.loop.trajectory_margins import MARGINS, trajectory_margins
+from fem.flight.search.solver import Solver
 
 BEAM = ("M_T", "M_R", "K_E", "C_s")
 
@@ -77,3 +80,38 @@ def test_the_books_numbers_in_lvstab_units():
     assert fp["mu_c"] > 0 and abs(fp["mu_alpha"]) < 1e-6
     assert all(m["gimbal_displacement"] == pytest.approx(1.0) for m in fp["modes"])
     assert fp["modes"][0]["frequency"] == pytest.approx(71.22, rel=5e-3)
+
+
+def test_the_books_rigid_coefficients_with_every_term_are_the_vehicles_rigid_pitch():
+    """With every term (thrust, aerodynamics: ``mu_alpha`` from about 0 at lift-off to
+    66 1/s^2 at Mach 2.8), the book's ``mu_alpha``, ``mu_c`` at its states are the
+    segment vehicle's own rigid pitch, ``-k / J`` and ``g / J`` of the loop parts
+    (:func:`fem.flight.loop.control.assemble`'s projections) at the same Mach numbers: on the
+    reduced route the book is read from to 1e-10 (the same matrices, projected by
+    other code), on the full model within the projection's round-off bound ``n eps
+    |phi|^T |K| |phi| / J`` (the rigid pitch lies in the basis' span, so the reduced
+    projection is exact)."""
+    v = load_vehicle("default-controlled")
+    book = databook_of(v, points=4, modes=2)
+    mach = np.array([fp["mach"] for fp in book["flight_points"]])
+    mu_alpha = np.array([fp["mu_alpha"] for fp in book["flight_points"]])
+    mu_c = np.array([fp["mu_c"] for fp in book["flight_points"]])
+    assert mu_alpha[-1] > 10 and mu_alpha.min() >= 0  # the aerodynamic terms are there
+    p = Parameters().resolved(v.chamber_pressure).take([0])
+    traj = trajectories(v, p)
+    rows = np.zeros(mach.size, dtype=int)
+    for method in ("reduced", "full"):
+        solver = Solver(v, method, loop=True)
+        m, parts, state = solver.loop_parts(p, traj, rows, mach)
+        J, k, g = (parts.rigid[name].numpy() for name in ("J", "k", "g"))
+        if method == "reduced":
+            tol_alpha = tol_c = 1e-10 * np.abs(mu_alpha).max()
+        else:
+            x_cg = torch.as_tensor(centre_of_mass(v, state))
+            phi = (x_cg[:, None] * torch.as_tensor(solver.loop.translation)[None]
+                   + torch.as_tensor(solver.loop.rotation)[None]).abs()
+            size = (phi[:, None, :] @ m.K.abs() @ phi[:, :, None])[:, 0, 0].numpy() / J
+            tol_alpha = m.K.shape[-1] * np.finfo(float).eps * size
+            tol_c = 1e-10 * mu_c
+        assert np.all(np.abs(mu_alpha - (-k / J)) <= tol_alpha), method
+        assert np.all(np.abs(mu_c - g / J) <= tol_c), method

@@ -14,7 +14,8 @@ from fem.feedback import closed_loop
 from fem.flight.databook.cr826 import EXAMPLES
 from fem.flight.databook.plant import DataBook
 from fem.flight.databook.spec import databook_spec
-from fem.flight.margins import residues, state_margins
+from fem.flight.loop.margins import state_margins
+from fem.flight.loop.residues import residues
 from lvstab.errors import InputError
 
 # A.1-A.2 at 72 s, US units (the formulas are unit-consistent: 1/s^2)
@@ -152,3 +153,47 @@ def test_the_slosh_frequency_scale_multiplies_the_pendulums_own_term():
     assert change[j, j] == pytest.approx((1.3**2 - 1) * U0DOT / L_P, rel=1e-6)
     with pytest.raises(InputError, match="slosh_frequency_scale"):
         databook_spec({**data, "slosh_frequency_scale": -1.0})
+
+
+def eqs_74_76(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CR-826's Eqs. (74)-(76) for the 72 s vehicle with both pendulums of A.2 and its
+    aerodynamics (``alpha = theta``, Eq. 73), written out here in the book's US units
+    from the file's numbers: coordinates ``[theta, Gamma_1, Gamma_2]``, ``x'' = K x + b
+    delta``. The roots of ``det(s^2 - K)`` (`6`) and ``theta / delta`` at ``s``."""
+    L_a, l_a = 198000.0, 34.1
+    m_p, L, hinge = np.array([388.0, 280.0]), np.array([2.73, 2.75]), np.array([5.56, -20.62])
+    mu_c, mu_alpha = T_C * L_C / INERTIA, L_a * l_a / INERTIA
+    mu_p = m_p * hinge * U0DOT / INERTIA  # Eq. (76)
+    K, b = np.zeros((3, 3)), np.zeros(3)
+    K[0, 0], K[0, 1:], b[0] = mu_alpha, -mu_p, mu_c  # Eq. (74)
+    for i in range(2):  # Eq. (75), from Eqs. (70)-(72): the moment's sum inside (l - L) / I
+        arm = (hinge[i] - L[i]) / INERTIA
+        b[1 + i] = (-T_C / M0 + arm * T_C * L_C) / L[i]
+        K[1 + i, 0] = (L_a / M0 + arm * L_a * l_a) / L[i]
+        K[1 + i, 1:] = (-m_p * U0DOT / M0 - arm * m_p * hinge * U0DOT) / L[i]
+        K[1 + i, 1 + i] -= U0DOT / L[i]
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [K, np.zeros((3, 3))]])
+    B = np.concatenate([np.zeros(3), b])
+    theta = np.array([np.linalg.solve(x * np.eye(6) - A, B)[0] for x in s])
+    return np.linalg.eigvals(A), theta
+
+
+def test_two_pendulums_with_aerodynamics_are_eqs_74_to_76():
+    """Both pendulums of A.2 and the rigid body's aerodynamics (the example file as it
+    is): lvstab's open-loop poles (the drift's two near the origin aside) are the roots
+    of Eqs. (74)-(76) written out by hand, and its attitude reading per unit gimbal
+    angle is the book's ``theta / delta`` with the sign of the file's ``delta:
+    nose_up`` (lvstab's delta pitches the nose down), both to 1e-9 (the book's US units
+    converted to SI and back: round-off). Every term shows: the pendulums' own
+    aerodynamic ``L_alpha`` rows, their coupling through ``m_pj U0_dot`` and the
+    moment, and the pitch's ``mu_pj``."""
+    book = DataBook(databook_spec(yaml.safe_load((EXAMPLES / "cr826-slosh.yaml").read_text())))
+    m, parts = book.loop_parts(book.points)
+    poles = residues(m, parts).poles.numpy()[0]
+    poles = poles[np.abs(poles) > 1e-3]
+    s = np.array([0.5j, 2j, 5.1j, 7j, 20j])
+    hand_poles, hand_theta = eqs_74_76(s)
+    assert poles.size == hand_poles.size == 6
+    for p in hand_poles:
+        assert np.abs(poles - p).min() < 1e-9 * abs(p)
+    np.testing.assert_allclose(plant(book, s), -hand_theta, rtol=1e-9)

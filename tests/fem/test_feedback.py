@@ -3,8 +3,8 @@
 import numpy as np
 import torch
 
-from fem.assembly import Matrices
 from fem.feedback import Feedback, closed_loop
+from fem.matrices import Matrices
 
 T = lambda a: torch.as_tensor(np.asarray(a, dtype=float))[None]  # noqa: E731
 

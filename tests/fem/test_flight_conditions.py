@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.spec import VehicleSpec
-from fem.flight.states import flight_system, trajectories
-from fem.flight.trajectory import G0
-from fem.flight.vehicle import Vehicle, default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import flight_system, trajectories
+from fem.flight.ascent.trajectory import G0
+from fem.flight.definition.spec import VehicleSpec
+from fem.flight.definition.vehicle import Vehicle, default_vehicle
+from fem.flight.search.onset import onset_mach
 from lvstab.errors import InputError
 
 
@@ -83,7 +83,7 @@ def test_the_onset_is_even_in_the_trim_angle():
     ``alpha >= 0``) gives the same normal force slope, the c_x and c_z terms are even.
     All six trims in one batch (per-sample vehicles); the same onset to the kernel's
     bisection tolerance (1e-6 Mach) and the slope the same to round-off."""
-    from fem.flight.variants import Variants
+    from fem.flight.ascent.variants import Variants
 
     v = default_vehicle()
     angles = np.array([1.0, 2.0, 5.0])
@@ -100,8 +100,8 @@ def test_the_onset_is_even_in_the_trim_angle():
 def test_the_onset_gradient_in_the_trim_angle_is_undefined_at_zero():
     """Even with a kink at zero: no slope there (NaN, as for every undefined gradient);
     away from zero a slope that a central difference of the onsets confirms."""
-    from fem.flight.gradient import KINKED_AT_ZERO
-    from fem.flight.variants import Variants
+    from fem.flight.ascent.variants import Variants
+    from fem.flight.search.gradient import KINKED_AT_ZERO
 
     name = KINKED_AT_ZERO[0]
     v = default_vehicle()
@@ -175,7 +175,7 @@ def test_a_gravity_turn_needs_gravity():
     with pytest.raises(ValueError, match="gravity_turn needs gravity: true"):
         flying(trajectory="gravity_turn")
     with pytest.raises(InputError, match="share their pitch-over"):
-        from fem.flight.variants import resolve
+        from fem.flight.ascent.variants import resolve
 
         resolve(default_vehicle().spec, "flight/pitch_over_deg")
 

@@ -1,12 +1,12 @@
-"""Onset sensitivities dM*/dtheta (fem.flight.gradient) against central differences of
+"""Onset sensitivities dM*/dtheta (fem.flight.search.gradient) against central differences of
 the onset itself, and NaN (never 0) where no crossing exists to differentiate."""
 
 import numpy as np
 import pytest
 
-from fem.flight.onset import GRADIENT_NAMES, onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import GRADIENT_NAMES, onset_mach
 
 NOMINAL = {"stiffness_scale": 1.0, "normal_force_scale": 1.0, "nose_drag_scale": 1.0,
            "friction_scale": 1.0, "chamber_pressure": 7.0e6}
@@ -79,7 +79,7 @@ def test_a_vehicle_paths_gradient_steps_by_its_own_magnitude(vehicle):
     rate's difference is round-off. As for the stiffness scale, the threshold ``sigma_tol
     = 1e-6 omega_1`` moves with the stiffness and the gradient leaves that out (module
     docstring): a few 1e-5 relative, so 2e-4."""
-    from fem.flight.variants import Variants
+    from fem.flight.ascent.variants import Variants
 
     path = "segments/stage 1/E_over_rho"
     stage = next(s for s in vehicle.spec.segments if s.name == "stage 1")

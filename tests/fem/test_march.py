@@ -1,4 +1,4 @@
-"""The onset search's march (fem.flight.march): the grid it walks never steps over
+"""The onset search's march (fem.flight.search.march): the grid it walks never steps over
 ``w_min`` and holds the pressure profile's knots, so a window as narrow as ``w_min`` is
 never skipped; an instability at the sweep's start is the onset there; a sample's result
 does not depend on the batch it is marched in."""
@@ -6,11 +6,11 @@ does not depend on the batch it is marched in."""
 import numpy as np
 import pytest
 
-from fem.flight.march import sweep_grid
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.trajectory import tabulated_profile
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.trajectory import tabulated_profile
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.march import sweep_grid
+from fem.flight.search.onset import onset_mach
 
 
 @pytest.fixture(scope="module")

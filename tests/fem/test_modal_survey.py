@@ -1,4 +1,4 @@
-"""The test article of a modal survey (fem.flight.modal_survey): its frequencies against
+"""The test article of a modal survey (fem.flight.studies.modal_survey): its frequencies against
 the assembled generalised eigenproblem, the sqrt(s) law, the analytic derivatives
 against finite differences, the suspension, MAC, and bad input."""
 
@@ -7,9 +7,9 @@ import pytest
 import torch
 
 from fem.assembly import Properties, assemble
-from fem.flight.modal_survey import Article, Suspension, fleet_frequencies, mac
-from fem.flight.variants import Variants, build_fleet
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.variants import Variants, build_fleet
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.studies.modal_survey import Article, Suspension, fleet_frequencies, mac
 from fem.modes import stationary_modes
 from lvstab.errors import InputError
 
@@ -85,7 +85,7 @@ def test_a_fleet_that_changes_the_mass_gets_its_own_articles(vehicle):
     """Samples with another payload mass: each sample's frequencies are those of its own
     vehicle's article (the vehicle file with the value written in), not the base
     article's whitened route."""
-    from fem.flight.variants import with_values
+    from fem.flight.ascent.variants import with_values
 
     path = "segments/payload bay/mass_per_length"
     values = np.array([630.0, 900.0])

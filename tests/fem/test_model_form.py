@@ -4,11 +4,22 @@ rigid body's response to the thrust split against analytic references."""
 import numpy as np
 import pytest
 
-from fem.flight.checks import pitch_inertia, rigid_body, rigid_eigenvalues, rigid_pitch_limit
-from fem.flight.model_form import ODD_IN_SPEED, PRESETS, VELOCITY_TERMS, ModelForm, model_form
-from fem.flight.parameters import Parameters
-from fem.flight.states import axial_force, flight_system, trajectories
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import axial_force, flight_system, trajectories
+from fem.flight.definition.model_form import (
+    ODD_IN_SPEED,
+    PRESETS,
+    VELOCITY_TERMS,
+    ModelForm,
+    model_form,
+)
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.studies.checks import (
+    pitch_inertia,
+    rigid_body,
+    rigid_eigenvalues,
+    rigid_pitch_limit,
+)
 from fem.terms import ALL_TERMS
 from lvstab.errors import InputError
 
@@ -38,7 +49,7 @@ def test_unknown_presets_and_switches_name_the_allowed_values(value, message):
 
 def test_a_vehicle_file_names_its_model_form():
     spec = default_vehicle().spec.model_dump()
-    from fem.flight.vehicle import VehicleSpec
+    from fem.flight.definition.vehicle import VehicleSpec
 
     for value, expected in (("consistent-loads", "consistent-loads"),
                             ({"preset": "body-frame"}, "body-frame")):
@@ -102,7 +113,7 @@ def test_consistent_loads_are_in_equilibrium_for_a_rigid_rotation(form, balanced
     meets K theta = -a theta M 1 (the thrust turns with the body and accelerates it
     sideways) exactly under consistent loads; the paper's split leaves the couple
     p_c A_c (l - l_1) theta over. The residual is the round-off's or the couple's."""
-    from fem.flight.checks import STRUCTURE_AND_THRUST
+    from fem.flight.studies.checks import STRUCTURE_AND_THRUST
 
     v = default_vehicle().with_model(form)
     p = Parameters().resolved(v.chamber_pressure)

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import onset_mach
 from tests.oracle import loop_onset
 
 
@@ -18,7 +18,7 @@ def test_default_vehicle_flutters_in_the_transonic_range(vehicle):
     model's most unstable elastic eigenvalue at the onset; the rigid body is unstable
     from the start (no fins)."""
     from fem.eigen import eigenvalues
-    from fem.flight.states import flight_system, trajectories
+    from fem.flight.ascent.states import flight_system, trajectories
 
     o = onset_mach(vehicle, Parameters()).as_dict()
     assert o["status"] == "ok" and not o["censored"] and not o["at_start"]

@@ -6,15 +6,19 @@ import torch
 from ambiance import Atmosphere
 
 from fem.assembly import Loads, Properties, assemble
-from fem.flight.aerodynamics import (
+from fem.flight.definition.aerodynamics import (
     normal_force_slope,
     nose_axial_coefficient,
     radius_profile,
     skin_friction_coefficient,
 )
-from fem.flight.atmosphere import air
-from fem.flight.propulsion import Nozzle, area_ratio_for_pressure_ratio, exit_pressure_ratio
-from fem.flight.vehicle import default_vehicle
+from fem.flight.definition.atmosphere import air
+from fem.flight.definition.propulsion import (
+    Nozzle,
+    area_ratio_for_pressure_ratio,
+    exit_pressure_ratio,
+)
+from fem.flight.definition.vehicle import default_vehicle
 from lvstab.errors import InputError
 
 
@@ -24,7 +28,7 @@ def test_tabulated_atmosphere_matches_ambiance(rng):
     for want, have in ((ref.density, got.density), (ref.pressure, got.pressure),
                        (ref.speed_of_sound, got.speed_of_sound),
                        (ref.dynamic_viscosity, got.viscosity)):
-        # fem/flight/atmosphere.py: linear interpolation on a 10 m grid is within 1.3e-5
+        # fem/flight/definition/atmosphere.py: linear interpolation on a 10 m grid is within 1.3e-5
         np.testing.assert_allclose(have, want, rtol=2e-5)
     with pytest.raises(InputError, match="altitude: expected"):
         air(90000.0)

@@ -6,10 +6,10 @@ import torch
 
 from fem.assembly import Properties
 from fem.eigen import ReducedBasis, near_axis_correction, sort_by_modulus, state_matrix
-from fem.flight.parameters import Parameters
-from fem.flight.reduced import ReducedFlight
-from fem.flight.states import flight_system, trajectories
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.reduced import ReducedFlight
+from fem.flight.ascent.states import flight_system, trajectories
+from fem.flight.definition.vehicle import default_vehicle
 
 FORMS = ["paper", "consistent-loads", "body-frame", {"velocity_terms": "reversed"}]
 

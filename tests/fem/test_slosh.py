@@ -1,4 +1,4 @@
-"""The tank's equivalent mechanical model (fem.flight.slosh) against the potential-flow
+"""The tank's equivalent mechanical model (fem.flight.definition.slosh) against the potential-flow
 solution it comes from, integrated numerically: the lateral force and the moment about
 the bottom that the liquid exerts on a tank moved sideways at a frequency, at three
 fill levels, and the frequency parameter of the first antisymmetric mode."""
@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import jv, jvp
 
-from fem.flight.slosh import cylinder, slosh_roots
+from fem.flight.definition.slosh import cylinder, slosh_roots
 
 R, RHO, A = 1.5, 1140.0, 25.0
 

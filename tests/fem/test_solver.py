@@ -1,13 +1,13 @@
-"""The kernel's solver (fem.flight.solver): the reduced route with its truncation
+"""The kernel's solver (fem.flight.search.solver): the reduced route with its truncation
 correction against the full model, on perturbed samples and in the limit of the
 onset."""
 
 import numpy as np
 import pytest
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import onset_mach
 
 
 @pytest.fixture(scope="module")

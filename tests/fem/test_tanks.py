@@ -1,4 +1,4 @@
-"""Liquid tanks on segment vehicles (fem.flight.tanks): the mass bookkeeping at every
+"""Liquid tanks on segment vehicles (fem.flight.definition.tanks): the mass bookkeeping at every
 flight state, the axial force on the tank's bottom, the slosh mass on a rigid vehicle
 in free flight against the hand-derived characteristic equation, both routes, the
 draining tank, and bad input."""
@@ -8,13 +8,13 @@ import pytest
 import torch
 
 from fem.eigen import eigenvalues
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.solver import Solver
-from fem.flight.spec import VehicleSpec, default_controlled_spec, default_vehicle_spec
-from fem.flight.states import flight_system, trajectories
-from fem.flight.tanks import augment, tank_states
-from fem.flight.vehicle import Vehicle, default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import flight_system, trajectories
+from fem.flight.definition.spec import VehicleSpec, default_controlled_spec, default_vehicle_spec
+from fem.flight.definition.tanks import augment, tank_states
+from fem.flight.definition.vehicle import Vehicle, default_vehicle, load_vehicle
+from fem.flight.search.onset import onset_mach
+from fem.flight.search.solver import Solver
 from lvstab.errors import InputError
 from lvstab.schema import validate
 
@@ -135,7 +135,7 @@ def test_both_routes_agree_on_the_tanked_vehicles_onset():
 
 
 def test_the_loop_sees_the_slosh_mode_on_both_routes():
-    from fem.flight.margins import trajectory_margins
+    from fem.flight.loop.trajectory_margins import trajectory_margins
 
     v = with_tank(controlled=True)
     p = Parameters().resolved(v.chamber_pressure)
@@ -203,9 +203,9 @@ def test_a_tanked_test_article_carries_its_liquid_frozen_on_both_routes():
     """The free-free test article at lift-off load: its whitened route and its
     assembled one (a fleet that changes the mass takes it) agree, and both equal the
     vehicle summary's frequencies (the beam with its liquid frozen in)."""
-    from fem.flight.modal_survey import Article, fleet_frequencies
-    from fem.flight.states import vehicle_summary
-    from fem.flight.variants import Fleet
+    from fem.flight.ascent.states import vehicle_summary
+    from fem.flight.ascent.variants import Fleet
+    from fem.flight.studies.modal_survey import Article, fleet_frequencies
 
     v = with_tank()
     article = Article.of(v)
@@ -222,7 +222,7 @@ def test_a_loop_that_destabilises_the_slosh_names_it_as_the_onsets_branch():
     """Twice the loop's gain drives the big tank's slosh (19.8 rad/s) unstable (its
     locus crosses at gain 1.48 at Mach 1): the closed-loop onset's branch is ``slosh 1``
     at the slosh frequency, not a bending mode counted by modulus."""
-    from fem.flight.variants import with_values
+    from fem.flight.ascent.variants import with_values
 
     v = with_values(with_tank(controlled=True), {"control/gain_scale": 2.0})
     onset = onset_mach(v, Parameters())
@@ -246,3 +246,54 @@ def test_a_tank_on_its_own_flow_must_last_to_burnout_and_sums_to_the_assembly():
     with pytest.raises(InputError, match=r"tanks/RP-1/flow: the tank empties at t = 1\.548 s, "
                                          r"before burnout"):
         trajectories(bad, Parameters().resolved(bad.chamber_pressure))
+
+
+def test_the_loops_centre_of_mass_and_pitch_inertia_are_the_hand_sums():
+    """``default-liquid`` with two point masses (600 kg, 80 kg m^2 at 4 m; 900 kg, 150 kg
+    m^2 at the tail) at three flight states, summed by hand from the file's numbers:
+    each segment uniform (stage 1 less its burned propellant, stage 2 less its tank's
+    liquid), the point masses, and the liquid as its column (depth ``m_L / (rho pi
+    R^2)`` on the tank's bottom, its centre half the depth up). The centre of mass
+    the loop pitches about (:func:`fem.flight.loop.control.centre_of_mass`) is that sum's;
+    the loop's rigid pitch inertia ``J = phi^T M phi`` on the full model is ``int
+    rhoA (x - c)^2 + int rhoI`` over the segments, ``m (x - c)^2 + I`` of each point
+    mass and ``m (x - c)^2`` of the liquid's fixed and slosh masses at their stations
+    (the mesh integrates a rigid rotation exactly): both to 1e-12, the round-off of a
+    sum of some sixty terms."""
+    from fem.flight.loop.control import centre_of_mass
+
+    base = load_vehicle("default-liquid")
+    data = base.spec.model_dump()
+    points = [(4.0, 600.0, 80.0), (40.0, 900.0, 150.0)]  # station, mass, inertia
+    data["masses"] = [{"name": f"m{k}", "station": x, "mass": mass, "inertia": inertia}
+                      for k, (x, mass, inertia) in enumerate(points)]
+    v = Vehicle(VehicleSpec.model_validate(data))
+    p = Parameters().resolved(v.chamber_pressure)
+    mach = np.array([0.3, 1.5, 2.6])
+    _, parts, state = Solver(v, "full", loop=True).loop_parts(p, trajectories(v, p),
+                                                              np.zeros(3, int), mach)
+    x_cg, J = centre_of_mass(v, state), parts.rigid["J"].numpy()
+    segments = v.spec.segments
+    ends = np.concatenate([[0.0], np.cumsum([s.length for s in segments])])
+    a, e = ends[:-1], ends[1:]
+    names = [s.name for s in segments]
+    tank = v.spec.tanks[0]
+    liquid = v.tank_values[f"tanks/{tank.name}/liquid"]
+    column = tank.density * np.pi * tank.radius**2
+    ts = tank_states(v, state)
+    for i, burned in enumerate(np.asarray(state.burned, dtype=float).reshape(-1)):
+        rhoA = np.array([s.mass_per_length for s in segments], dtype=float)
+        rhoA[names.index("stage 1")] -= burned / 18.0  # the motor burns uniformly
+        rhoA[names.index("stage 2")] -= liquid / 18.0  # the tank's liquid leaves the beam
+        mass = rhoA * (e - a)
+        total = mass.sum() + sum(q[1] for q in points) + liquid
+        moment = ((mass * (a + e) / 2).sum() + sum(x * q for x, q, _ in points)
+                  + liquid * (tank.bottom - liquid / column / 2))
+        c = moment / total
+        assert x_cg[i] == pytest.approx(c, rel=1e-12)
+        inertia = ((rhoA * ((e - c) ** 3 - (a - c) ** 3) / 3).sum()
+                   + (rhoA * np.array([s.I2_over_A for s in segments]) * (e - a)).sum()
+                   + sum(q * (x - c) ** 2 + j for x, q, j in points)
+                   + ts.fixed_mass[i, 0] * (ts.fixed_station[i, 0] - c) ** 2
+                   + (ts.mass[i] * (ts.station[i] - c) ** 2).sum())
+        assert J[i] == pytest.approx(inertia, rel=1e-12)

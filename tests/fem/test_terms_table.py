@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from numpy.polynomial import Polynomial as Poly
 
-from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as C0
-from fem.flight.parameters import Parameters
-from fem.flight.states import flight_system, trajectories
-from fem.flight.sweep import term_table
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import flight_system, trajectories
+from fem.flight.definition.atmosphere import SEA_LEVEL_SPEED_OF_SOUND as C0
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.studies.sweep import term_table
 
 XI = Poly([0.0, 1.0])
 

@@ -1,10 +1,10 @@
-"""Trajectories (fem.flight.trajectory): the end of the burn is found on every machine."""
+"""Trajectories (fem.flight.ascent.trajectory): the end of the burn is found on every machine."""
 
 import numpy as np
 import pytest
 
-from fem.flight.trajectory import Trajectories
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.trajectory import Trajectories
+from fem.flight.definition.vehicle import default_vehicle
 from lvstab.errors import NumericalError
 from uq.distributions import Normal
 from uq.space import InputSpace

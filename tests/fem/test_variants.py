@@ -4,11 +4,11 @@ batched kernel against each sample's own vehicle file."""
 import numpy as np
 import pytest
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.spec import VehicleSpec
-from fem.flight.variants import Variants, build_fleet, resolve, valid_paths
-from fem.flight.vehicle import Vehicle, default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.variants import Variants, build_fleet, resolve, valid_paths
+from fem.flight.definition.spec import VehicleSpec
+from fem.flight.definition.vehicle import Vehicle, default_vehicle
+from fem.flight.search.onset import onset_mach
 from lvstab.errors import InputError
 
 STAGE = "segments/stage 2/E_over_rho"

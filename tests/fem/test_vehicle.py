@@ -3,11 +3,11 @@ import pytest
 import yaml
 from scipy.integrate import solve_ivp
 
-from fem.flight.aerodynamics import nose_axial_coefficient, skin_friction_coefficient
-from fem.flight.atmosphere import SEA_LEVEL_SPEED_OF_SOUND, air
-from fem.flight.parameters import Parameters
-from fem.flight.states import axial_force, flight_system, trajectories
-from fem.flight.vehicle import default_vehicle, load_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import axial_force, flight_system, trajectories
+from fem.flight.definition.aerodynamics import nose_axial_coefficient, skin_friction_coefficient
+from fem.flight.definition.atmosphere import SEA_LEVEL_SPEED_OF_SOUND, air
+from fem.flight.definition.vehicle import default_vehicle, load_vehicle
 from lvstab.errors import InputError
 
 
@@ -44,7 +44,8 @@ def write(tmp_path, data: dict):
 ])
 def test_bad_vehicle_files(tmp_path, edit, message):
     from importlib import resources
-    text = resources.files("fem.flight").joinpath("data/default_vehicle.yaml").read_text()
+    text = resources.files("fem.flight.definition").joinpath(
+        "data/default_vehicle.yaml").read_text()
     data = yaml.safe_load(text)
     edit(data)
     with pytest.raises(InputError, match=message):
@@ -139,7 +140,7 @@ def test_axial_force_ends():
 def test_gravity_option_lowers_the_acceleration_by_g():
     v = default_vehicle()
     spec = v.spec.model_copy(update={"flight": v.spec.flight.model_copy(update={"gravity": True})})
-    from fem.flight.vehicle import Vehicle
+    from fem.flight.definition.vehicle import Vehicle
     heavy = Vehicle(spec)
     s0 = trajectories(v, Parameters()).at_mach(np.array([1.0]))
     s1 = trajectories(heavy, Parameters()).at_mach(np.array([1.0]))

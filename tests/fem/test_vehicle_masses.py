@@ -8,18 +8,18 @@ import numpy as np
 import pytest
 import torch
 
-from fem.flight.checks import pitch_inertia
-from fem.flight.control_paths import control_numbers, control_paths
-from fem.flight.parameters import Parameters
-from fem.flight.spec import (
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import axial_force, flight_system, trajectories
+from fem.flight.ascent.variants import Variants, build_fleet, with_values
+from fem.flight.definition.control_paths import control_numbers, control_paths
+from fem.flight.definition.spec import (
     VehicleSpec,
     default_controlled_spec,
     default_vehicle_spec,
     load_vehicle_spec,
 )
-from fem.flight.states import axial_force, flight_system, trajectories
-from fem.flight.variants import Variants, build_fleet, with_values
-from fem.flight.vehicle import Vehicle, default_vehicle
+from fem.flight.definition.vehicle import Vehicle, default_vehicle
+from fem.flight.studies.checks import pitch_inertia
 from lvstab.errors import InputError
 
 MASSES = [{"name": "payload", "station": 3.2, "mass": 2000.0, "inertia": 500.0},
@@ -121,6 +121,28 @@ def test_stick_table_gives_the_same_vehicle_as_its_segments(tmp_path):
     # omega_1 from the free-free eigen-solve: the inputs' 1e-16 differences come out
     # amplified by lambda_max / lambda_1 (1.2e6 here), so to ~1e-10
     assert v.omega1 == pytest.approx(bare.omega1, rel=1e-9)
+
+
+def test_a_stick_row_without_i2_over_a_is_a_thin_shell(tmp_path):
+    """A stick table without ``I2_over_A`` takes a thin shell's ``r^2 / 2`` (``I = pi r^3
+    t``, ``A = 2 pi r t``): the default vehicle's rows with only their radius (its
+    segments' ``sqrt(2 I2/A)``) give its segments' own ``I2_over_A`` (the file's 0.0625
+    .. 1.3039), so its rotary inertia ``rhoI = rhoA I2/A`` and its stiffness, to
+    round-off."""
+    spec = default_vehicle_spec()
+    write_stick(tmp_path, spec)
+    with open(tmp_path / "stick.csv", newline="") as f:
+        rows = [{k: v for k, v in r.items() if k != "I2_over_A"} for r in csv.DictReader(f)]
+    with open(tmp_path / "stick.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    v, bare = Vehicle(load_vehicle_spec(tmp_path / "v.yaml")), default_vehicle()
+    for got, want in zip(v.spec.segments, spec.segments, strict=True):
+        assert got.I2_over_A == pytest.approx(want.I2_over_A, rel=1e-14)
+    for name in ("EI", "rhoA", "rhoI"):
+        np.testing.assert_allclose(v.mesh.element_values(name), bare.mesh.element_values(name),
+                                   rtol=1e-14)
 
 
 def test_engine_as_a_point_mass_gives_the_nozzle_its_numbers():

@@ -340,3 +340,34 @@ def test_a_campaign_with_almost_no_onset_in_range_is_refused_on_one_line():
     frame = synthetic(100, 3, censor_at=0.5)
     with pytest.raises(InputError, match=r"only 0 of 100 runs have an onset in range"):
         train(frame, SPACE, FAST)
+
+
+def test_the_censoring_probability_across_the_edge_is_the_closed_form(trained):
+    """A model whose censoring logit is a known function of one input: member ``m``
+    reads ``z_0`` (the standardised first input) through one hidden unit of each layer,
+    ``logit_m = k_m tanh(c_m tanh(a_m z_0)) + beta_m``, so ``p_censored =
+    mean_m expit(logit_m)`` in closed form. On 5000 rows across the censoring edge
+    (``z_0`` from -3 to 3: ``p`` from near 0 through 0.5 to near 1; more rows than an
+    inference chunk) the model's ``p_censored`` is that, to 2e-6 (float32 inference:
+    the logits to 1e-6 relative, the sigmoid's slope at most 1/4)."""
+    from dataclasses import replace
+
+    from scipy.special import expit
+
+    model, _ = trained
+    w = {k: np.zeros_like(np.asarray(v, dtype=float)) for k, v in model.weights.items()}
+    members = w["w1"].shape[0]
+    a, c = np.linspace(0.6, 1.4, members), np.linspace(1.5, 0.8, members)
+    k, beta = np.linspace(3.0, 5.0, members), np.linspace(-0.4, 0.3, members)
+    w["w1"][:, 0, 0], w["w2"][:, 0, 0] = a, c
+    w["w3"][:, 0, 1], w["b3"][:, 0, 1] = k, beta
+    known = replace(model, weights=w)
+    d = model.domain
+    z0 = np.linspace(-3.0, 3.0, 5000)
+    x = np.tile(np.asarray(d.mean, dtype=float), (z0.size, 1))
+    x[:, 0] = d.mean[0] + d.scale[0] * z0
+    p = known.predict(x).p_censored
+    logits = k[:, None] * np.tanh(c[:, None] * np.tanh(a[:, None] * z0[None])) + beta[:, None]
+    want = expit(logits).mean(0)
+    assert want.min() < 0.05 and want.max() > 0.95  # the rows cross the edge
+    np.testing.assert_allclose(p, want, atol=2e-6)

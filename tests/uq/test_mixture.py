@@ -82,3 +82,34 @@ def test_the_intervals_cover_the_truth_in_repeated_runs(method):
         highs.append(est.ci[1])
     assert inside >= 90, inside
     assert np.median(highs) < 4 * truth
+
+
+def test_cross_entropys_follow_on_density_is_the_defensive_one_its_weights_came_from():
+    """The density a cross-entropy run hands on (``details["_density"]``, which
+    :func:`uq.mixture.more_samples` draws the follow-on rows from, to be pooled with the
+    run's) is the one the run's weights came from: each failing row's term is ``phi /
+    h`` of it (to round-off), ``h`` holds the standard normal at the defensive share
+    (its first component: weight ``DEFENSIVE``, mean 0, unit variances), so ``phi / h
+    <= 1 / DEFENSIVE`` everywhere (checked opposite every adapted component, at the
+    origin and on 200 wide draws), where the adapted mixture alone exceeds it (16 at
+    the origin); and the follow-on rows' weights keep that bound."""
+    from uq.mixture import DEFENSIVE, more_samples
+
+    g = LimitState(four_branch, 2)
+    est = cross_entropy(g, components=6, budget=2000, seed=5)
+    h = est.details["_density"]
+    failing, terms = est.details["_failing"], est.details["_terms"]
+    log_phi = -0.5 * np.sum(failing**2, axis=1) - np.log(2 * np.pi)
+    np.testing.assert_allclose(terms[terms > 0], np.exp(log_phi - h.log_density(failing)),
+                               rtol=1e-12)
+    assert h.weights[0] == pytest.approx(DEFENSIVE)
+    np.testing.assert_array_equal(h.means[0], 0.0)
+    np.testing.assert_array_equal(h.variances[0], 1.0)
+    adapted = type(h)(h.weights[1:] / h.weights[1:].sum(), h.means[1:], h.variances[1:])
+    far = -4.0 * h.means[1:] / np.linalg.norm(h.means[1:], axis=1, keepdims=True)
+    u = np.vstack([far, [[0.0, 0.0]], np.random.default_rng(6).normal(size=(200, 2)) * 3])
+    log_phi_u = -0.5 * np.sum(u**2, axis=1) - np.log(2 * np.pi)
+    assert np.all(np.exp(log_phi_u - h.log_density(u)) <= 1 / DEFENSIVE * (1 + 1e-12))
+    assert np.exp(log_phi_u - adapted.log_density(u)).max() > 1 / DEFENSIVE  # the bound binds
+    more = more_samples(g, h, budget=500, seed=7)
+    assert more.terms.max() <= 1 / DEFENSIVE * (1 + 1e-12)

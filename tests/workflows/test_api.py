@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 
 import lvstab
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import onset_mach
 from lvstab.errors import InputError
 
 ROOT = Path(__file__).parents[2]
@@ -19,7 +19,7 @@ ROOT = Path(__file__).parents[2]
 
 def test_rows_of_named_parameters_are_the_onset_kernels():
     """Two rows naming two of the five parameters (the others nominal): the onsets of
-    :func:`fem.flight.onset.onset_mach` for the same parameters (one batch either way:
+    :func:`fem.flight.search.onset.onset_mach` for the same parameters (one batch either way:
     the same numbers), in the rows' order, with the gradient and the branches asked for."""
     rows = pd.DataFrame({"stiffness_scale": [0.95, 1.05], "chamber_pressure": [7.2e6, 6.9e6]})
     out = lvstab.evaluate(rows, outputs=["gradient", "branches"])

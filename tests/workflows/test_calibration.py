@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from fem.flight.vehicle import default_vehicle
+from fem.flight.definition.vehicle import default_vehicle
 from lvstab.schema import validate
 from tests.workflows.test_cli_control import refused
 from uq.bayes import reweight
@@ -38,7 +38,7 @@ def campaign(parameters: dict, **changes) -> CampaignConfig:
 
 def moved(factor: float = 1.08):
     """The "true" article: stage 1's E/rho moved by ``factor``."""
-    from fem.flight.variants import with_values
+    from fem.flight.ascent.variants import with_values
 
     v = default_vehicle()
     stage = next(s for s in v.spec.segments if s.name == "stage 1")
@@ -132,7 +132,7 @@ def stages():
     stiffness = StiffnessMap.of(config, vehicle)
     lm, ok = stiffness(x)
     assert ok.all()
-    from fem.flight.modal_survey import Article
+    from fem.flight.studies.modal_survey import Article
 
     article = Article.of(vehicle)
     return config, stiffness, article, x, article.frequencies(lm, 2)
@@ -168,7 +168,7 @@ def test_a_direction_the_frequencies_cannot_see_keeps_its_prior():
     assert names == [f"fields/stiffness/{k}" for k in range(1, 5)]
     vehicle = default_vehicle()
     stiffness = StiffnessMap.of(config, vehicle)
-    from fem.flight.modal_survey import Article
+    from fem.flight.studies.modal_survey import Article
 
     article = Article.of(vehicle)
     xi = np.random.default_rng(2).standard_normal((6000, 4))
@@ -257,7 +257,7 @@ def test_the_library_ranks_samples_and_reweights_only_when_the_weights_allow(pri
     """Every sample's recorded test-article frequencies are its own article's; the library
     ranks the samples by misfit (the best first), refuses the reweighting below its
     effective-sample floor and gives it above."""
-    from fem.flight.modal_survey import Article
+    from fem.flight.studies.modal_survey import Article
 
     results = prior_campaign.results().sort_values("sample")
     config = prior_campaign.config
@@ -398,8 +398,8 @@ def test_the_report_of_a_posterior_campaign_shows_prior_and_posterior(tmp_path):
 def test_a_sample_without_a_vehicle_records_no_test_frequencies():
     """A negative stiffness scale (the onset's task stores the sample as failed): its
     test-article frequencies are NaN, the other samples' their own article's."""
-    from fem.flight.modal_survey import Article
-    from fem.flight.parameters import Parameters
+    from fem.flight.ascent.parameters import Parameters
+    from fem.flight.studies.modal_survey import Article
     from workflows.campaigns.evaluate import test_frequencies
 
     v = default_vehicle()

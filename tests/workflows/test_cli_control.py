@@ -115,7 +115,7 @@ def test_bad_control_numbers_are_refused(tmp_path, capsys, args, message):
 
 
 def test_an_unstable_filter_and_a_loop_unstable_everywhere_are_refused(tmp_path, capsys):
-    from fem.flight.spec import default_controlled_spec
+    from fem.flight.definition.spec import default_controlled_spec
 
     data = default_controlled_spec().model_dump(mode="json")
     data["control"]["filters"] = [{"type": "lowpass", "omega": 60.0, "zeta": -0.2}]
@@ -137,10 +137,10 @@ def test_a_chunk_of_a_controlled_campaign_records_its_margins():
     """The campaign task on a controlled vehicle: the closed-loop onset's branch and the
     worst margins per sample, the same numbers as ``vehicle_margins`` of that sample
     alone on the same flight states (batch and fleet: round-off, 1e-9)."""
-    from fem.flight.margin_studies import vehicle_margins
-    from fem.flight.spec import default_controlled_spec
-    from fem.flight.variants import with_values
-    from fem.flight.vehicle import Vehicle
+    from fem.flight.ascent.variants import with_values
+    from fem.flight.definition.spec import default_controlled_spec
+    from fem.flight.definition.vehicle import Vehicle
+    from fem.flight.studies.margin_studies import vehicle_margins
     from workflows.campaigns.columns import CONTROL_COLUMNS
     from workflows.campaigns.evaluate import evaluate_chunk
     from workflows.campaigns.lifecycle import margin_probabilities
@@ -154,7 +154,7 @@ def test_a_chunk_of_a_controlled_campaign_records_its_margins():
     frame = evaluate_chunk(spec.model_dump(mode="json"), settings, {"min": 0.05, "max": 2.8},
                            samples)
     assert set(CONTROL_COLUMNS) <= set(frame.columns)
-    from fem.flight.parameters import Parameters
+    from fem.flight.ascent.parameters import Parameters
 
     alone = vehicle_margins(with_values(Vehicle(spec), {"control/rate_gyro": 19.0}),
                             Parameters(stiffness_scale=[1.05]), points=12)
@@ -173,7 +173,7 @@ def test_a_bad_draw_in_a_controlled_chunk_fails_alone():
     below zero, which a normal distribution can draw) is stored failed with its reason
     and no margins; its chunk's other samples get theirs (before, the margins resolved
     the whole chunk's parameters and the chunk, and with it the campaign, stopped)."""
-    from fem.flight.spec import default_controlled_spec
+    from fem.flight.definition.spec import default_controlled_spec
     from workflows.campaigns.evaluate import evaluate_chunk
     from workflows.campaigns.task import TaskSettings
 
@@ -194,12 +194,12 @@ def test_the_margins_from_the_searchs_flights_are_their_own(monkeypatch, structu
     refused (a negative stiffness: NaN) between the others; with each sample's own
     structure too (its own basis and parts, which the search's kernel holds for every
     sample: round-off, 1e-9)."""
-    from fem.flight.onset import onset_mach
-    from fem.flight.parameters import Parameters
-    from fem.flight.spec import default_controlled_spec
-    from fem.flight.trajectory import Trajectories
-    from fem.flight.variants import Variants
-    from fem.flight.vehicle import Vehicle
+    from fem.flight.ascent.parameters import Parameters
+    from fem.flight.ascent.trajectory import Trajectories
+    from fem.flight.ascent.variants import Variants
+    from fem.flight.definition.spec import default_controlled_spec
+    from fem.flight.definition.vehicle import Vehicle
+    from fem.flight.search.onset import onset_mach
     from workflows.campaigns.evaluate import margin_minima
     from workflows.campaigns.task import TaskSettings
 
@@ -244,7 +244,7 @@ def test_form_on_a_margin_finds_the_vehicle_on_its_requirement(tmp_path):
     point is a vehicle whose worst rigid phase margin is 30 deg (the search converged:
     within 0.01 deg, the margins' own bisection being far finer), reached by a slower
     actuator."""
-    from fem.flight.spec import default_controlled_spec
+    from fem.flight.definition.spec import default_controlled_spec
     from workflows.campaigns.evaluate import evaluate_chunk
     from workflows.campaigns.task import TaskSettings
 
@@ -403,3 +403,59 @@ def test_form_on_each_event_and_the_system(tmp_path):
     row = evaluate(pd.DataFrame({k: [v] for k, v in x.items()}), campaign=str(config),
                    outputs=["margins"])
     assert row["rigid_phase_margin_deg"].iloc[0] == pytest.approx(30.0, abs=0.01)
+
+
+def test_the_margins_text_gives_each_json_minimum_in_its_unit():
+    """``lvstab margins`` as text and as JSON on the same vehicle (CR-826 case A): every
+    row of the text table is the JSON minimum in the unit it prints, dB and degrees to
+    the two decimals shown, the delay margin (JSON: seconds) in milliseconds to the one
+    decimal shown (12.1 ms here: a delay of 0.0121 s, not 12 s)."""
+    import re
+
+    args = ["margins", "--vehicle", str(ROOT / "docs/examples/cr826-case-a.yaml")]
+    data = run(*args)
+    out = lvstab(*args)
+    assert out.returncode == 0, out.stderr
+    rows = {}
+    for line in out.stdout.splitlines():
+        found = re.match(r"(\w+)(?: \((?:gain|phase)\))?\s+(-?[\d.]+) (dB|deg|ms)\b", line)
+        if found:
+            rows[found[1]] = (float(found[2]), found[3])
+    for name, m in data["minimum"].items():
+        if m["value"] is None:
+            assert name not in rows
+            continue
+        value, unit = rows[name]
+        if name == "delay_margin_s":
+            assert unit == "ms" and value == pytest.approx(1000 * m["value"], abs=0.05)
+        else:
+            want = "deg" if name.endswith("deg") or m.get("kind") == "phase" else "dB"
+            assert unit == want and value == pytest.approx(m["value"], abs=0.005), name
+    assert 0 < data["minimum"]["delay_margin_s"]["value"] < 1  # seconds
+    assert "delay_margin_s" in rows
+
+
+def test_the_margins_show_the_modes_the_vehicle_has_and_each_verdict(capsys):
+    """CR-826 case D (one bending mode): the text and the JSON list bending mode 1
+    only, and every row says whether it meets its requirement: the rigid phase margin
+    19.40 deg against 30 (short by 10.60), the gain margins -20.52 and +6.27 dB
+    against 6 (met), the bending mode's 84.3 deg (met); the disk and delay margins
+    have no requirement."""
+    args = ["margins", "--vehicle", str(ROOT / "docs/examples/cr826-case-d.yaml")]
+    data = run(*args)
+    m = data["minimum"]
+    assert [k for k in m if k.startswith("bending")] == ["bending_1"]
+    assert [b["mode"] for b in data["bending"]] == [1]  # the per-state arrays too
+    phase = m["rigid_phase_margin_deg"]
+    assert phase["requirement"] == 30 and phase["met"] is False
+    assert phase["short_by"] == pytest.approx(30 - phase["value"], abs=1e-12)
+    assert m["rigid_gain_margin_low_db"]["requirement"] == -6
+    assert m["rigid_gain_margin_low_db"]["met"] and m["rigid_gain_margin_high_db"]["met"]
+    assert m["bending_1"]["met"] and m["bending_1"]["short_by"] is None
+    assert m["disk_gain_margin_db"]["met"] is None and m["delay_margin_s"]["met"] is None
+    text = lvstab(*args).stdout
+    assert "bending_2" not in text
+    row = next(line for line in text.splitlines() if line.startswith("rigid_phase_margin"))
+    assert row.endswith(f"SHORT by {30 - phase['value']:.2f} deg")
+    assert next(line for line in text.splitlines()
+                if line.startswith("bending_1")).endswith("met")

@@ -2,8 +2,8 @@
 
 import pytest
 
-from fem.flight.model_form import PRESET_NAMES
-from fem.flight.parameters import NAMES
+from fem.flight.ascent.parameters import NAMES
+from fem.flight.definition.model_form import PRESET_NAMES
 from lvstab.errors import InputError
 from workflows.cli.options import PARAMETER_NAMES, PRESETS, parse_range, parse_set
 
@@ -59,7 +59,7 @@ def test_control_characters_never_reach_the_terminal_raw(tmp_path):
 
     assert printable("a\x1b[2Jb\x07\r") == "a\\x1b[2Jb\\x07\\r"
     assert printable("x\ny", lines=False) == "x\\ny" and printable("x\ny") == "x\ny"
-    from fem.flight.spec import default_vehicle_spec
+    from fem.flight.definition.spec import default_vehicle_spec
     from lvstab.schema import dump_yaml
     spec = default_vehicle_spec().model_dump(mode="json")
     spec["name"] = "evil\x1b]0;owned\x07\x1b[2J"
@@ -71,3 +71,17 @@ def test_control_characters_never_reach_the_terminal_raw(tmp_path):
     bad = lvstab("eig", str(tmp_path / "no\nsuch\x1b[2J.yaml"))
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
     assert "\x1b" not in bad.stderr
+
+
+def test_version_prints_the_release():
+    """``lvstab --version``: the release of pyproject.toml (the installed metadata's),
+    exit 0; no subcommand is needed."""
+    import tomllib
+    from pathlib import Path
+
+    from tests.workflows.test_cli import lvstab
+
+    release = tomllib.loads((Path(__file__).parents[2] / "pyproject.toml").read_text())[
+        "project"]["version"]
+    out = lvstab("--version")
+    assert out.returncode == 0 and out.stdout.strip() == f"lvstab {release}"

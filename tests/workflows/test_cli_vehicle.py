@@ -154,7 +154,8 @@ def test_model_option_changes_the_analysis():
 def test_bad_vehicle_file_through_the_cli(tmp_path):
     from importlib import resources
 
-    text = resources.files("fem.flight").joinpath("data/default_vehicle.yaml").read_text()
+    text = resources.files("fem.flight.definition").joinpath(
+        "data/default_vehicle.yaml").read_text()
     path = tmp_path / "v.yaml"
     path.write_text(text.replace("burning_segments: [stage 1]", "burning_segments: [stage 3]"))
     out = lvstab("vehicle", "show", "--vehicle", str(path))
@@ -170,9 +171,9 @@ def test_burnout_agrees_in_the_library_the_sweep_and_the_campaign_task():
     trajectory's tolerance (1e-8; each integrates to its own range)."""
     import pandas as pd
 
-    from fem.flight.spec import default_vehicle_spec
-    from fem.flight.trajectory import Trajectories
-    from fem.flight.vehicle import default_vehicle
+    from fem.flight.ascent.trajectory import Trajectories
+    from fem.flight.definition.spec import default_vehicle_spec
+    from fem.flight.definition.vehicle import default_vehicle
     from workflows.campaigns.config import default_campaign
     from workflows.campaigns.evaluate import evaluate_chunk
 

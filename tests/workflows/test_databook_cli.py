@@ -129,10 +129,10 @@ def test_vehicle_databook_round_trip(tmp_path):
     assert len(csv) == 1 + 3 * 14 and csv[0].startswith("point,time,mach")
     margins = json.loads(lvstab("margins", "--vehicle", str(out_file), "--json").stdout)
     mach = [fp["mach"] for fp in book["flight_points"]]
-    from fem.flight.margins import trajectory_margins
-    from fem.flight.parameters import Parameters
-    from fem.flight.solver import Solver
-    from fem.flight.vehicle import load_vehicle
+    from fem.flight.ascent.parameters import Parameters
+    from fem.flight.definition.vehicle import load_vehicle
+    from fem.flight.loop.trajectory_margins import trajectory_margins
+    from fem.flight.search.solver import Solver
 
     v = load_vehicle("default-controlled")
     fe = trajectory_margins(Solver(v, "reduced", 16, ("M_T", "M_R", "K_E", "C_s"), loop=True),

@@ -214,7 +214,7 @@ def test_a_chunk_runs_under_the_campaign_model_form_and_flags_at_start():
     """The task itself (no cluster): the campaign's model form replaces the vehicle's
     (body frame: no elastic onset), and a sample unstable at the sweep start carries
     at_start with its onset at mach.min."""
-    from fem.flight.vehicle import default_vehicle
+    from fem.flight.definition.vehicle import default_vehicle
     from workflows.campaigns.columns import RESULT_COLUMNS
     from workflows.campaigns.evaluate import evaluate_chunk
     from workflows.campaigns.task import TaskSettings
@@ -234,9 +234,9 @@ def test_a_campaign_with_gradients_stores_them_and_keeps_old_hashes(client, tmp_
     """``solver.gradients``: the parts carry d_onset_d_<name> (NaN where there is no
     crossing), equal to the kernel's own; a config without it hashes as before the
     field existed, so older campaign directories still open."""
-    from fem.flight.onset import onset_mach
-    from fem.flight.parameters import Parameters
-    from fem.flight.vehicle import default_vehicle
+    from fem.flight.ascent.parameters import Parameters
+    from fem.flight.definition.vehicle import default_vehicle
+    from fem.flight.search.onset import onset_mach
     from workflows.campaigns.columns import GRADIENT_COLUMNS, result_columns
 
     config = small(samples=8, chunk=4, solver={"chunk": 4, "gradients": True})
@@ -254,7 +254,7 @@ def test_a_campaign_with_gradients_stores_them_and_keeps_old_hashes(client, tmp_
     assert (r[list(GRADIENT_COLUMNS)].notna().all(axis=1) == defined).all()
     assert "gradients" not in small().normalised()["solver"]
     # a stored config from before test_article records none and hashes as it did
-    from workflows.campaigns.config import stored_form
+    from workflows.campaigns.stiffness_field import stored_form
 
     before = {k: v for k, v in small().normalised().items() if k != "test_article"}
     old = validate(CampaignConfig, stored_form(before))

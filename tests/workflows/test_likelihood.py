@@ -7,7 +7,7 @@ frequencies' log-likelihood at ``s`` is the Gaussian (or lognormal) misfit of
 import numpy as np
 import pytest
 
-from fem.flight.vehicle import default_vehicle
+from fem.flight.definition.vehicle import default_vehicle
 from lvstab.schema import validate
 from tests.workflows.test_calibration import campaign
 from workflows.campaigns.modal_test import ModalTest, build_article, synthetic_test

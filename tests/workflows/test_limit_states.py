@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import tests.workflows.test_rare_events as rare_events
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import onset_mach
 from uq.form import form
 from workflows.studies.limit_states import FiniteElementOnsets, _margin, fe_limit_state
 from workflows.studies.rare_events import reliability

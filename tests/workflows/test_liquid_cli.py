@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from fem.flight.spec import default_vehicle_spec
+from fem.flight.definition.spec import default_vehicle_spec
 from tests.workflows.refusals import assert_refused
 from tests.workflows.test_cli_control import refused, run
 from workflows.campaigns.directory import open_campaign

@@ -51,8 +51,10 @@ def test_a_sample_is_one_batch_and_the_gradient_is_the_onsets():
     np.testing.assert_array_equal(y, rows["onset_mach"].to_numpy())
     grad = np.array(f.gradient(x[1])).ravel()
     # one row alone against the same row in a batch of three: the moved trajectories are
-    # integrated as one batch (tolerance 1e-10), which moves the differences by < 1e-7
-    np.testing.assert_allclose(grad, rows.filter(like="d_onset_d_").to_numpy()[1], rtol=1e-6)
+    # integrated as one batch (tolerance 1e-10), which moves the differences by < 1e-7 Mach:
+    # compared as d M* / d ln(theta) (Mach per relative change), the inputs' units apart
+    np.testing.assert_allclose(grad * x[1], rows.filter(like="d_onset_d_").to_numpy()[1] * x[1],
+                               rtol=1e-6, atol=1e-7)
     assert list(f.getInputDescription()) == list(default_campaign().names)
 
 

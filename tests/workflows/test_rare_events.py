@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import yaml
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import onset_mach
 from lvstab.schema import validate
 from tests.workflows.test_cli import lvstab
 from uq.form import form
@@ -190,3 +190,23 @@ def test_a_second_branch_has_its_own_design_point(client):
     assert g1(np.zeros((1, 2)))[0] < 0  # mode 1 is unstable long before
 
 
+
+
+def test_a_small_budget_subset_simulation_answers_in_json(tmp_path):
+    """Subset simulation with a budget too small for the failure domain (three levels
+    of 50 FE onsets, ``P_f`` far below 1e-3 at ``M_req = 0.65``): exit 1 as without
+    ``--json``, the one line on standard error, and on standard output a JSON document
+    saying so: the status, the bound reached (``0.1^3``), the levels, the FE onsets
+    spent and the budget, the last iterate; a converged answer says ``converged``."""
+    config = tmp_path / "two.yaml"
+    config.write_text(TWO)
+    r = lvstab("reliability", str(config), "--method", "subset", "--m-req", "0.65",
+               "--budget", "150", "--workers", "1", "--json")
+    assert r.returncode == 1
+    assert "not reached in 3 levels" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    data = json.loads(r.stdout)
+    assert data["status"] == "not_converged" and data["method"] == "subset"
+    assert data["p_failure_below"] == pytest.approx(1e-3) and data["levels"] == 3
+    assert data["budget"] == 150 and 0 < data["n_fe"] <= 150
+    assert set(data["last_iterate"]) == {"stiffness_scale", "chamber_pressure"}
+    assert "not reached" in data["message"] and data["m_req"] == 0.65

@@ -11,20 +11,16 @@ import pytest
 import yaml
 from scipy import stats
 
-from fem.flight.onset import onset_mach
-from fem.flight.parameters import Parameters
-from fem.flight.spec import default_vehicle_spec
-from fem.flight.variants import Variants
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.variants import Variants
+from fem.flight.definition.spec import default_vehicle_spec
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.search.onset import onset_mach
 from lvstab.errors import InputError
 from lvstab.schema import validate
 from tests.workflows.refusals import assert_refused
-from workflows.campaigns.config import (
-    CampaignConfig,
-    StiffnessField,
-    default_campaign,
-    stiffness_expansion,
-)
+from workflows.campaigns.config import CampaignConfig, default_campaign
+from workflows.campaigns.stiffness_field import StiffnessField, stiffness_expansion
 
 ROOT = Path(__file__).parents[2]
 STAGE = "segments/stage 1/E_over_rho"
@@ -67,7 +63,7 @@ def test_paths_scale_and_fields_round_trip_and_old_configs_keep_their_form():
     assert eight.field.terms == kl.terms == 8 and kl.retained_share < 0.95
     # a field stored before the quadrature key: read as the centres it was expanded on,
     # hashed as it was; a new file gets the element integrals
-    from workflows.campaigns.config import stored_form
+    from workflows.campaigns.stiffness_field import stored_form
 
     legacy = yaml.safe_load(CAMPAIGN)
     old_field = validate(CampaignConfig, stored_form(legacy))
@@ -176,8 +172,8 @@ def test_a_campaign_over_a_segment_payload_and_field_runs(campaign):
     seg = {s["name"]: s for s in spec["segments"]}
     seg["stage 1"]["E_over_rho"] *= row[STAGE]
     seg["payload bay"]["mass_per_length"] = row[PAYLOAD]
-    from fem.flight.spec import VehicleSpec
-    from fem.flight.vehicle import Vehicle
+    from fem.flight.definition.spec import VehicleSpec
+    from fem.flight.definition.vehicle import Vehicle
 
     own = Vehicle(VehicleSpec.model_validate(spec))
     kl = stiffness_expansion(c.field, own.spec)

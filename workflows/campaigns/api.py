@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fem.flight.parameters import NAMES
+from fem.flight.ascent.parameters import NAMES
 from lvstab.errors import InputError
 from workflows.campaigns.config import CampaignConfig, default_campaign, load_campaign
 from workflows.campaigns.directory import resolve_vehicle
@@ -31,7 +31,7 @@ class Evaluator:
     ``config``: the campaign whose inputs, sweep and solver apply (its vehicle unless
     ``vehicle``, a spec dict, is given); ``client``: a ``distributed.Client`` (``None``:
     this process); ``calls`` counts the rows evaluated. ``beyond``: also the censored
-    rows' continuation past the sweep's end (``beyond_mach``, :func:`fem.flight.onset.
+    rows' continuation past the sweep's end (``beyond_mach``, :func:`fem.flight.search.onset.
     beyond_end`), for limit states; ``margins=False``: a controlled vehicle's margin
     columns left NaN, not computed (a study of the onset alone).
     """
@@ -109,7 +109,7 @@ def campaign_of(campaign: CampaignConfig | str | Path | None, vehicle: str | dic
         config, base = load_campaign(campaign)
     if vehicle is None or isinstance(vehicle, dict):
         return config, base, vehicle
-    from fem.flight.spec import BUILT_IN
+    from fem.flight.definition.spec import BUILT_IN
 
     data = config.normalised()
     name = str(vehicle)  # a file the caller names: relative to where the caller is
@@ -126,7 +126,7 @@ def evaluate(inputs: pd.DataFrame | np.ndarray, *, vehicle: str | dict | None = 
     ----------
     inputs : pandas.DataFrame or numpy.ndarray
         A DataFrame with a column per input (any of the five named parameters of
-        ``fem.flight.parameters.NAMES``, the others nominal; with ``campaign``, its
+        ``fem.flight.ascent.parameters.NAMES``, the others nominal; with ``campaign``, its
         inputs), or an array `n x d` whose columns are the campaign's inputs in order
         (the built-in campaign: the five).
     vehicle : str or dict, optional
@@ -185,6 +185,6 @@ def evaluate(inputs: pd.DataFrame | np.ndarray, *, vehicle: str | dict | None = 
 
 def _nominal(evaluator: Evaluator) -> dict[str, float]:
     """The nominal values of the five named parameters for the evaluator's vehicle."""
-    from fem.flight.parameters import nominal_values
+    from fem.flight.ascent.parameters import nominal_values
 
     return nominal_values(float(evaluator.vehicle["motor"]["chamber_pressure"]))

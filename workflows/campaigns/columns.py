@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from fem.flight.parameters import NAMES
+from fem.flight.ascent.parameters import NAMES
 
 RESULT_COLUMNS = ("sample", *NAMES, "onset_mach", "onset_type", "censored", "at_start",
                   "branch", "frequency", "end_mach", "rigid_mach", "rigid_type", "status",
@@ -17,6 +17,11 @@ MARGIN_COLUMNS = ("rigid_gain_margin_low_db", "rigid_gain_margin_high_db",
                   "rigid_phase_margin_deg", "disk_gain_margin_db",
                   *(f"bending_{k}_margin_ratio" for k in range(1, 5)))
 CONTROL_COLUMNS = ("loop_branch", *MARGIN_COLUMNS)
+# a controlled sample flown in time (solver.time_domain): diverged after a 1 degree
+# attitude error, the Mach number where that started, the peak gimbal angle (deg) and
+# the peak bending moment at mid-length (N m)
+TIME_COLUMNS = ("time_diverged", "time_divergence_mach", "time_peak_gimbal_deg",
+                "time_peak_moment")
 
 
 def gradient_column(name: str) -> str:
@@ -55,7 +60,7 @@ def branch_columns(branches: int, gradients: bool = False, names: tuple = ()
 
 def beyond_column(name: str | None = None, branch: int | None = None) -> str:
     """The column of a censored sample's continuation past the sweep's end
-    (:func:`fem.flight.beyond_end.beyond_end`), or with ``name`` of its derivative; with
+    (:func:`fem.flight.search.beyond_end.beyond_end`), or with ``name`` of its derivative; with
     ``branch`` those of bending branch ``branch``'s own censored onset."""
     head = "" if branch is None else f"branch_{branch}_"
     return f"{head}beyond_mach" if name is None else f"d_{head}beyond_d_{name}"
@@ -63,13 +68,14 @@ def beyond_column(name: str | None = None, branch: int | None = None) -> str:
 
 def result_columns(gradients: bool = False, extra: list[str] | tuple = (),
                    control: bool = False, test_modes: int = 0,
-                   branches: int = 0, beyond: bool = False, slosh: int = 0
-                   ) -> tuple[str, ...]:
+                   branches: int = 0, beyond: bool = False, slosh: int = 0,
+                   time_domain: bool = False) -> tuple[str, ...]:
     """The columns of a part: :data:`RESULT_COLUMNS` with the campaign's ``extra`` inputs
     (vehicle paths, field coefficients) after the five named parameters, then the
     gradients if computed (of the five, then of the ``extra``), then for a controlled
     vehicle :data:`CONTROL_COLUMNS` (and its tanks' ``slosh`` modes' margin ratios,
-    :func:`slosh_columns`), then the test article's ``test_modes`` frequencies,
+    :func:`slosh_columns`; with ``time_domain`` :data:`TIME_COLUMNS`), then the test
+    article's ``test_modes`` frequencies,
     then the ``branches``' own onsets (:func:`branch_columns`), then with ``beyond``
     (the rare-event studies' rows, never a campaign's) :func:`beyond_column` and its
     derivatives, the onset's and each branch's."""
@@ -83,6 +89,7 @@ def result_columns(gradients: bool = False, extra: list[str] | tuple = (),
     return (head + tuple(extra) + RESULT_COLUMNS[1 + len(NAMES):]
             + (slopes if gradients else ())
             + ((*CONTROL_COLUMNS, *slosh_columns(slosh)) if control else ())
+            + (TIME_COLUMNS if control and time_domain else ())
             + test_frequency_columns(test_modes)
             + branch_columns(branches, gradients, (*NAMES, *extra)) + continued)
 
@@ -94,7 +101,7 @@ def slosh_columns(modes: int) -> tuple[str, ...]:
 
 def tank_slosh(vehicle: dict) -> int:
     """How many slosh modes a segment vehicle's tanks have (its spec as a plain dict;
-    at most the margins' :data:`fem.flight.margins.N_SLOSH`, 4)."""
+    at most the margins' :data:`fem.flight.loop.residues.N_SLOSH`, 4)."""
     return min(4, sum(int(t.get("modes", 1)) for t in vehicle.get("tanks") or []))
 
 
@@ -105,7 +112,8 @@ def campaign_columns(config, vehicle: dict) -> list[str]:
     article = config.test_article
     return list(result_columns(config.solver.gradients, config.extra_inputs,
                                controlled(vehicle), 0 if article is None else article.modes,
-                               config.solver.branches, slosh=tank_slosh(vehicle)))
+                               config.solver.branches, slosh=tank_slosh(vehicle),
+                               time_domain=config.solver.time_domain))
 
 
 def book_columns(names: list[str], slosh: int = 0) -> list[str]:

@@ -14,21 +14,27 @@ checks the one and fixes the other, and a campaign stores the bound config.
 
 import hashlib
 import json
-from dataclasses import replace
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from fem.flight.model_form import ModelForm
-from fem.flight.parameters import NAMES
+from fem.flight.ascent.parameters import NAMES
+from fem.flight.definition.model_form import ModelForm
 from lvstab.errors import InputError
 from lvstab.schema import Strict, load_model, require_below, validate
 from uq.distributions import Distribution, Normal, check_correlation
-from uq.fields import KERNELS, KarhunenLoeve
 from uq.space import InputSpace
 from workflows.campaigns.modal_test import SuspendedBoundary, article_key, propellant_load
+from workflows.campaigns.stiffness_field import (
+    FIELD_KEYS_BEFORE,
+    FIELD_PREFIX,
+    Fields,
+    StiffnessField,
+    coefficient_names,
+    stiffness_expansion,
+)
 from workflows.campaigns.task import TaskSettings
 
 
@@ -88,49 +94,9 @@ class SolverOptions(Strict):
     margin_points: int = Field(30, ge=2, le=500)  # a controlled vehicle's margin states
     # also bending modes 1..branches' own onsets (columns branch_<k>_onset_mach, ...)
     branches: int = Field(0, ge=0, le=6)
-
-
-class StiffnessField(Strict):
-    """A lognormal field ``EI(x) = EI_file(x) exp(std g(x))``, ``g`` of unit variance
-    before truncation. Its truncated expansion keeps ``variance_share`` of the variance
-    on the whole (pointwise about that, less near the ends); ``renormalise: true``
-    scales each point back to ``std`` (the choice when ``std`` is a measured pointwise
-    spread). The default, ``false``, keeps the expansion as truncated (docs/model.md,
-    "Stiffness as a random field")."""
-
-    std: float = Field(gt=0, le=1)  # of the log-field
-    correlation_length: float = Field(gt=0)  # m
-    kernel: Literal[KERNELS] = "exponential"
-    variance_share: float = Field(0.95, gt=0, le=1)
-    terms: int | None = Field(None, ge=1, le=500)  # None: fixed by bound() on the vehicle
-    renormalise: bool = False  # each point's truncated variance scaled back to std^2
-    # the kernel integrated over the elements (Galerkin) or taken at their centres (the
-    # Nystroem form of the campaigns made before this key: theirs when it is missing)
-    quadrature: Literal["elements", "centres"] = "elements"
-
-
-class Fields(Strict):
-    stiffness: StiffnessField | None = None
-
-
-FIELD_PREFIX = "fields/stiffness/"
-FIELD_KEYS_BEFORE = {"renormalise": False, "quadrature": "centres"}
-"""The stiffness field's later keys, at what a campaign stored before them meant: a
-stored config without one is read so (:func:`stored_form`) and written without it
-(``CampaignConfig.normalised``), so its hash and its results stay as they were."""
-
-
-def stored_form(data):
-    """A stored config's data as it was meant: a stiffness field without a key of
-    :data:`FIELD_KEYS_BEFORE` takes that key's earlier value (not today's default), and a
-    config without ``test_article`` records none (campaigns made before the key)."""
-    if isinstance(data, dict) and "test_article" not in data:
-        data = {**data, "test_article": None}
-    field = ((data.get("fields") or {}).get("stiffness") if isinstance(data, dict) else None)
-    if not isinstance(field, dict):
-        return data
-    field = {**FIELD_KEYS_BEFORE, **field}
-    return {**data, "fields": {**data["fields"], "stiffness": field}}
+    # a controlled vehicle also flown in time, lift-off to burnout (columns time_*,
+    # docs/simulate.md): a 1 degree attitude error, diverged or not, the peaks
+    time_domain: bool = False
 
 
 class CampaignConfig(Strict):
@@ -230,11 +196,11 @@ class CampaignConfig(Strict):
 
     def bound(self, vehicle: dict) -> "CampaignConfig":
         """The config checked against its vehicle (a spec dict): every path names a
-        numeric field (:func:`fem.flight.variants.resolve`, one-line error with the
+        numeric field (:func:`fem.flight.ascent.variants.resolve`, one-line error with the
         nearest ones), and the stiffness field's ``terms`` fixed by its
         ``variance_share`` on the vehicle's mesh."""
-        from fem.flight.spec import VehicleSpec
-        from fem.flight.variants import resolve
+        from fem.flight.ascent.variants import resolve
+        from fem.flight.definition.spec import VehicleSpec
 
         if vehicle.get("kind") == "databook":  # workflows/campaigns/databook.py
             from workflows.campaigns.databook import check_book_config
@@ -242,6 +208,9 @@ class CampaignConfig(Strict):
             check_book_config(self, vehicle)
             return self.model_copy(update={"test_article": None})
         spec = VehicleSpec.model_validate(vehicle)
+        if self.solver.time_domain and spec.control is None:
+            raise InputError("solver.time_domain: the vehicle has no control block (the time "
+                             "columns are a controlled vehicle's)")
         if spec.flight.trajectory == "gravity_turn" and "flight/alpha0_deg" in self.paths:
             raise InputError("parameters: flight/alpha0_deg: a trim angle with the vehicle's "
                              "gravity_turn is not modelled (the turn assumes zero angle of "
@@ -320,32 +289,6 @@ class CampaignConfig(Strict):
         """SHA-256 of the normalised config and the vehicle it runs on."""
         text = json.dumps({"config": self.normalised(), "vehicle": vehicle}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
-
-
-def coefficient_names(terms: int) -> list[str]:
-    """The stiffness field's inputs: ``fields/stiffness/1`` ... ``fields/stiffness/terms``."""
-    return [f"{FIELD_PREFIX}{k}" for k in range(1, terms + 1)]
-
-
-def stiffness_expansion(field: StiffnessField, spec) -> KarhunenLoeve:
-    """The field's Karhunen-Loeve expansion on the vehicle's mesh (element centres,
-    lengths as weights): cut at its ``terms`` if fixed, else by ``variance_share``."""
-    from uq.fields import karhunen_loeve
-
-    lengths = np.concatenate([[s.length / s.elements] * s.elements for s in spec.segments])
-    centres = np.cumsum(lengths) - lengths / 2
-    m = field.terms
-    if m is not None and m > lengths.size:
-        raise InputError(f"fields.stiffness.terms: expected at most the mesh's "
-                         f"{lengths.size} elements, got {m}")
-    edges = np.concatenate([[0.0], np.cumsum(lengths)])
-    kl = karhunen_loeve(centres, lengths, std=field.std,
-                        correlation_length=field.correlation_length, kernel=field.kernel,
-                        variance_share=field.variance_share if m is None else 1.0,
-                        edges=edges if field.quadrature == "elements" else None)
-    if m is not None:
-        kl = replace(kl, eigenvalues=kl.all_eigenvalues[:m], modes=kl.modes[:, :m])
-    return replace(kl, renormalised=field.renormalise)
 
 
 DEFAULT = {

@@ -22,14 +22,15 @@ from pathlib import Path
 
 import pandas as pd
 
-from fem.flight.spec import BUILT_IN, VehicleSpec, load_vehicle_spec
+from fem.flight.definition.spec import BUILT_IN, VehicleSpec, load_vehicle_spec
 from lvstab.errors import StorageError
 from lvstab.schema import parse_yaml
 from lvstab.storage import file_digest
 from workflows.campaigns.columns import belongs, campaign_columns
-from workflows.campaigns.config import CampaignConfig, stored_form
+from workflows.campaigns.config import CampaignConfig
 from workflows.campaigns.manifest import FORMAT, INPUTS, damage_message, now, part_problems
 from workflows.campaigns.manifest import read as read_manifest
+from workflows.campaigns.stiffness_field import stored_form
 
 PACKAGES = ("lvstab", "torch", "numpy", "scipy", "pandas", "pyarrow", "dask", "distributed")
 

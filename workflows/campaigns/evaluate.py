@@ -10,10 +10,10 @@ import json
 import numpy as np
 import pandas as pd
 
-from fem.flight.onset import Flights, onset_mach
-from fem.flight.parameters import NAMES, Parameters, nominal_values
-from fem.flight.variants import Variants
-from fem.flight.vehicle import Vehicle, VehicleSpec
+from fem.flight.ascent.parameters import NAMES, Parameters, nominal_values
+from fem.flight.ascent.variants import Variants
+from fem.flight.definition.vehicle import Vehicle, VehicleSpec
+from fem.flight.search.onset import Flights, onset_mach
 from workflows.campaigns.columns import (
     MARGIN_COLUMNS,
     beyond_column,
@@ -37,7 +37,7 @@ def evaluate_chunk(vehicle_spec: dict, settings: TaskSettings, mach: dict,
     may name a model form (``model``) that replaces the vehicle's own, and the
     campaign's vehicle paths and stiffness field (``variants``; their columns follow the
     five named parameters in the result). A sample the kernel cannot compute is stored with
-    ``status = "failed"`` and its reason (:func:`fem.flight.onset.onset_mach` isolates
+    ``status = "failed"`` and its reason (:func:`fem.flight.search.onset.onset_mach` isolates
     it), while the others are computed.
     """
     import torch
@@ -48,9 +48,7 @@ def evaluate_chunk(vehicle_spec: dict, settings: TaskSettings, mach: dict,
         return evaluate_book_chunk(vehicle_spec, settings, samples)
     torch.set_num_threads(1)
     vehicle = Vehicle(VehicleSpec.model_validate(vehicle_spec)).with_model(settings.model)
-    variants, extra = _variants(vehicle, settings.variants, samples)
-    params = Parameters(**{n: samples[n].to_numpy() for n in NAMES if n in samples},
-                        variants=variants)
+    params, extra = chunk_parameters(vehicle, settings, samples)
     gradients, branches, beyond = settings.gradients, settings.branches, settings.beyond
     onset = onset_mach(vehicle, params, mach_min=mach["min"], mach_max=mach["max"],
                        method=settings.method, k=settings.modes, gradient=gradients,
@@ -84,6 +82,8 @@ def evaluate_chunk(vehicle_spec: dict, settings: TaskSettings, mach: dict,
             worst = dict.fromkeys(names, np.full(len(frame), np.nan))
         for name in names:
             columns[name] = worst[name]
+        if settings.time_domain:
+            columns.update(time_columns(vehicle, params, onset.status == "ok", settings))
     article = settings.test_article
     if article is not None:
         frequencies = test_frequencies(vehicle, params, article)
@@ -105,14 +105,50 @@ def evaluate_chunk(vehicle_spec: dict, settings: TaskSettings, mach: dict,
     frame = pd.concat([frame, pd.DataFrame(columns, index=frame.index)], axis=1)
     return frame[list(result_columns(gradients, extra, control,
                                      0 if article is None else article["modes"], branches,
-                                     beyond, slosh))]
+                                     beyond, slosh, settings.time_domain))]
+
+
+def time_columns(vehicle: Vehicle, params: Parameters, ok: np.ndarray,
+                 settings: TaskSettings) -> dict[str, np.ndarray]:
+    """Each solved sample flown in time from lift-off to the chunk's earliest burnout
+    after a 1 degree attitude error (:func:`fem.flight.transient.simulate.simulate`,
+    the chunk's samples in one batch): :data:`TIME_COLUMNS`, NaN for a failed one."""
+    from fem.flight.transient.divergence import divergence
+    from fem.flight.transient.simulate import Inputs, simulate
+
+    n = ok.size
+    out = {"time_diverged": np.zeros(n, dtype=bool), "time_divergence_mach": np.full(n, np.nan),
+           "time_peak_gimbal_deg": np.full(n, np.nan), "time_peak_moment": np.full(n, np.nan)}
+    rows = np.flatnonzero(ok)
+    if not rows.size:
+        return out
+    station = 0.5 * float(vehicle.mesh.length)
+    r = simulate(vehicle, params.take(rows), inputs=Inputs(attitude=np.radians(1.0),
+                                                           mode_amplitude=1e-4),
+                 stations=(station,), k=min(settings.modes, 6))
+    d = divergence(r.t, r.outputs["gimbal"], 2 * np.pi / vehicle.omega1, mach=r.mach)
+    out["time_diverged"][rows] = d["diverged"]
+    out["time_divergence_mach"][rows] = d["mach"]
+    out["time_peak_gimbal_deg"][rows] = np.degrees(np.abs(r.outputs["gimbal"]).max(axis=1))
+    out["time_peak_moment"][rows] = np.abs(r.outputs[f"moment@{station:g}"]).max(axis=1)
+    return out
+
+
+def chunk_parameters(vehicle: Vehicle, settings: TaskSettings, samples: pd.DataFrame
+                     ) -> tuple[Parameters, list[str]]:
+    """The chunk's :class:`fem.flight.ascent.parameters.Parameters` (the named
+    parameters sampled, the rest nominal; the vehicle paths and the stiffness field as
+    variants) and the names of the extra inputs' columns."""
+    variants, extra = _variants(vehicle, settings.variants, samples)
+    return Parameters(**{n: samples[n].to_numpy() for n in NAMES if n in samples},
+                      variants=variants), extra
 
 
 def test_frequencies(vehicle: Vehicle, params: Parameters, article: dict) -> np.ndarray:
     """Each sample's test-article frequencies (Hz, `n x modes`; NaN where its inputs
     make no vehicle): the article of ``article`` (a campaign's ``test_article``)."""
-    from fem.flight.modal_survey import Article, fleet_frequencies
-    from fem.flight.variants import build_fleet
+    from fem.flight.ascent.variants import build_fleet
+    from fem.flight.studies.modal_survey import Article, fleet_frequencies
     from workflows.campaigns.config import TestArticleRecord
     from workflows.campaigns.modal_test import propellant_load, suspension_of
 
@@ -140,15 +176,15 @@ def margin_minima(vehicle: Vehicle, params: Parameters, ok: np.ndarray, mach: di
     flight states, default 30): the columns ``names`` (:data:`MARGIN_COLUMNS` and the
     tanks' slosh ratios), NaN for a failed sample or a margin with no crossover
     anywhere (a slosh mode the margins did not find: NaN too). ``flights``: what the
-    onset search of these samples built (:attr:`fem.flight.onset.Onset.flights`): its
+    onset search of these samples built (:attr:`fem.flight.search.onset.Onset.flights`): its
     closed-loop kernel, where it is of ``settings``' route and modes, and its
     trajectories, read where one holds every sample with margins (otherwise built
     and integrated again)."""
-    from fem.flight.margin_studies import mach_grid
-    from fem.flight.margins import trajectory_margins
-    from fem.flight.solver import Solver
-    from fem.flight.states import trajectories
-    from fem.flight.variants import build_fleet
+    from fem.flight.ascent.states import trajectories
+    from fem.flight.ascent.variants import build_fleet
+    from fem.flight.loop.trajectory_margins import trajectory_margins
+    from fem.flight.search.solver import Solver
+    from fem.flight.studies.margin_studies import mach_grid
 
     n = params.size
     out = {name: np.full(n, np.nan) for name in names}
@@ -188,7 +224,11 @@ def _variants(vehicle: Vehicle, settings: dict | None, samples: pd.DataFrame
     """The chunk's vehicle changes and the names of their input columns."""
     if not settings:
         return None, []
-    from workflows.campaigns.config import StiffnessField, coefficient_names, stiffness_expansion
+    from workflows.campaigns.stiffness_field import (
+        StiffnessField,
+        coefficient_names,
+        stiffness_expansion,
+    )
 
     paths = list(settings["paths"])
     values = {path: samples[path].to_numpy(dtype=float) for path in paths}

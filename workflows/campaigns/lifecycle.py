@@ -298,9 +298,14 @@ def margin_events(results: pd.DataFrame, requirements: dict, m_req: float
                   ) -> dict[str, np.ndarray]:
     """Per solved sample and failure event of a controlled vehicle (bool arrays): the
     closed-loop onset below ``m_req``, each margin below its requirement somewhere along
-    the trajectory (a margin with no crossover cannot fail), and their union."""
+    the trajectory (a margin with no crossover cannot fail), and their union; with the
+    time columns (``solver.time_domain``) the divergence in time beside them (not in the
+    union: the frozen-time answer and the time domain's, each with its interval)."""
     onset = failures(results["onset_mach"], results["censored"], m_req)
-    return requirement_events(results, requirements, {"closed_loop_onset": onset})
+    events = requirement_events(results, requirements, {"closed_loop_onset": onset})
+    if "time_diverged" in results:  # beside the frozen-time events, not in their union
+        events["time_diverged"] = results["time_diverged"].to_numpy(dtype=bool)
+    return events
 
 
 def margin_probabilities(results: pd.DataFrame, requirements: dict, m_req: float) -> dict:

@@ -4,7 +4,7 @@ synthetic tests written from a vehicle.
 A test names its article (a vehicle and its propellant load), its boundary
 (free-free or a soft suspension), the measured modes (number, frequency, standard
 deviation) and optionally their shapes at stations. Mode ``k`` is the ``k``-th mode
-above the two rigid-body (or suspension) modes (:mod:`fem.flight.modal_survey`).
+above the two rigid-body (or suspension) modes (:mod:`fem.flight.studies.modal_survey`).
 """
 
 from pathlib import Path
@@ -27,8 +27,8 @@ def propellant_load(value) -> float:
 
 def suspension_of(boundary):
     """A boundary (``free-free`` or a :class:`SuspendedBoundary`) as the article's
-    :class:`fem.flight.modal_survey.Suspension` (``None`` free-free)."""
-    from fem.flight.modal_survey import Suspension
+    :class:`fem.flight.studies.modal_survey.Suspension` (``None`` free-free)."""
+    from fem.flight.studies.modal_survey import Suspension
 
     if isinstance(boundary, str):
         return None
@@ -129,11 +129,11 @@ def load_modal_test(path: str | Path) -> tuple[ModalTest, Path]:
 
 
 def article_vehicle(test: ModalTest, base: Path | None):
-    """The vehicle the test names as its article (:class:`fem.flight.vehicle.Vehicle`): a
+    """The vehicle the test names as its article (:class:`fem.flight.definition.vehicle.Vehicle`): a
     built-in one or a file relative to ``base``; one that cannot be read is a one-line
     :class:`InputError`."""
-    from fem.flight.spec import BUILT_IN, load_vehicle_spec
-    from fem.flight.vehicle import Vehicle
+    from fem.flight.definition.spec import BUILT_IN, load_vehicle_spec
+    from fem.flight.definition.vehicle import Vehicle
 
     name = test.article.vehicle
     path = Path(name)
@@ -146,10 +146,10 @@ def article_vehicle(test: ModalTest, base: Path | None):
 
 
 def build_article(test: ModalTest, base: Path | None, vehicle=None):
-    """The test's :class:`fem.flight.modal_survey.Article` (``vehicle``: the
-    :class:`fem.flight.vehicle.Vehicle` to use instead of the test's own); a
+    """The test's :class:`fem.flight.studies.modal_survey.Article` (``vehicle``: the
+    :class:`fem.flight.definition.vehicle.Vehicle` to use instead of the test's own); a
     test article that cannot be built is a one-line :class:`InputError`."""
-    from fem.flight.modal_survey import Article
+    from fem.flight.studies.modal_survey import Article
 
     if vehicle is None:
         vehicle = article_vehicle(test, base)
@@ -171,7 +171,7 @@ def synthetic_test(vehicle, *, modes: int, std_hz: float, seed: int, load: float
     f``), and with ``stations`` their shapes with noise ``shape_std`` relative to each
     mode's largest deflection; ``vehicle_name`` is what the file names as its article
     (the model the test will calibrate)."""
-    from fem.flight.modal_survey import Article
+    from fem.flight.studies.modal_survey import Article
 
     rng = np.random.default_rng(seed)
     article = Article.of(vehicle, load, suspension)

@@ -23,7 +23,9 @@ class TaskSettings:
     vehicle paths and stiffness field (``paths``, ``scaled``, ``field``; ``None``
     without extra inputs). ``beyond``: a
     censored onset continued past the sweep's end (the rare-event studies); ``margins``:
-    a controlled vehicle's margins computed (off for a study of the onset alone).
+    a controlled vehicle's margins computed (off for a study of the onset alone);
+    ``time_domain``: each sample of a controlled vehicle also flown in time
+    (:data:`workflows.campaigns.columns.TIME_COLUMNS`).
     """
 
     method: str = "reduced"
@@ -37,6 +39,7 @@ class TaskSettings:
     variants: dict | None = None
     beyond: bool = False
     margins: bool = True
+    time_domain: bool = False
 
     def but(self, **changes: object) -> "TaskSettings":
         """These settings with ``changes``."""

@@ -23,16 +23,19 @@ from workflows.cli import (
     campaign,
     cases,
     control,
+    design,
     reliability,
     report,
     serve,
+    simulate,
     surrogate,
     vehicle,
 )
 from workflows.cli.options import printable
 
 EXIT_INPUT = 2
-AREAS = (cases, vehicle, control, campaign, surrogate, reliability, calibration, report, serve)
+AREAS = (cases, vehicle, control, simulate, design, campaign, surrogate, reliability,
+         calibration, report, serve)
 
 
 class Parser(argparse.ArgumentParser):
@@ -45,9 +48,26 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_INPUT)
 
 
+def version() -> str:
+    """The installed distribution's version (the source tree's pyproject.toml where it is
+    not installed)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as installed
+
+    try:
+        return installed("lvstab")
+    except PackageNotFoundError:
+        import tomllib
+        from pathlib import Path
+
+        pyproject = Path(__file__).resolve().parents[2] / "pyproject.toml"
+        return tomllib.loads(pyproject.read_text())["project"]["version"]
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="lvstab",
                     description="Probabilistic stability analysis of flexible launch vehicles")
+    parser.add_argument("--version", action="version", version=f"lvstab {version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for area in AREAS:
         area.register(sub)

@@ -118,7 +118,7 @@ def modal_test(args: argparse.Namespace) -> None:
     vehicle, params = vehicle_and_params(args)
     scale = float(params.stiffness_scale) if np.ndim(params.stiffness_scale) == 0 else 1.0
     if scale != 1.0:
-        from fem.flight.variants import with_values
+        from fem.flight.ascent.variants import with_values
 
         segments = {f"segments/{s.name}/E_over_rho": s.E_over_rho * scale
                     for s in vehicle.spec.segments}

@@ -98,7 +98,7 @@ def critical(args: argparse.Namespace) -> None:
 
 
 def validate(args: argparse.Namespace) -> int:
-    from fem.flight.checks import run_all
+    from fem.flight.studies.checks import run_all
 
     results = run_all()
     if args.json:

@@ -88,7 +88,7 @@ def book_of(args: argparse.Namespace):
 
 
 def margins(args: argparse.Namespace) -> None:
-    from fem.flight.margin_studies import frequency_rule, station_sweep, vehicle_margins
+    from fem.flight.studies.margin_studies import frequency_rule, station_sweep, vehicle_margins
 
     book = book_of(args)
     if book is not None:
@@ -106,8 +106,8 @@ def margins(args: argparse.Namespace) -> None:
     if args.plot:
         from pathlib import Path
 
-        from fem.flight.margin_studies import loop_response
-        from workflows.reports.plots import margins_plot, nichols_bode, placement_plot
+        from fem.flight.studies.margin_studies import loop_response
+        from workflows.reports.control_plots import margins_plot, nichols_bode, placement_plot
 
         path = Path(args.plot)
         margins_plot(result, path, title=vehicle.spec.name)
@@ -140,7 +140,7 @@ def book_margins_command(args: argparse.Namespace, book) -> None:
     if args.plot:
         from pathlib import Path
 
-        from workflows.reports.plots import margins_plot
+        from workflows.reports.control_plots import margins_plot
 
         result["plots"] = [str(margins_plot(result, Path(args.plot), title=book.name))]
     if args.json:
@@ -176,7 +176,7 @@ def locus(args: argparse.Namespace) -> None:
         name, where = book.name, {book.axis: float(args.at if args.at is not None
                                                    else book.points[0])}
     else:
-        from fem.flight.margin_studies import vehicle_locus
+        from fem.flight.studies.margin_studies import vehicle_locus
 
         vehicle, params = vehicle_and_params(args)
         result, mach = vehicle_locus(vehicle, params, gains, mach=args.at, method=args.method)
@@ -185,7 +185,7 @@ def locus(args: argparse.Namespace) -> None:
     if args.plot:
         from pathlib import Path
 
-        from workflows.reports.plots import locus_plot
+        from workflows.reports.control_plots import locus_plot
 
         title = f"{name} ({', '.join(f'{k} {v:g}' for k, v in where.items())})"
         out["plots"] = [str(locus_plot(result, Path(args.plot), marks=marks, title=title))]
@@ -228,8 +228,25 @@ def _fmt(v, unit: str) -> str:
     return f"{1000 * v:.1f} ms" if unit == "s" else f"{v:.2f} {unit}"
 
 
+def _requirement(name: str, m: dict, unit: str) -> str:
+    need = m.get("requirement")
+    if need is None:
+        return "(reported)"
+    return f"{'<=' if name == 'rigid_gain_margin_low_db' else '>='} {need:g} {unit}"
+
+
+def _verdict(m: dict, unit: str) -> str:
+    """``met``, ``SHORT by X`` (in the margin's unit), ``SHORT (no crossover)``, or
+    nothing where there is no requirement."""
+    if m.get("met") is None:
+        return ""
+    if m["met"]:
+        return "met"
+    return f"SHORT by {m['short_by']:.2f} {unit}" if m.get("short_by") is not None else \
+        "SHORT (no crossover in its band)"
+
+
 def print_margins(result: dict) -> None:
-    r = result["requirements"]
     axis = result.get("axis", "mach")
     label = "Mach" if axis == "mach" else "t (s)"
     print(f"{result['vehicle']} (model form {result['model']}), "
@@ -239,20 +256,14 @@ def print_margins(result: dict) -> None:
     where = ("none (censored)" if o["censored"] else
              f"{label} {o[axis]:.4f}, {o['type']} of the {o.get('loop_branch')} branch")
     print(f"closed-loop onset: {where}")
-    print(f"{'margin':<28} {'minimum':>12} {'at ' + label:>8}  requirement")
-    reqs = {"rigid_gain_margin_low_db": f"<= -{r['rigid_gain_db']:g} dB",
-            "rigid_gain_margin_high_db": f">= {r['rigid_gain_db']:g} dB",
-            "rigid_phase_margin_deg": f">= {r['rigid_phase_deg']:g} deg",
-            "disk_gain_margin_db": "(disk margin)", "delay_margin_s": "(reported)"}
+    print(f"{'margin':<28} {'minimum':>12} {'at ' + label:>8}  {'requirement':<13} verdict")
     for name, m in result["minimum"].items():
         unit = ("deg" if name.endswith("deg") or m.get("kind") == "phase" else
                 "s" if name.endswith("_s") else "dB")
-        group = "slosh" if name.startswith("slosh") else "bending"
-        req = reqs.get(name) or (f">= {r[group + '_gain_db']:g} dB" if m.get("kind") == "gain"
-                                 else f">= {r[group + '_phase_deg']:g} deg")
         kind = f" ({m['kind']})" if m.get("kind") else ""
         mach = "" if m[axis] is None else f"{m[axis]:.3f}"
-        print(f"{name + kind:<28} {_fmt(m['value'], unit):>12} {mach:>8}  {req}")
+        print(f"{name + kind:<28} {_fmt(m['value'], unit):>12} {mach:>8}  "
+              f"{_requirement(name, m, unit):<13} {_verdict(m, unit)}".rstrip())
     if "station_sweep" in result:
         s = result["station_sweep"]
         print(f"{s['which']} station sweep: stations meeting every bending requirement: "

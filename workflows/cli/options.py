@@ -10,9 +10,10 @@ from collections.abc import Sequence
 
 from lvstab.errors import InputError
 
-PRESETS = ("paper", "consistent-loads", "body-frame")  # fem.flight.model_form.PRESET_NAMES
+# fem.flight.definition.model_form.PRESET_NAMES
+PRESETS = ("paper", "consistent-loads", "body-frame")
 PARAMETER_NAMES = ("stiffness_scale", "normal_force_scale", "nose_drag_scale",
-                   "friction_scale", "chamber_pressure")  # fem.flight.parameters.NAMES
+                   "friction_scale", "chamber_pressure")  # fem.flight.ascent.parameters.NAMES
 
 
 MAX_SAMPLES = 10**8  # a campaign's samples (written in parts; the cluster sets the pace)
@@ -153,9 +154,9 @@ def cluster_kwargs(args: argparse.Namespace) -> dict:
 
 def vehicle_and_params(args: argparse.Namespace):
     """The vehicle (``--vehicle``, ``--model``) and the parameters (``--set``)."""
-    from fem.flight.parameters import Parameters
-    from fem.flight.variants import with_values
-    from fem.flight.vehicle import load_vehicle
+    from fem.flight.ascent.parameters import Parameters
+    from fem.flight.ascent.variants import with_values
+    from fem.flight.definition.vehicle import load_vehicle
 
     named = [item for item in args.set or [] if "/" not in item.partition("=")[0]]
     paths = parse_set([item for item in args.set or [] if item not in named],
@@ -166,7 +167,7 @@ def vehicle_and_params(args: argparse.Namespace):
 
 def parse_profile(text: str | None):
     """``--pc-profile "M:ratio,M:ratio,..."``: chamber pressure ratio against Mach."""
-    from fem.flight.trajectory import constant_pressure, tabulated_profile
+    from fem.flight.ascent.trajectory import constant_pressure, tabulated_profile
 
     if text is None:
         return constant_pressure

@@ -112,8 +112,14 @@ def reliability(args: argparse.Namespace) -> int:
         where = ", ".join(f"{n}={v:.6g}" for n, v in zip(config.space.names, last,
                                                           strict=True))
         print(f"lvstab: reliability: {exc}; last iterate: {where}", file=sys.stderr)
+        if args.json:  # a program reading the JSON learns what was reached
+            budget = BUDGET[args.method] if args.budget is None else args.budget
+            print_json({"status": "not_converged", "method": args.method,
+                        "message": str(exc), "m_req": m_req, "budget": budget,
+                        **exc.details, "last_iterate": dict(zip(config.space.names, last,
+                                                                strict=True))})
         return EXIT_NOT_CONVERGED
-    data = result.as_dict()
+    data = {"status": "converged", **result.as_dict()}
     if args.out:
         from lvstab.storage import write_json
 

@@ -74,7 +74,7 @@ def register(sub) -> None:
 
 
 def show(args: argparse.Namespace) -> None:
-    from fem.flight.states import vehicle_summary
+    from fem.flight.ascent.states import vehicle_summary
 
     vehicle, params = vehicle_and_params(args)
     s = vehicle_summary(vehicle, params)
@@ -117,7 +117,7 @@ def format_onset(o: dict, closed: bool = False) -> str:
 
 
 def sweep(args: argparse.Namespace) -> None:
-    from fem.flight.sweep import mach_sweep
+    from fem.flight.studies.sweep import mach_sweep
 
     lo, hi = parse_range(args.mach, "--mach")
     vehicle, params = vehicle_and_params(args)
@@ -157,7 +157,7 @@ def sweep(args: argparse.Namespace) -> None:
 
 
 def model_form(args: argparse.Namespace) -> None:
-    from fem.flight.sweep import model_form_table
+    from fem.flight.studies.sweep import model_form_table
 
     lo, hi = parse_range(args.mach, "--mach")
     vehicle, params = vehicle_and_params(args)
@@ -176,7 +176,7 @@ def model_form(args: argparse.Namespace) -> None:
 
 
 def thrust_sweep(args: argparse.Namespace) -> None:
-    from fem.flight.sweep import thrust_comparison
+    from fem.flight.studies.sweep import thrust_comparison
 
     lo, hi = parse_range(args.q, "--q")
     vehicle, params = vehicle_and_params(args)
@@ -202,7 +202,7 @@ def thrust_sweep(args: argparse.Namespace) -> None:
 
 
 def terms(args: argparse.Namespace) -> None:
-    from fem.flight.sweep import term_table
+    from fem.flight.studies.sweep import term_table
 
     vehicle, params = vehicle_and_params(args)
     table = term_table(vehicle, args.mach, params)

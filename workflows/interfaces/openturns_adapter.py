@@ -16,7 +16,7 @@ subset sampling, Sobol' indices, kriging) run on it without glue.
 
 A whole ``Sample`` is one batch of the FE model (:class:`workflows.campaigns.api.Evaluator`, on
 a dask client when given); the gradient is the onset's own (``dM*/dtheta`` by the
-implicit function theorem, :mod:`fem.flight.gradient`), in the physical units OpenTURNS
+implicit function theorem, :mod:`fem.flight.search.gradient`), in the physical units OpenTURNS
 works in.
 """
 

@@ -9,7 +9,7 @@ The UM-Bridge protocol (HTTP + JSON, protocol version 1.0: ``GET /Info``, ``POST
 - outputs: ``[onset]`` (the onset Mach; a censored run at its sweep's end, a failed
   solve at its start) and ``[censored, at_start, failed]`` (0 or 1 each);
 - ``Gradient`` / ``ApplyJacobian`` of the onset: its own ``dM*/dtheta``
-  (:mod:`fem.flight.gradient`), refused with a UM-Bridge error where it is undefined
+  (:mod:`fem.flight.search.gradient`), refused with a UM-Bridge error where it is undefined
   (censored, at the start, failed).
 
 Concurrent requests are collected for up to :data:`WINDOW` seconds (or
@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fem.flight.parameters import NAMES
+from fem.flight.ascent.parameters import NAMES
 from lvstab.errors import InputError
 from uq.distributions import LogNormal, TruncNormal, Uniform
 from workflows.campaigns.api import Evaluator

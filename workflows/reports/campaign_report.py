@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fem.flight.parameters import Parameters
-from fem.flight.sweep import mach_sweep, mode_shape, model_form_table
-from fem.flight.vehicle import Vehicle, VehicleSpec
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.definition.vehicle import Vehicle, VehicleSpec
+from fem.flight.studies.sweep import mach_sweep, mode_shape, model_form_table
 from lvstab.errors import InputError
 from lvstab.jsonout import plain
 from lvstab.storage import atomic_path, write_json
@@ -188,7 +188,7 @@ def build(path: str | Path, client, *, n_surrogate: int = 10**6, max_verify: int
 def stiffness_field(campaign, sobol: dict, path: Path) -> dict:
     """The stiffness field's expansion, five of the campaign's realisations (plotted)
     and the onset's Sobol indices of its coefficients, each and summed."""
-    from workflows.campaigns.config import stiffness_expansion
+    from workflows.campaigns.stiffness_field import stiffness_expansion
 
     config = campaign.config
     f = config.field

@@ -12,18 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
-from fem.flight.margin_studies import (
+from fem.flight.definition.vehicle import Vehicle, VehicleSpec
+from fem.flight.studies.margin_studies import (
     frequency_rule,
     loop_response,
     station_sweep,
     vehicle_margins,
 )
-from fem.flight.vehicle import Vehicle, VehicleSpec
 from lvstab.jsonout import plain
 from lvstab.storage import atomic_path, write_json
 from workflows.campaigns.columns import MARGIN_COLUMNS
 from workflows.campaigns.lifecycle import summary
-from workflows.reports import plots
+from workflows.reports import control_plots
 from workflows.reports.page import inputs, render
 
 POINTS = 40  # flight states of the nominal margins and the frequency rule
@@ -40,13 +40,13 @@ def build_control(campaign, out: Path) -> Path:
     nominal = vehicle_margins(vehicle, points=POINTS, **common)
     s["nominal"] = {"minimum": nominal["minimum"], "requirements": nominal["requirements"],
                     "closed_loop_onset": nominal["closed_loop_onset"]}
-    plots.margins_plot(nominal, out / "margins.png", title="nominal vehicle")
+    control_plots.margins_plot(nominal, out / "margins.png", title="nominal vehicle")
     response = loop_response(vehicle)
     s["nichols_mach"] = response["mach"]
-    plots.nichols_bode(response, out / "nichols.png", title="nominal vehicle")
+    control_plots.nichols_bode(response, out / "nichols.png", title="nominal vehicle")
     stations = np.linspace(0.0, vehicle.mesh.length, STATIONS)
     sweep = station_sweep(vehicle, "rate_gyro", stations, points=10, **common)
-    plots.placement_plot(sweep, out / "placement.png", title="nominal vehicle")
+    control_plots.placement_plot(sweep, out / "placement.png", title="nominal vehicle")
     s["slope_sign_changes"] = sweep["slope_sign_changes"]
     return _finish(campaign, out, s, frequency_rule(vehicle, points=POINTS, **common),
                    nominal["requirements"], "control.html.j2")
@@ -60,7 +60,7 @@ def _finish(campaign, out: Path, s: dict, rule: dict, requirements: dict,
                            "rule": rule["rule"]}
     results = campaign.results()
     ok = results[results["status"] == "ok"]
-    plots.margin_distributions(ok, list(MARGIN_COLUMNS), requirements,
+    control_plots.margin_distributions(ok, list(MARGIN_COLUMNS), requirements,
                                out / "margin-distributions.png")
     write_json(out / "summary.json", s)  # strict: it names a value with no JSON form
     s = plain(s)  # the page shows what summary.json holds: undefined numbers null
@@ -80,7 +80,7 @@ def build_book(campaign, out: Path) -> Path:
     from fem.flight.databook.plant import DataBook
     from fem.flight.databook.spec import databook_spec
     from fem.flight.databook.studies import book_frequency_rule, book_margins_dict
-    from fem.flight.margins import GRID, residues
+    from fem.flight.loop.residues import GRID, residues
 
     book = DataBook(databook_spec(campaign.vehicle))
     s = {"inputs": inputs(campaign), "campaign": summary(campaign.path).as_dict(),
@@ -88,12 +88,12 @@ def build_book(campaign, out: Path) -> Path:
     nominal = book_margins_dict(book)
     s["nominal"] = {"minimum": nominal["minimum"], "requirements": nominal["requirements"],
                     "closed_loop_onset": nominal["closed_loop_onset"]}
-    plots.margins_plot(nominal, out / "margins.png", title="nominal data book")
+    control_plots.margins_plot(nominal, out / "margins.png", title="nominal data book")
     m, parts = book.loop_parts(book.points[:1])
     w = torch.as_tensor(GRID)[None]
     L = residues(m, parts).on_axis(w).numpy()[0]
     s["nichols_at"] = float(book.points[0])
-    plots.nichols_bode({"omega": GRID, "L": L, book.axis: float(book.points[0])},
+    control_plots.nichols_bode({"omega": GRID, "L": L, book.axis: float(book.points[0])},
                        out / "nichols.png", title="nominal data book")
     return _finish(campaign, out, s, book_frequency_rule(book), nominal["requirements"],
                    "databook.html.j2")

@@ -21,9 +21,7 @@ from lvstab.storage import atomic_directory, write_json
 from lvstab.threads import one_thread
 from uq.bayes import Posterior, reweight, sample_posterior, summary
 from uq.estimators import clopper_pearson
-from workflows.campaigns.config import (
-    CampaignConfig,
-)
+from workflows.campaigns.config import CampaignConfig
 from workflows.campaigns.modal_test import ModalTest, build_article
 from workflows.studies.likelihood import (
     PREDICTIVE,
@@ -159,8 +157,8 @@ def library(path: str | Path, test: ModalTest, test_base: Path | None = None, *,
     if test.highest > record.modes:
         raise InputError(f"modes: the campaign records modes 1..{record.modes}, the test "
                          f"measures mode {test.highest}")
-    from fem.flight.spec import VehicleSpec
-    from fem.flight.vehicle import Vehicle
+    from fem.flight.definition.spec import VehicleSpec
+    from fem.flight.definition.vehicle import Vehicle
 
     vehicle = Vehicle(VehicleSpec.model_validate(campaign.vehicle))
     stiffness = StiffnessMap.of(config, vehicle)  # none to calibrate: refused here

@@ -10,7 +10,7 @@ deflection); model modes are paired with measured ones by number (the ``k``-th m
 above the rigid-body modes), and the modal assurance criterion of that pairing is
 reported (:func:`pairing`); the posterior predictive of each frequency
 (:func:`predictive`). The test article is the campaign's vehicle at the test's
-propellant load and boundary (:mod:`fem.flight.modal_survey`), evaluated at the other
+propellant load and boundary (:mod:`fem.flight.studies.modal_survey`), evaluated at the other
 inputs' nominal values.
 """
 
@@ -21,13 +21,9 @@ import numpy as np
 
 from lvstab.errors import InputError
 from uq.bayes import summary
-from workflows.campaigns.config import (
-    FIELD_PREFIX,
-    CampaignConfig,
-    stiffness_expansion,
-    stiffness_inputs,
-)
+from workflows.campaigns.config import CampaignConfig, stiffness_inputs
 from workflows.campaigns.modal_test import ModalTest, article_vehicle, build_article
+from workflows.campaigns.stiffness_field import FIELD_PREFIX, stiffness_expansion
 
 MAC_FLOOR = 0.8  # below it a pairing is ambiguous
 
@@ -49,7 +45,7 @@ class StiffnessMap:
 
     @classmethod
     def of(cls, config: CampaignConfig, vehicle) -> "StiffnessMap":
-        from fem.flight.variants import resolve
+        from fem.flight.ascent.variants import resolve
 
         names = stiffness_inputs(config)
         if not names:
@@ -110,7 +106,7 @@ class Likelihood:
     d_s` -> `n`; ``-inf`` where the inputs make no vehicle), batched."""
 
     test: ModalTest
-    article: object  # fem.flight.modal_survey.Article
+    article: object  # fem.flight.studies.modal_survey.Article
     stiffness: StiffnessMap
 
     @property
@@ -167,8 +163,8 @@ def likelihood(config: CampaignConfig, vehicle_spec: dict, test: ModalTest,
                base: Path | None) -> Likelihood:
     """The test's likelihood over the campaign's stiffness inputs. The test's article
     must be the campaign's vehicle; a campaign without stiffness inputs is refused."""
-    from fem.flight.spec import VehicleSpec
-    from fem.flight.vehicle import Vehicle
+    from fem.flight.definition.spec import VehicleSpec
+    from fem.flight.definition.vehicle import Vehicle
 
     vehicle = Vehicle(VehicleSpec.model_validate(vehicle_spec))
     stiffness = StiffnessMap.of(config, vehicle)  # none to calibrate: refused here
@@ -185,7 +181,7 @@ def pairing(like: Likelihood, x: np.ndarray) -> list[dict]:
     the MAC of the pairing, the best-MAC model mode and whether the pairing is
     ambiguous (MAC below :data:`MAC_FLOOR`, the best MAC on another mode, or two
     measured modes on one model mode)."""
-    from fem.flight.modal_survey import mac
+    from fem.flight.studies.modal_survey import mac
 
     modes, _ = like.modes(np.atleast_2d(x), extra=2)
     numbers, f_m, _ = like.measured

@@ -4,10 +4,10 @@ rare-event methods.
 The onset's limit state is ``g(u) = M*(x(u)) - m_req`` with ``x(u)`` the campaign's
 Nataf transform (:class:`uq.space.InputSpace`): failure where the elastic onset is below
 ``m_req``. A censored run counts past its sweep end (above ``m_req``: safe), at its
-growth rates' continuation where one rises (:func:`fem.flight.beyond_end.beyond_end`),
+growth rates' continuation where one rises (:func:`fem.flight.search.beyond_end.beyond_end`),
 a run unstable at the sweep start at the start (a failure below ``m_req``), and a failed
 solve as a failure (``g = -inf``), so an unknown never passes for safe. Its gradient is
-the onset's own (:mod:`fem.flight.gradient`) taken to ``u`` by the transform's Jacobian
+the onset's own (:mod:`fem.flight.search.gradient`) taken to ``u`` by the transform's Jacobian
 (:func:`fe_limit_state`). Beside it: each bending branch's own onset
 (:func:`branch_limit_states`), a margin below its requirement (:func:`target_limit_state`),
 and the union of the onset and margin events (:func:`union_limit_state`), with the checks
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fem.flight.margins import WORST
+from fem.flight.loop.trajectory_margins import WORST
 from lvstab.errors import InputError
 from uq.model import Predicted
 from uq.rare_events import (

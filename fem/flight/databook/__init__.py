@@ -5,6 +5,6 @@ way a launch-vehicle control team holds its vehicle.
 
 ``spec`` reads and checks the file (units and the source's sign conventions mapped onto
 lvstab's), ``plant`` gives the loop its modal form at flight points (the same
-:class:`fem.flight.control.Readings` a beam gives: one margin engine, one locus), and
+:class:`fem.flight.loop.parts.Readings` a beam gives: one margin engine, one locus), and
 ``studies`` runs ``lvstab margins`` and ``lvstab locus`` on it.
 """

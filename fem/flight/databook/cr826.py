@@ -11,7 +11,7 @@ import numpy as np
 
 from fem.flight.databook.plant import DataBook, load_book
 from fem.flight.databook.studies import book_locus, book_margins
-from fem.flight.responses import sensitivity_step
+from fem.flight.loop.responses import sensitivity_step
 
 EXAMPLES = Path(__file__).resolve().parents[3] / "docs" / "examples"
 GAINS = np.geomspace(0.05, 20.0, 600)

@@ -2,8 +2,8 @@
 of its trajectory, the rigid-body coefficients and the bending modes the way a
 flight-control data book holds them, in lvstab's conventions and SI units.
 
-At each state the loop's plant on the reduced route (:meth:`fem.flight.solver.Solver.
-open_loop`, the control block's :meth:`fem.flight.control.Loop.readings`) is split into
+At each state the loop's plant on the reduced route (:meth:`fem.flight.search.solver.Solver.
+open_loop`, the control block's :meth:`fem.flight.loop.control.Loop.readings`) is split into
 the rigid body and the elastic modes: ``mu_alpha = -k / J``, ``mu_c = g / J`` from the
 rigid pitch's projections (``J = phi^T M phi``, ``k = phi^T K phi``, ``g = -phi^T b``),
 and the modes of the symmetric part of ``K`` on the mass-orthogonal complement of the
@@ -19,10 +19,10 @@ what that costs the margins)."""
 import numpy as np
 import scipy.linalg
 
-from fem.flight.parameters import Parameters
-from fem.flight.solver import MODES, Solver
-from fem.flight.states import trajectories
-from fem.flight.vehicle import Vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import trajectories
+from fem.flight.definition.vehicle import Vehicle
+from fem.flight.search.solver import MODES, Solver
 from fem.terms import ALL_TERMS
 from lvstab.errors import InputError
 
@@ -36,8 +36,8 @@ def databook_of(vehicle: Vehicle, params: Parameters | None = None, *,
     validates) at ``points`` flight states from ``mach_min`` to ``mach_max`` or burnout
     (by time, with their Mach and dynamic pressure), with the first ``modes`` bending
     modes."""
-    from fem.flight.control import centre_of_mass
-    from fem.flight.margin_studies import mach_grid
+    from fem.flight.loop.control import centre_of_mass
+    from fem.flight.studies.margin_studies import mach_grid
 
     c = vehicle.spec.control
     if c is None:

@@ -14,7 +14,7 @@ pendulums and the bending modes do not couple: CR-826 p. 55). The drift
 is carried so that the rigid body has its four poles as a beam's has (two at the origin
 here, unobserved and unforced: the classical short-period model), and the margins, the
 locus and the closed loop read a data book exactly as they read a beam
-(:func:`fem.flight.control.assemble` on :class:`fem.flight.control.Readings`).
+(:func:`fem.flight.loop.control.assemble` on :class:`fem.flight.loop.parts.Readings`).
 
 Between flight points every number is linear in the book's axis (time or Mach); a
 mode's order is the book's at every point.
@@ -23,10 +23,12 @@ mode's order is the book's at every point.
 import numpy as np
 import torch
 
-from fem.assembly import DTYPE, Matrices
-from fem.flight.control import Law, LoopParts, Readings, assemble, block_law
-from fem.flight.control_paths import block_numbers
 from fem.flight.databook.spec import DataBookSpec, databook_spec, is_databook
+from fem.flight.definition.control_paths import block_numbers
+from fem.flight.loop.control import assemble
+from fem.flight.loop.law import Law, block_law
+from fem.flight.loop.parts import LoopParts, Readings
+from fem.matrices import DTYPE, Matrices
 from lvstab.errors import InputError
 from lvstab.schema import read_yaml
 

@@ -29,7 +29,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from fem.flight.databook.units import to_si
-from fem.flight.spec import (
+from fem.flight.definition.control_spec import (
     ActuatorSpec,
     DesignSpec,
     EngineSpec,

@@ -1,6 +1,6 @@
 """``lvstab margins`` and ``lvstab locus`` on a data-book vehicle: the same margin
-engine (:func:`fem.flight.margins.margins_at`), frequency rule
-(:func:`fem.flight.margin_studies.rule_table`), locus (:mod:`fem.flight.locus`) and
+engine (:func:`fem.flight.loop.trajectory_margins.margins_at`), frequency rule
+(:func:`fem.flight.studies.margin_studies.rule_table`), locus (:mod:`fem.flight.loop.locus`) and
 onset search (:func:`fem.critical.critical_parameter`) as a beam's, at the book's
 flight points or between them."""
 
@@ -11,8 +11,9 @@ import torch
 from fem.critical import critical_parameter
 from fem.feedback import closed_loop
 from fem.flight.databook.plant import DataBook
-from fem.flight.locus import Locus, _label, root_locus
-from fem.flight.margins import N_BENDING, margins_at
+from fem.flight.loop.locus import Locus, _label, root_locus
+from fem.flight.loop.residues import N_BENDING
+from fem.flight.loop.trajectory_margins import margins_at
 from lvstab.errors import InputError
 
 
@@ -27,8 +28,8 @@ def axis_grid(book: DataBook, points: int | None) -> np.ndarray:
 
 def book_margins(book: DataBook, points: int | None = None, *,
                  frequency_factors: np.ndarray | None = None):
-    """The margins (:class:`fem.flight.margins.TrajectoryMargins`, one sample) at the
-    book's flight points (or ``points`` between them)."""
+    """The margins (:class:`fem.flight.loop.trajectory_margins.TrajectoryMargins`, one
+    sample) at the book's flight points (or ``points`` between them)."""
     at = axis_grid(book, points)
     m, parts = book.loop_parts(at)
     return margins_at(m, parts, at[None], book.requirements, book.omega1,
@@ -71,7 +72,7 @@ def _branch(book: DataBook, at: float, value: complex) -> str:
 
     m, parts = book.loop_parts(np.array([at]))
     structure = sort_by_modulus(torch.linalg.eigvals(state_matrix(m)))[0].numpy()
-    from fem.flight.locus import _named
+    from fem.flight.loop.locus import _named
 
     return _label(value, structure, parts.block_poles()[0].numpy(), _named(m, parts))
 
@@ -89,8 +90,8 @@ def book_margins_dict(book: DataBook, points: int | None = None) -> dict:
 
 def book_frequency_rule(book: DataBook, points: int | None = None, rule=(0.10, 0.20)) -> dict:
     """The margins at the worst corner of the frequency-uncertainty rule
-    (:func:`fem.flight.margin_studies.rule_table`)."""
-    from fem.flight.margin_studies import rule_corners, rule_table
+    (:func:`fem.flight.studies.margin_studies.rule_table`)."""
+    from fem.flight.studies.margin_studies import rule_corners, rule_table
 
     at = axis_grid(book, points)
     results = [book_margins(book, points, frequency_factors=np.broadcast_to(
