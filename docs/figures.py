@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from fem.eigen import eigenvalues
-from fem.flight.paper import comparison
-from fem.flight.parameters import Parameters
-from fem.flight.states import flight_system, trajectories
-from fem.flight.sweep import mach_sweep, model_form_table, term_table, thrust_sweep
-from fem.flight.trajectory import tabulated_profile
-from fem.flight.vehicle import default_vehicle
+from fem.flight.ascent.parameters import Parameters
+from fem.flight.ascent.states import flight_system, trajectories
+from fem.flight.ascent.trajectory import tabulated_profile
+from fem.flight.definition.vehicle import default_vehicle
+from fem.flight.studies.paper import comparison
+from fem.flight.studies.sweep import mach_sweep, model_form_table, term_table, thrust_sweep
 from fem.stability import rigid_mask
 from fem.terms import ALL_TERMS
 from workflows.reports.plots import root_locus, thrust_locus

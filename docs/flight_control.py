@@ -93,14 +93,14 @@ def export_rows(points: int = 4) -> list[tuple[str, ...]]:
     """``(margin, Mach, the FE route's, its data book's (every term), its data book's
     (the beam's terms), the FE route's (the beam's terms))`` for default-controlled at
     ``points`` states: what a data book cannot hold, measured."""
+    from fem.flight.ascent.parameters import Parameters
     from fem.flight.databook.export import databook_of
     from fem.flight.databook.plant import DataBook
     from fem.flight.databook.spec import databook_spec
     from fem.flight.databook.studies import book_margins
-    from fem.flight.margins import trajectory_margins
-    from fem.flight.parameters import Parameters
-    from fem.flight.solver import Solver
-    from fem.flight.vehicle import load_vehicle
+    from fem.flight.definition.vehicle import load_vehicle
+    from fem.flight.loop.trajectory_margins import trajectory_margins
+    from fem.flight.search.solver import Solver
     from fem.terms import ALL_TERMS
 
     v = load_vehicle("default-controlled")
