@@ -278,3 +278,93 @@ def test_the_full_route_in_time_is_what_the_reduced_one_converges_to():
     for name, e16 in errors[16].items():
         assert e16 < errors[6][name] / 5, name
         assert e16 < (2e-3 if name == "moment@20" else 1e-4), name
+
+
+def test_a_gust_on_the_rigid_controlled_vehicle_against_the_short_period_equations():
+    """A 10 m/s, 200 m 1-cosine gust on the rigid vehicle (its two rigid modes) with a
+    PD loop of constant gains, the flight state held at 1.5 s: the peak angle of attack
+    is that of the short-period and drift equations written out here and integrated by
+    SciPy's DOP853. The hand model in ``w = a + b x`` (x from the nose, ``theta = -b``):
+    the assembled rigid mass (its mass and centre: tests/fem/test_vehicle_masses.py);
+    slender-body aerodynamics ``f = q dCN (theta - (w' - w_g) / V)``, its three moments
+    ``int dCN x^k`` by the mesh's quadrature; the follower thrust and nose drag turning
+    with the body, ``-(T - D) b`` on the translation, and the axial inertia and friction
+    on the rotation (virtual work of the axial forces through the second-order
+    shortening ``-x b^2 / 2``), ``-(m cdot x_cg + p_x L^2 / 2) b``; the gimbal's force
+    ``T delta`` at its station; the second-order actuator on ``K_p theta + K_d theta'``.
+    Its six eigenvalues are the schedule's to 1e-6 of the largest (the reduced route's
+    two modes span the same motions); the peak angle of attack to 1e-4 and every
+    instant to 5e-4 of it (the schedule's path, linear between nodes, as in the test
+    above). A wrong sign, size or station of the gust's force moves the peak by its own
+    order."""
+    from scipy.integrate import solve_ivp
+
+    from fem.flight.ascent.states import flight_system
+    from fem.flight.definition.control_spec import GainsSpec
+
+    base = load_vehicle("default-controlled")
+    K_p, K_d = 0.9, 0.15
+    vehicle = type(base)(base.spec.model_copy(update={"control": base.spec.control.model_copy(
+        update={"gains": GainsSpec(K_p=K_p, K_d=K_d)})}))
+    t0, t1, gust = 1.5, 2.5, Gust(10.0, 200.0, 1.6)
+    r = simulate(vehicle, start=t0, end=t1, k=2, frozen=True, inputs=Inputs(gust=gust),
+                 dt=2e-3, states=True)
+    p = Parameters().resolved(vehicle.chamber_pressure)
+    traj = trajectories(vehicle, p)
+    fine = traj.at_mach(np.linspace(0.2, float(traj.burnout_mach[0]) * 0.999, 20001))
+    time, speed = fine.time[0], fine.speed[0]
+    mach0 = np.array([np.interp(t0, time, fine.mach[0])])
+    st = traj.at_mach(mach0)
+    m, T, D, p_x, q, V, cdot = (float(getattr(st, f)[0, 0]) for f in (
+        "mass", "thrust", "nose_drag", "friction_per_length", "dynamic_pressure", "speed",
+        "acceleration"))
+    mesh = vehicle.mesh
+    nodes = 2 * (mesh.n_elem + 1)
+    rigid = np.zeros((mesh.n_dof_full, 2))
+    rigid[:nodes:2, 0] = 1.0  # the translation
+    rigid[:nodes:2, 1], rigid[1:nodes:2, 1] = mesh.x_nodes, 1.0  # w = x
+    E = torch.as_tensor(rigid[mesh.free])
+    M_fe = flight_system(vehicle, p, mach0, traj, terms=("M_T", "M_R")).system.matrices().M[0]
+    M = (E.T @ M_fe @ E).numpy()
+    assert M[0, 0] == pytest.approx(m, rel=1e-12)
+    x_cg, L = M[0, 1] / M[0, 0], mesh.length
+    weights = mesh.lengths[:, None] * mesh.rule[1][None, :]
+    S0, S1, S2 = (float(np.sum(weights * vehicle.aero_slope() * mesh.x_quad**k))
+                  for k in (0, 1, 2))
+    c = vehicle.spec.control
+    x_g, w_a, z_a = c.gimbal_station, c.actuator.omega, c.actuator.zeta
+    K = np.array([[0.0, T - D + q * S0], [0.0, m * cdot * x_cg + p_x * L**2 / 2 + q * S1]])
+    C = q / V * np.array([[S0, S1], [S1, S2]])
+    Minv = np.linalg.inv(M)
+    A = np.zeros((6, 6))  # (a, b, a', b', delta, delta')
+    A[0:2, 2:4] = np.eye(2)
+    A[2:4, 0:2], A[2:4, 2:4] = -Minv @ K, -Minv @ C
+    A[2:4, 4] = Minv @ np.array([T, T * x_g])
+    A[4, 5] = 1.0
+    A[5, 1], A[5, 3], A[5, 4], A[5, 5] = -w_a**2 * K_p, -w_a**2 * K_d, -w_a**2, -2 * z_a * w_a
+    gust_force = Minv @ (q / V * np.array([S0, S1]))
+    ours = np.sort_complex(np.linalg.eigvals(r.extras["A"].numpy()))
+    hand = np.sort_complex(np.linalg.eigvals(A))
+    assert np.abs(ours - hand).max() < 1e-6 * np.abs(hand).max()
+
+    path = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(time))])
+    entered = np.interp(gust.start, time, path)
+
+    def wind(t: float) -> float:
+        x = np.interp(t, time, path) - entered
+        inside = 0.0 <= x <= gust.length and t >= gust.start
+        return 0.5 * gust.speed * (1 - np.cos(2 * np.pi * x / gust.length)) if inside else 0.0
+
+    def rhs(t, y):
+        out = A @ y
+        out[2:4] += gust_force * wind(t)
+        return out
+
+    y = solve_ivp(rhs, (t0, t1), np.zeros(6), method="DOP853", t_eval=r.t, rtol=1e-11,
+                  atol=1e-13, max_step=2e-3).y
+    w = np.array([wind(t) for t in r.t])
+    alpha = -y[1] - (y[2] + y[3] * x_cg - w) / np.interp(r.t, time, speed)
+    ours = r.outputs["angle_of_attack"][0]
+    assert np.abs(ours).max() == pytest.approx(np.abs(alpha).max(), rel=1e-4)
+    assert np.abs(ours - alpha).max() < 5e-4 * np.abs(alpha).max()
+    assert np.abs(alpha).max() > 0.5 * gust.speed / speed.max()  # the gust's own angle's order
