@@ -214,6 +214,23 @@ def test_a_batch_of_more_samples_than_a_chunk_flies_each_as_alone():
                                        rtol=0, atol=1e-9 * np.abs(alone.outputs[name]).max())
 
 
+def flown_through(traj, gust: Gust):
+    """The trajectory on a fine Mach grid (sample 0's), and the 1-cosine ``gust``'s wind
+    ``wind(t)`` (m/s) along the path integrated here from its speed and time (the
+    trapezoidal rule on the 20001 points)."""
+    fine = traj.at_mach(np.linspace(0.2, float(traj.burnout_mach[0]) * 0.999, 20001))
+    time, speed = fine.time[0], fine.speed[0]
+    path = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(time))])
+    entered = np.interp(gust.start, time, path)
+
+    def wind(t: float) -> float:
+        x = np.interp(t, time, path) - entered
+        inside = 0.0 <= x <= gust.length and t >= gust.start
+        return 0.5 * gust.speed * (1 - np.cos(2 * np.pi * x / gust.length)) if inside else 0.0
+
+    return fine, wind
+
+
 def test_a_gust_on_the_rigid_controlled_vehicle_against_an_adaptive_integration():
     """The rigid controlled vehicle (its two rigid modes: the short-period and drift
     equations the model gives, with the loop) through a 10 m/s, 200 m 1-cosine gust
@@ -229,15 +246,8 @@ def test_a_gust_on_the_rigid_controlled_vehicle_against_an_adaptive_integration(
     r = simulate(vehicle, start=1.0, end=2.5, k=2, inputs=Inputs(gust=gust), dt=2e-3)
     s = schedule(vehicle, Parameters(), 1.0, 2.5, k=2)
     traj = trajectories(vehicle, Parameters().resolved(vehicle.chamber_pressure))
-    fine = traj.at_mach(np.linspace(0.2, float(traj.burnout_mach[0]) * 0.999, 20001))
+    fine, wind = flown_through(traj, gust)
     time, speed = fine.time[0], fine.speed[0]
-    path = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(time))])
-    entered = np.interp(gust.start, time, path)
-
-    def wind(t: float) -> float:
-        x = np.interp(t, time, path) - entered
-        inside = 0.0 <= x <= gust.length and t >= gust.start
-        return 0.5 * gust.speed * (1 - np.cos(2 * np.pi * x / gust.length)) if inside else 0.0
 
     def rhs(t, x):
         A = s.matrix(t)[0].numpy()
@@ -311,7 +321,7 @@ def test_a_gust_on_the_rigid_controlled_vehicle_against_the_short_period_equatio
                  dt=2e-3, states=True)
     p = Parameters().resolved(vehicle.chamber_pressure)
     traj = trajectories(vehicle, p)
-    fine = traj.at_mach(np.linspace(0.2, float(traj.burnout_mach[0]) * 0.999, 20001))
+    fine, wind = flown_through(traj, gust)
     time, speed = fine.time[0], fine.speed[0]
     mach0 = np.array([np.interp(t0, time, fine.mach[0])])
     st = traj.at_mach(mach0)
@@ -346,14 +356,6 @@ def test_a_gust_on_the_rigid_controlled_vehicle_against_the_short_period_equatio
     ours = np.sort_complex(np.linalg.eigvals(r.extras["A"].numpy()))
     hand = np.sort_complex(np.linalg.eigvals(A))
     assert np.abs(ours - hand).max() < 1e-6 * np.abs(hand).max()
-
-    path = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(time))])
-    entered = np.interp(gust.start, time, path)
-
-    def wind(t: float) -> float:
-        x = np.interp(t, time, path) - entered
-        inside = 0.0 <= x <= gust.length and t >= gust.start
-        return 0.5 * gust.speed * (1 - np.cos(2 * np.pi * x / gust.length)) if inside else 0.0
 
     def rhs(t, y):
         out = A @ y
