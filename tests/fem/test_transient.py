@@ -292,21 +292,22 @@ def test_the_full_route_in_time_is_what_the_reduced_one_converges_to():
 
 def test_a_gust_on_the_rigid_controlled_vehicle_against_the_short_period_equations():
     """A 10 m/s, 200 m 1-cosine gust on the rigid vehicle (its two rigid modes) with a
-    PD loop of constant gains, the flight state held at 1.5 s: the peak angle of attack
-    is that of the short-period and drift equations written out here and integrated by
-    SciPy's DOP853. The hand model in ``w = a + b x`` (x from the nose, ``theta = -b``):
-    the assembled rigid mass (its mass and centre: tests/fem/test_vehicle_masses.py);
-    slender-body aerodynamics ``f = q dCN (theta - (w' - w_g) / V)``, its three moments
-    ``int dCN x^k`` by the mesh's quadrature; the follower thrust and nose drag turning
-    with the body, ``-(T - D) b`` on the translation, and the axial inertia and friction
-    on the rotation (virtual work of the axial forces through the second-order
-    shortening ``-x b^2 / 2``), ``-(m cdot x_cg + p_x L^2 / 2) b``; the gimbal's force
-    ``T delta`` at its station; the second-order actuator on ``K_p theta + K_d theta'``.
-    Its six eigenvalues are the schedule's to 1e-6 of the largest (the reduced route's
-    two modes span the same motions); the peak angle of attack to 1e-4 and every
-    instant to 5e-4 of it (the schedule's path, linear between nodes, as in the test
-    above). A wrong sign, size or station of the gust's force moves the peak by its own
-    order."""
+    PD loop of constant gains, the matrices held at 1.5 s (``frozen``: the path flown
+    through the gust and the speed of the angle of attack still the trajectory's): the
+    peak angle of attack is that of the short-period and drift equations written out
+    here and integrated by SciPy's DOP853. The hand model in ``w = a + b x`` (x from
+    the nose, ``theta = -b``): the assembled rigid mass (its mass and centre:
+    tests/fem/test_vehicle_masses.py); slender-body aerodynamics
+    ``f = q dCN (theta - (w' - w_g) / V)``, its three moments ``int dCN x^k`` by the
+    mesh's quadrature; the follower thrust and nose drag turning with the body,
+    ``-(T - D) b`` on the translation, and the axial inertia and friction on the
+    rotation (virtual work of the axial forces through the second-order shortening
+    ``-x b^2 / 2``), ``-(m cdot x_cg + p_x L^2 / 2) b``; the gimbal's force ``T delta``
+    at its station; the second-order actuator on ``K_p theta + K_d theta'``. Its six
+    eigenvalues are the schedule's to 1e-6 of the largest (the reduced route's two
+    modes span the same motions); the peak angle of attack to 1e-4 and every instant
+    to 5e-4 of it (the schedule's path, linear between nodes, as in the test above). A
+    wrong sign, size or station of the gust's force moves the peak by its own order."""
     from scipy.integrate import solve_ivp
 
     from fem.flight.ascent.states import flight_system
