@@ -157,7 +157,10 @@ def _integrate(s: Schedule, t: np.ndarray, inputs: Inputs, each, keep: bool = Fa
                ) -> Response:
     B, n = s.mach.shape[0], s.n
     x = _initial(s, inputs)
-    forcing = _forcing(s, inputs, t)
+    wind = wind_speed(s, inputs)
+    # the wind at every time a step reads it (its ends and midpoints), once: B x (2T - 1)
+    speeds = None if wind is None else wind(np.linspace(t[0], t[-1], 2 * t.size - 1))
+    forcing = _forcing(s, inputs, t, speeds)
     names = list(s.rows)
     rows = torch.stack([s.rows[k] for k in names], dim=2) if names else None  # J x B x R x N
     read_out = torch.zeros(t.size, B, len(names), dtype=DTYPE)
@@ -176,9 +179,8 @@ def _integrate(s: Schedule, t: np.ndarray, inputs: Inputs, each, keep: bool = Fa
                        rule="exponential" if s.method == "full" else "rk4")
     mach = s.at_nodes(s.mach, t)
     outputs = {k: read_out[:, :, j].T.numpy().copy() for j, k in enumerate(names)}
-    wind = wind_speed(s, inputs)
-    w = np.zeros_like(mach) if wind is None else wind(t)
-    if wind is not None:
+    w = np.zeros_like(mach) if speeds is None else speeds[:, ::2]
+    if speeds is not None:
         outputs["wind"] = w
     if "lateral_velocity" in outputs:  # the flow's angle at the centre of mass
         outputs["angle_of_attack"] = outputs["attitude"] - (
@@ -209,10 +211,11 @@ def _initial(s: Schedule, inputs: Inputs) -> torch.Tensor:
     return x
 
 
-def _forcing(s: Schedule, inputs: Inputs, t: np.ndarray):
-    """``b(time)`` (`B x N`, or None without an input): the command step's column
-    times its size after its time, the wind's column times the gust's and the profile's
-    speed at the sample's path and altitude."""
+def _forcing(s: Schedule, inputs: Inputs, t: np.ndarray, speeds: np.ndarray | None):
+    """``b(time)`` (`B x N`, or None without an input) at the steps' ends and midpoints
+    of ``t``: the command step's column times its size after its time, the wind's
+    column times ``speeds`` (`B x (2T - 1)`: :func:`wind_speed` at those times, the
+    gust's and the profile's speed at the sample's path and altitude)."""
     B = s.mach.shape[0]
     start = float(t[0]) if inputs.command_time is None else inputs.command_time
     gust = inputs.gust
@@ -228,16 +231,16 @@ def _forcing(s: Schedule, inputs: Inputs, t: np.ndarray):
             raise InputError(f"--gust: {gust.length:g} m is longer than the flight after "
                              f"{gust.start:g} s ({float(flown.min()):.0f} m to the "
                              "window's end)")
-    if not inputs.command and gust is None and inputs.wind is None:
+    if not inputs.command and speeds is None:
         return lambda time: None
-    wind = wind_speed(s, inputs)
+    half = 0.5 * float(t[1] - t[0])  # t: at least one step
 
     def b(time: float) -> torch.Tensor:
         out = torch.zeros(B, s.size, dtype=DTYPE)
         if inputs.command and time >= start:
             out += inputs.command * s.interpolate(s.columns["command"], time)
-        if wind is not None:
-            speed = wind(np.array([time]))[:, 0]
+        if speeds is not None:
+            speed = speeds[:, round((time - float(t[0])) / half)]
             out += torch.as_tensor(speed, dtype=DTYPE)[:, None] * s.interpolate(
                 s.columns["gust"], time)
         return out
