@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 import torch
+from scipy.integrate import cumulative_trapezoid
 
 from fem.flight.ascent.parameters import Parameters
 from fem.flight.ascent.states import trajectories
@@ -220,7 +221,7 @@ def flown_through(traj, gust: Gust):
     trapezoidal rule on the 20001 points)."""
     fine = traj.at_mach(np.linspace(0.2, float(traj.burnout_mach[0]) * 0.999, 20001))
     time, speed = fine.time[0], fine.speed[0]
-    path = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(time))])
+    path = cumulative_trapezoid(speed, time, initial=0)
     entered = np.interp(gust.start, time, path)
 
     def wind(t: float) -> float:

@@ -13,6 +13,7 @@ where the two agree, the frozen states describe the vehicle in flight.
 
 import numpy as np
 import torch
+from scipy.integrate import cumulative_trapezoid
 
 from fem.flight.ascent.parameters import Parameters
 from fem.flight.ascent.states import trajectories
@@ -44,8 +45,7 @@ def flutter_in_time(vehicle: Vehicle, *, k: int = 6, node_step: float = 0.02,
     t_e = float(grown_by(r.t, first, period, t_on)[0])
     rate = _bending_rate(s, vehicle.omega1)
     after = s.nodes >= t_on
-    grown = np.concatenate([[0.0], np.cumsum(0.5 * (rate[after][1:] + rate[after][:-1])
-                                             * np.diff(s.nodes[after]))])
+    grown = cumulative_trapezoid(rate[after], s.nodes[after], initial=0)
     t_p = float(np.interp(1.0, grown, s.nodes[after])) if grown[-1] >= 1.0 else np.nan
     at = lambda time: float(np.interp(time, s.nodes, s.mach[0]))  # noqa: E731
     return {"onset": mach, "onset_time": t_on,

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+from scipy.integrate import cumulative_trapezoid
 
 from fem.eigen import state_matrix
 from fem.feedback import closed_loop
@@ -126,9 +127,8 @@ def schedule(vehicle: Vehicle, params: Parameters, start: float, end: float, *,
     mach = np.maximum(at_nodes(flown["mach"]), MACH_FLOOR)
     altitude = at_nodes(flown["altitude"])
     speeds = at_nodes(np.broadcast_to(speed, (B, speed.size)))
-    path = np.concatenate([np.zeros((B, 1)), np.cumsum(
-        0.5 * (speed[1:] + speed[:-1])[None] * np.diff(flown["time"], axis=1), axis=1)],
-        axis=1)  # the path flown from the grid's first speed (m)
+    path = cumulative_trapezoid(np.broadcast_to(speed, (B, speed.size)), flown["time"],
+                                axis=1, initial=0)  # the path flown from the grid's first speed (m)
     distance = at_nodes(path)
     solver = Solver(vehicle, method, k, fleet=p.fleet, loop=closed)
     out = Schedule(nodes, None, mach, altitude, speeds, distance, 0, closed, method=method)
