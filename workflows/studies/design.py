@@ -94,7 +94,7 @@ def check_variables(block: StudyBlock, vehicle: dict, config: CampaignConfig) ->
                 resolve(spec, path)
             except InputError as exc:
                 raise InputError(f"{field}: {exc}") from None
-            _check_range(field, path, bound.low, bound.high, _length(spec))
+            _check_range(field, path, bound.low, bound.high, spec.length)
             continue
         if path not in numbers and path not in added:
             near = ", ".join(sorted(p for p in numbers if is_law_path(p))[:8])
@@ -124,23 +124,18 @@ def vehicle_control(vehicle: dict):
     return VehicleSpec.model_validate(vehicle)
 
 
-STATIONS = ("gimbal_station", "attitude_sensor", "rate_gyro")
-
-
-def _length(spec) -> float:
-    return float(sum(s.length for s in spec.segments))
-
-
 def _check_range(field: str, path: str, low: float, high: float,
                  length: float | None = None) -> None:
+    from fem.flight.definition.control_spec import STATIONS
+
     if not (np.isfinite(low) and np.isfinite(high) and low < high):
         raise InputError(f"{field}: expected bounds low < high, got {low:g}, {high:g}")
-    if path.rsplit("/", 1)[-1] in STATIONS and length is not None and (
-            low < 0 or high > length * (1 + 1e-12)):
+    key = path.rsplit("/", 1)[-1]
+    if key in STATIONS and length is not None and (low < 0 or high > length * (1 + 1e-12)):
         raise InputError(f"{field}: bounds {low:g}..{high:g} leave the vehicle (expected "
                          f"stations 0..{length:g} m from the nose)")
-    lo, hi = PHYSICAL.get(path.rsplit("/", 1)[-1], (None, None))
-    if (lo is not None and low <= lo and path.rsplit("/", 1)[-1] != "integral") or (
+    lo, hi = PHYSICAL.get(key, (None, None))
+    if (lo is not None and low <= lo and key != "integral") or (
             hi is not None and high > hi):
         allowed = f"> {lo:g}" if hi is None else f"in ({lo:g}, {hi:g}]"
         raise InputError(f"{field}: bounds {low:g}..{high:g} leave the physical range "

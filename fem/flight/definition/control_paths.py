@@ -20,7 +20,7 @@ def control_numbers(spec: VehicleSpec) -> dict[str, float]:
     c = spec.control
     if c is None:
         return {}
-    length = sum(s.length for s in spec.segments)
+    length = spec.length
     gimbal = length if c.gimbal_station is None else c.gimbal_station
     out = block_numbers(c, {
         "gimbal_station": gimbal,

@@ -126,6 +126,9 @@ class RequirementsSpec(Strict):
     slosh_phase_deg: float = Field(30.0, gt=0, lt=180)
 
 
+STATIONS = ("gimbal_station", "attitude_sensor", "rate_gyro")  # the block's stations (m)
+
+
 class ControlSpec(Strict):
     """The attitude loop (spec section 12): stations in m from the nose."""
 

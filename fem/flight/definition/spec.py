@@ -13,7 +13,7 @@ import numpy as np
 import yaml
 from pydantic import Field, model_validator
 
-from fem.flight.definition.control_spec import ControlSpec
+from fem.flight.definition.control_spec import STATIONS, ControlSpec
 from fem.flight.definition.model_form import ModelForm
 from fem.flight.definition.stick import StickSpec, stick_table
 from lvstab.schema import Strict, load_model, read_yaml, validate
@@ -201,11 +201,16 @@ class VehicleSpec(Strict):
     model: ModelForm = ModelForm()
     control: ControlSpec | None = None
 
+    @property
+    def length(self) -> float:
+        """The vehicle's length (m): its segments'."""
+        return float(sum(s.length for s in self.segments))
+
     @model_validator(mode="after")
     def _stations_on_the_vehicle(self) -> "VehicleSpec":
-        length = sum(s.length for s in self.segments)
+        length = self.length
         c = self.control
-        for name in ("gimbal_station", "attitude_sensor", "rate_gyro"):
+        for name in STATIONS:
             x = None if c is None else getattr(c, name)
             if x is not None and x > length * (1 + 1e-12):
                 raise ValueError(f"control.{name}: expected a station 0..{length:g} m from "
