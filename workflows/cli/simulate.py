@@ -18,7 +18,7 @@ def register(sub) -> None:
     p.add_argument("--window", metavar="A:B", help="seconds from lift-off (default: lift-off "
                                                    "to burnout)")
     p.add_argument("--dt", type=float, metavar="S", help="the step (default: 12 steps per "
-                   "period of the fastest mode kept; at most 4)")
+                   "period of the fastest mode kept; refused below 4)")
     p.add_argument("--nodes", type=float, default=0.02, metavar="S",
                    help="the spacing of the flight's matrices in time (default 0.02 s)")
     p.add_argument("--modes", type=bounded(3, 40), default=6,
